@@ -1,0 +1,41 @@
+# Raw layer: the dataset in the raw layout (the contract ingestion reads; see the README).
+# The synthetic pipeline writes these; with your own data they are inputs.
+raw_traversals:
+  type: pandas.CSVDataset
+  filepath: ${globals:raw_root}/traversals.csv
+  save_args: {index: false}
+  metadata: {kedro-viz: {layer: 01_raw}}
+
+raw_metadata:
+  type: partitions.PartitionedDataset
+  path: ${globals:raw_root}
+  dataset: {type: pandas.CSVDataset, save_args: {index: false}}
+  filename_suffix: /metadata.csv
+  metadata: {kedro-viz: {layer: 01_raw}}
+
+raw_annotations:
+  type: partitions.PartitionedDataset
+  path: ${globals:raw_root}
+  dataset: {type: json.JSONDataset}
+  filename_suffix: /instances_coco.json
+  metadata: {kedro-viz: {layer: 01_raw}}
+
+raw_cameras:
+  type: json.JSONDataset
+  filepath: ${globals:raw_root}/cameras.json
+  metadata: {kedro-viz: {layer: 01_raw}}
+
+nearest_day_truth:
+  type: pandas.CSVDataset
+  filepath: ${globals:raw_root}/truth/nearest_day.csv
+  save_args: {index: false}
+  metadata: {kedro-viz: {layer: 01_raw}}
+
+synthetic_manifest:
+  type: json.JSONDataset
+  filepath: ${globals:raw_root}/synthetic_manifest.json
+  metadata: {kedro-viz: {layer: 01_raw}}
+
+synthetic_world:
+  type: MemoryDataset
+  copy_mode: assign

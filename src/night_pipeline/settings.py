@@ -1,0 +1,11 @@
+"""Project settings. See https://docs.kedro.org/en/stable/kedro_project_setup/settings.html."""
+
+from kedro.config import OmegaConfigLoader
+
+CONFIG_LOADER_CLASS = OmegaConfigLoader
+CONFIG_LOADER_ARGS = {
+    "base_env": "base",
+    "default_run_env": "local",
+    # profiles (quality, paper, test) override only the values they name
+    "merge_strategy": {"parameters": "soft", "globals": "soft"},
+}

@@ -1,0 +1,166 @@
+"""Rendering of every traversal to the raw layout, frame by frame, with COCO ground truth.
+
+Frames are rendered on worker processes, each from its own seeded random stream so the
+result does not depend on the number of workers, and written by the parent one at a time
+(temporary name, then rename): memory stays bounded and an interrupted run never leaves a
+half-written frame under its final name.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import multiprocessing as mp
+import os
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+from pycocotools import mask as mask_utils
+from tqdm.auto import tqdm
+
+from night_pipeline.geometry import Intrinsics
+from night_pipeline.synthetic import textures as tx
+from night_pipeline.synthetic.drive import pose_of
+from night_pipeline.synthetic.dynamics import Mover
+from night_pipeline.synthetic.render import Lighting, render
+from night_pipeline.synthetic.world import ANNOTATED_CLASSES, World
+
+CATEGORY_IDS = {name: i + 1 for i, name in enumerate(ANNOTATED_CLASSES)}
+MANIFEST_NAME = "synthetic_manifest.json"
+
+_STATE: dict = {}
+
+
+def _init_worker(state: dict) -> None:
+    _STATE.clear()
+    _STATE.update(state)
+
+
+def encode_mask(mask: np.ndarray) -> dict:
+    """COCO compressed RLE of a binary mask, with a JSON-ready string."""
+    rle = mask_utils.encode(np.asfortranarray(mask.astype(np.uint8)))
+    return {"size": [int(v) for v in rle["size"]], "counts": rle["counts"].decode("ascii")}
+
+
+def _render_job(job: tuple) -> tuple[str, bytes, list[dict]]:
+    trav, condition, frame_index, row = job
+    world: World = _STATE["world"]
+    movers: list[Mover] = _STATE["movers"][trav]
+    t = _STATE["times"][trav][frame_index]
+    dyn = [m.at(world, t) for m in movers]
+    rng = np.random.default_rng([_STATE["seed"], _STATE["traversal_index"][trav], frame_index])
+    img, gb = render(world.all_surfaces(dyn), pose_of(row), _STATE["intrinsics"], condition,
+                     world.lamp_lights, _STATE["lighting"], rng, _STATE["channels"])
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode("." + _STATE["ext"], img)
+    if not ok:
+        raise RuntimeError(f"could not encode frame {row['frame_id']} as {_STATE['ext']}")
+    objects = {o.instance: o for o in list(world.objects) + dyn}
+    inst = gb.instance
+    anns = []
+    present = np.unique(inst)
+    for iid in present[present > 0]:
+        obj = objects[int(iid)]
+        if obj.category not in _STATE["classes"]:
+            continue
+        mask = inst == iid
+        area = int(mask.sum())
+        if area < _STATE["min_area_px"]:
+            continue
+        ys, xs = np.nonzero(mask)
+        x0, y0 = int(xs.min()), int(ys.min())
+        anns.append({
+            "category_id": CATEGORY_IDS[obj.category],
+            "segmentation": encode_mask(mask),
+            "area": area,
+            "bbox": [x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1],
+            "iscrowd": 0,
+            "object_id": obj.object_id,
+            "attributes": {k: v for k, v in obj.attributes.items() if k in ("design", "label")},
+        })
+    return row["frame_id"], buf.tobytes(), anns
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary name, so readers never see half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+    os.replace(tmp, path)
+
+
+def _jobs(metadata: dict[str, pd.DataFrame], conditions: dict[str, str]) -> Iterator[tuple]:
+    for trav, frame in metadata.items():
+        for i, row in enumerate(frame[["frame_id", "x", "y", "z", "qw", "qx", "qy", "qz"]]
+                                .to_dict("records")):
+            yield trav, conditions[trav], i, row
+
+
+def render_drive(world: World, movers: dict[str, list[Mover]], metadata: dict[str, pd.DataFrame],
+                 conditions: dict[str, str], root: Path, *, intrinsics: Intrinsics,
+                 lighting: Lighting, channels: int, ext: str, classes: list[str],
+                 min_area_px: int, seed: int, workers: int) -> tuple[dict[str, dict], dict]:
+    """Render every frame of every traversal under ``root`` in the raw layout.
+
+    Returns the COCO instance annotations per traversal and a manifest of the frames written
+    (relative path -> sha256), which tells later runs which files the generator owns.
+    """
+    if channels == 1:
+        for ms in movers.values():
+            for m in ms:
+                for texture in m.textures.values():
+                    tx.to_gray(texture)
+    times = {t: (pd.to_datetime(m["timestamp"]) - pd.to_datetime(m["timestamp"].iloc[0]))
+             .dt.total_seconds().to_numpy() for t, m in metadata.items()}
+    state = {"world": world, "movers": movers, "times": times, "seed": int(seed),
+             "traversal_index": {t: i for i, t in enumerate(metadata)}, "intrinsics": intrinsics,
+             "lighting": lighting, "channels": channels, "ext": ext, "classes": set(classes),
+             "min_area_px": int(min_area_px)}
+    coco = {t: _coco_skeleton(t, classes) for t in metadata}
+    files = {t: dict(zip(m["frame_id"], m["file"], strict=True)) for t, m in metadata.items()}
+    frame_trav = {fid: t for t, m in metadata.items() for fid in m["frame_id"]}
+    manifest: dict[str, str] = {}
+    total = sum(len(m) for m in metadata.values())
+    ann_id = {t: 1 for t in metadata}
+    with tqdm(total=total, desc="rendering synthetic drive", unit="frame") as bar:
+        for frame_id, png, anns in _run(state, _jobs(metadata, conditions), workers):
+            trav = frame_trav[frame_id]
+            rel = files[trav][frame_id]
+            write_atomic(root / rel, png)
+            manifest[rel] = hashlib.sha256(png).hexdigest()
+            doc = coco[trav]
+            image_id = len(doc["images"]) + 1
+            doc["images"].append({"id": image_id, "file_name": rel, "frame_id": frame_id,
+                                  "width": intrinsics.width, "height": intrinsics.height})
+            for a in anns:
+                doc["annotations"].append({"id": ann_id[trav], "image_id": image_id, **a})
+                ann_id[trav] += 1
+            bar.update()
+    return coco, manifest
+
+
+def _run(state: dict, jobs: Iterator[tuple], workers: int):
+    if workers <= 1:
+        _init_worker(state)
+        yield from map(_render_job, jobs)
+        return
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                             initargs=(state,)) as pool:
+        yield from pool.map(_render_job, jobs, chunksize=4)
+
+
+def _coco_skeleton(traversal: str, classes: list[str]) -> dict:
+    return {
+        "info": {"description": f"synthetic drive, traversal {traversal}", "version": "1.0"},
+        "images": [],
+        "annotations": [],
+        "categories": [{"id": CATEGORY_IDS[c], "name": c,
+                        "supercategory": "static" if c in ("traffic_sign", "street_lamp") else "dynamic"}
+                       for c in ANNOTATED_CLASSES if c in classes],
+    }
