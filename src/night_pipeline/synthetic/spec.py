@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import tempfile
 from pathlib import Path
 
 from night_pipeline.synthetic.textures import SIGN_DESIGNS
@@ -153,8 +154,12 @@ def check_output_root(root: Path) -> None:
     probe = root
     while not probe.exists():
         probe = probe.parent
-    if not os.access(probe, os.W_OK):
-        raise ParameterError(f"{PARAMS_FILE}: synthetic.raw_root {root} is not writable")
+    try:
+        if not probe.is_dir() or not os.access(probe, os.W_OK):
+            raise OSError(f"{probe} is not a writable folder")
+        tempfile.TemporaryFile(dir=probe).close()  # read-only mounts pass os.access for root
+    except OSError as exc:
+        raise ParameterError(f"{PARAMS_FILE}: synthetic.raw_root {root} is not writable ({exc})") from exc
 
 
 def prune_stale(root: Path, old: dict[str, str], new: dict[str, str]) -> list[str]:

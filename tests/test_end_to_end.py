@@ -1,0 +1,61 @@
+"""The whole default pipeline, run through a KedroSession on the test profile.
+
+The project (pyproject.toml and conf/) is copied into a temporary folder so the run writes
+its data there and never touches the checkout's data/.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from kedro.framework.session import KedroSession
+from kedro.framework.startup import bootstrap_project
+
+from night_pipeline.pipeline_registry import register_pipelines
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def test_run(tmp_path_factory):
+    project = tmp_path_factory.mktemp("project")
+    shutil.copy(PROJECT_ROOT / "pyproject.toml", project)
+    shutil.copytree(PROJECT_ROOT / "conf", project / "conf",
+                    ignore=shutil.ignore_patterns("local"))
+    (project / "conf" / "local").mkdir()
+    (project / "src").mkdir()  # the package itself is imported from the installed project
+    bootstrap_project(project)
+    cwd = os.getcwd()
+    os.chdir(project)  # as `kedro run` does: relative paths start at the project root
+    try:
+        with KedroSession.create(project_path=project, env="test") as session:
+            session.run(pipeline_names=["__default__"])
+    finally:
+        os.chdir(cwd)
+    return project
+
+
+def test_default_pipeline_runs_every_registered_pipeline(test_run):
+    pipelines = register_pipelines()
+    default_nodes = {n.name for n in pipelines["__default__"].nodes}
+    for name, pipe in pipelines.items():
+        assert {n.name for n in pipe.nodes} <= default_nodes, name
+    assert "synthetic" in pipelines
+
+
+def test_synthetic_drive_is_in_the_raw_layout(test_run):
+    root = test_run / "data" / "test" / "01_raw" / "synthetic_drive"
+    traversals = pd.read_csv(root / "traversals.csv")
+    assert set(traversals["condition"]) == {"day", "night"}
+    for trav in traversals["traversal"]:
+        meta = pd.read_csv(root / trav / "metadata.csv")
+        assert all((root / f).is_file() for f in meta["file"])
+        coco = json.loads((root / trav / "instances_coco.json").read_text())
+        assert len(coco["images"]) == len(meta)
+    assert (root / "truth" / "nearest_day.csv").is_file()
+    assert json.loads((root / "synthetic_manifest.json").read_text())["status"] == "complete"
