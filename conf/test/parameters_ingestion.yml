@@ -1,0 +1,2 @@
+ingestion:
+  workers: 1

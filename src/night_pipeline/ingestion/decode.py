@@ -1,0 +1,141 @@
+"""Decoding and measuring one frame, with the reason when it cannot be used.
+
+Every check reads the file once: the bytes are hashed, checked for truncation by their
+format's end marker, decoded by OpenCV (``IMREAD_UNCHANGED`` keeps 16-bit and colour) and
+summarised. Only the summary leaves this module, never the pixels, so callers can stream.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+# quarantine reasons (stable strings, they appear in the ingestion report)
+EMPTY = "empty_file"
+TRUNCATED = "truncated"
+UNDECODABLE = "undecodable"
+UNREADABLE = "unreadable"
+MISSING = "missing_file"
+SIZE_MISMATCH = "size_mismatch"
+DUPLICATE_ID = "duplicate_frame_id"
+NO_ROW = "frame_without_metadata_row"
+
+
+class FrameError(Exception):
+    """A frame that cannot be used; ``reason`` is one of the module's reason strings."""
+
+    def __init__(self, reason: str, detail: str = ""):
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+        self.detail = detail
+
+
+@dataclass(frozen=True)
+class FrameStats:
+    """What ingestion records about one decoded frame."""
+
+    width: int
+    height: int
+    channels: int
+    bit_depth: int
+    mean_luminance: float
+    sharpness: float
+    content_hash: str
+
+
+def _image_format(data: bytes) -> str | None:
+    if data[:8] == b"\x89PNG\r\n\x1a\n":
+        return "png"
+    if data[:3] == b"\xff\xd8\xff":
+        return "jpeg"
+    if data[:2] == b"BM":
+        return "bmp"
+    if data[:4] in (b"II*\x00", b"MM\x00*"):
+        return "tiff"
+    return None
+
+
+def check_complete(data: bytes) -> None:
+    """Raise :class:`FrameError` when the bytes are not a whole PNG/JPEG/BMP/TIFF file.
+
+    Decoders are lenient (libjpeg fills a cut JPEG with grey), so truncation is detected from
+    the format's own structure: PNG's ``IEND`` chunk, JPEG's end-of-image marker, BMP's
+    declared file size.
+    """
+    if not data:
+        raise FrameError(EMPTY, "zero bytes")
+    kind = _image_format(data)
+    if kind is None:
+        raise FrameError(UNDECODABLE, "not a PNG, JPEG, BMP or TIFF file (unknown signature)")
+    if kind == "png" and b"IEND" not in data[-16:]:
+        raise FrameError(TRUNCATED, "PNG without its IEND chunk")
+    if kind == "jpeg" and b"\xff\xd9" not in data[-64:]:
+        raise FrameError(TRUNCATED, "JPEG without its end-of-image marker")
+    if kind == "bmp":
+        declared = struct.unpack("<I", data[2:6])[0] if len(data) >= 6 else 0
+        if len(data) < 54 or (declared and len(data) < declared):
+            raise FrameError(TRUNCATED, f"BMP of {len(data)} bytes, header declares {declared}")
+
+
+def to_gray_float(img: np.ndarray) -> np.ndarray:
+    """Grayscale float32 image in 0..1 from an OpenCV image of any depth and channel count."""
+    if img.ndim == 3:
+        if img.shape[2] == 4:
+            img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY)
+        elif img.shape[2] == 3:
+            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+        else:
+            img = img[..., 0]
+    scale = float(np.iinfo(img.dtype).max) if np.issubdtype(img.dtype, np.integer) else 1.0
+    return img.astype(np.float32) * np.float32(1.0 / scale)
+
+
+def measure(img: np.ndarray, content_hash: str) -> FrameStats:
+    """Size, depth, mean luminance (0..1) and sharpness (variance of the Laplacian of the
+    0..1 grayscale image, so it does not depend on bit depth) of a decoded image."""
+    gray = to_gray_float(img)
+    lap = cv2.Laplacian(gray, cv2.CV_32F)
+    bit_depth = int(img.dtype.itemsize * 8)
+    return FrameStats(width=int(img.shape[1]), height=int(img.shape[0]),
+                      channels=int(img.shape[2]) if img.ndim == 3 else 1, bit_depth=bit_depth,
+                      mean_luminance=float(gray.mean()), sharpness=float(lap.var()),
+                      content_hash=content_hash)
+
+
+def decode_bytes(data: bytes) -> np.ndarray:
+    """Decode image bytes (any depth, any channels); raise :class:`FrameError` when impossible."""
+    check_complete(data)
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if img is None or img.size == 0:
+        raise FrameError(UNDECODABLE, "the decoder could not read it")
+    return img
+
+
+def read_bytes(path: Path) -> bytes:
+    """The file's bytes; :class:`FrameError` when it is missing or cannot be read."""
+    try:
+        return Path(path).read_bytes()
+    except FileNotFoundError as exc:
+        raise FrameError(MISSING, str(path)) from exc
+    except (PermissionError, IsADirectoryError, OSError) as exc:
+        raise FrameError(UNREADABLE, f"{type(exc).__name__}: {exc}") from exc
+
+
+def inspect_frame(path: Path) -> FrameStats:
+    """Read, hash, check, decode and measure one frame file."""
+    data = read_bytes(path)
+    digest = hashlib.sha256(data).hexdigest()
+    img = decode_bytes(data)
+    return measure(img, digest)
+
+
+def load_image(path: Path) -> np.ndarray:
+    """Decode a frame for later stages (pairing); raises :class:`FrameError` like ingestion."""
+    return decode_bytes(read_bytes(path))

@@ -1,0 +1,66 @@
+"""Per-traversal checks, conditions, the frame index and the bad-fraction guard."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from night_pipeline.ingestion import decode
+from night_pipeline.ingestion.index import (
+    FRAME_INDEX_COLUMNS,
+    TooManyBadFrames,
+    assign_conditions,
+    check_bad_fraction,
+    finalise_index,
+    reject_size_mismatch,
+)
+from night_pipeline.ingestion.sources import LISTING_COLUMNS
+
+
+def _frames(rows):
+    base = dict.fromkeys(LISTING_COLUMNS, np.nan)
+    out = []
+    for i, r in enumerate(rows):
+        out.append({**base, "frame_id": f"f{i}", "camera": "cam0", "path": f"p{i}.png", "timestamp": None,
+                    "channels": 1, "bit_depth": 8, "sharpness": 0.1, "content_hash": "h", **r})
+    return pd.DataFrame(out)
+
+
+def test_size_must_agree_within_camera_and_traversal_but_traversals_may_differ():
+    frames = _frames([{"traversal": "a", "width": 16, "height": 12}] * 3
+                     + [{"traversal": "a", "width": 8, "height": 12}]
+                     + [{"traversal": "b", "width": 8, "height": 12}] * 2)
+    kept, rejected = reject_size_mismatch(frames)
+    assert len(kept) == 5
+    assert [r["reason"] for r in rejected] == [decode.SIZE_MISMATCH]
+    assert rejected[0]["frame_id"] == "f3"
+
+
+def test_condition_from_luminance_only_where_missing():
+    frames = _frames([{"traversal": "a", "condition": None, "mean_luminance": 0.1}] * 2
+                     + [{"traversal": "b", "condition": "night", "mean_luminance": 0.9}])
+    out, decisions = assign_conditions(frames, 0.25)
+    assert out["condition"].tolist() == ["night", "night", "night"]
+    assert out["condition_source"].tolist() == ["luminance", "luminance", "given"]
+    assert decisions["a"]["source"] == "luminance" and decisions["a"]["threshold"] == 0.25
+
+
+def test_index_has_contract_columns_gps_validity_and_seq_by_time():
+    frames = _frames([
+        {"traversal": "a", "condition": "day", "timestamp": "2020-01-01T00:00:02", "latitude": 44.0,
+         "longitude": -96.0},
+        {"traversal": "a", "condition": "day", "timestamp": "2020-01-01T00:00:01", "latitude": np.nan,
+         "longitude": -96.0},
+    ])
+    frames["width"], frames["height"], frames["mean_luminance"] = 16, 12, 0.5
+    frames["condition_source"] = "given"
+    index = finalise_index(frames)
+    assert list(index.columns) == FRAME_INDEX_COLUMNS
+    assert index["frame_id"].tolist() == ["f1", "f0"]
+    assert index["seq"].tolist() == [0, 1]
+    assert index["gps_valid"].tolist() == [False, True]
+
+
+def test_bad_fraction_guard():
+    check_bad_fraction(10, 2, 0.2)
+    with pytest.raises(TooManyBadFrames, match="max_bad_fraction=0.2"):
+        check_bad_fraction(10, 3, 0.2)
