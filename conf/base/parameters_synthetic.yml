@@ -25,7 +25,7 @@ synthetic:
     building_height_m: [6.0, 15.0]
     lit_window_share: 0.3        # windows lit at night
     sign_designs: [speed_limit, warning, stop, info, priority, no_entry]
-    sign_spacing_m: [14.0, 26.0]
+    sign_spacing_m: [7.0, 12.0]   # dense enough for >= 10 held-out test signs
     sign_size_m: [0.6, 0.9]
     left_sign_share: 0.25
     lamp_spacing_m: 30.0

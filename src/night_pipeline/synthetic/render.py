@@ -110,11 +110,10 @@ def geometry_pass(surfaces: list[Surface], pose: Pose, intr: Intrinsics, channel
         level = int(np.clip(np.floor(np.log2(max(footprint, 1e-6))), 0, 6))
         alb, alpha, emit = texture.level(level)
         th, tw = alb.shape[:2]
-        p0, p1, p3 = surf.corners[0], surf.corners[1], surf.corners[3]
-        m_tex = np.column_stack([(p1 - p0) / tw, (p3 - p0) / th, p0])  # texel -> world
+        m_tex = surf.texel_to_world(tw, th)
         if texture is not surf.texture:  # a back face shows its texture mirrored
-            m_tex = np.column_stack([-(p1 - p0) / tw, (p3 - p0) / th, p1])
-        hom = k @ (r_cw @ m_tex + np.outer(t_cw, [0, 0, 1]))
+            m_tex = m_tex @ np.array([[-1.0, 0, tw], [0, 1, 0], [0, 0, 1]])
+        hom = k @ np.column_stack([r_cw, t_cw]) @ m_tex
         shift = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1]], np.float64)
         hom = shift @ hom
         flags = cv2.INTER_LINEAR

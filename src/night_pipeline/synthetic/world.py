@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from night_pipeline.synthetic import textures as tx
@@ -41,6 +42,23 @@ class Surface:
         v = self.corners[3] - self.corners[0]
         n = np.cross(v, u)
         return n / np.linalg.norm(n)
+
+    def texel_to_world(self, width: int, height: int) -> np.ndarray:
+        """4x3 map from texel ``(col, row, 1)`` of a ``width x height`` texture to homogeneous
+        world points ``(X, Y, Z, W)``.
+
+        Exact for any planar quadrilateral, not only parallelograms: the texture's corners land
+        on the four corners, so road segments along a curve (trapezoids) meet without seams.
+        """
+        p0, p1, p2, p3 = self.corners
+        u, v = p1 - p0, p3 - p0
+        ab = np.linalg.lstsq(np.column_stack([u, v]), p2 - p0, rcond=None)[0]
+        square = np.float32([[0, 0], [1, 0], [1, 1], [0, 1]])
+        plane = np.float32([[0, 0], [1, 0], ab, [0, 1]])
+        unit_to_plane = cv2.getPerspectiveTransform(square, plane).astype(np.float64)
+        texel_to_plane = unit_to_plane @ np.diag([1.0 / width, 1.0 / height, 1.0])
+        plane_to_world = np.vstack([np.column_stack([u, v, p0]), [0.0, 0.0, 1.0]])
+        return plane_to_world @ texel_to_plane
 
 
 @dataclass
