@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,7 @@ from kedro.config import OmegaConfigLoader
 
 from night_pipeline.settings import CONFIG_LOADER_ARGS
 
+os.environ.setdefault("KEDRO_DISABLE_TELEMETRY", "true")
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 SHARED = PROJECT_ROOT.parent / "shared"
 
