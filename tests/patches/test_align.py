@@ -59,7 +59,8 @@ def test_refinement_recovers_a_parallax_shift_the_frame_homography_misses():
         b = night_patch[sign_region][face].astype(float)
         return np.corrcoef(a, b)[0, 1]
 
-    assert face_correlation(day_patch) > 0.8 > 0.5 > face_correlation(naive_patch)
+    assert face_correlation(day_patch) > 0.8
+    assert face_correlation(naive_patch) < 0.5
 
 
 def test_an_object_with_no_counterpart_in_the_day_frame_scores_low():
