@@ -1,0 +1,1 @@
+"""Custom Kedro datasets, in the kedro-datasets style."""
