@@ -1,0 +1,67 @@
+"""ORB features on contrast-normalised images.
+
+Night and day frames differ most in brightness and contrast; CLAHE (contrast-limited adaptive
+histogram equalisation) on the grayscale image makes their local gradients comparable before
+ORB. Large frames are first scaled down to ``max_side`` pixels; keypoints are returned in the
+frame's own pixel coordinates, so homographies refer to the original images.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Features:
+    """Keypoints (``(N, 2)`` float32, original pixel coordinates) and ORB descriptors."""
+
+    points: np.ndarray
+    descriptors: np.ndarray
+    width: int
+    height: int
+    scale: float  # working image = original * scale
+
+
+def to_gray8(img: np.ndarray) -> np.ndarray:
+    """8-bit grayscale of an image of any depth and channel count."""
+    if img.ndim == 3:
+        code = cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY
+        img = cv2.cvtColor(img, code) if img.shape[2] in (3, 4) else img[..., 0]
+    if img.dtype != np.uint8:
+        top = float(np.iinfo(img.dtype).max) if np.issubdtype(img.dtype, np.integer) else 1.0
+        img = np.clip(img.astype(np.float32) * (255.0 / top), 0, 255).astype(np.uint8)
+    return img
+
+
+def normalise(img: np.ndarray, *, max_side: int = 640, clahe_clip: float = 3.0,
+              clahe_tiles: int = 8) -> tuple[np.ndarray, float]:
+    """Grayscale, scaled so its longer side is at most ``max_side``, CLAHE-equalised.
+
+    Returns the working image and its scale relative to the original.
+    """
+    gray = to_gray8(img)
+    h, w = gray.shape
+    scale = min(1.0, float(max_side) / max(h, w))
+    if scale < 1.0:
+        gray = cv2.resize(gray, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_AREA)
+    clahe = cv2.createCLAHE(clipLimit=float(clahe_clip), tileGridSize=(int(clahe_tiles), int(clahe_tiles)))
+    return clahe.apply(gray), scale
+
+
+def extract(img: np.ndarray, *, n_features: int = 1500, max_side: int = 640, clahe_clip: float = 3.0,
+            clahe_tiles: int = 8, fast_threshold: int = 10) -> Features:
+    """ORB keypoints and descriptors of a frame, on its contrast-normalised working image."""
+    work, scale = normalise(img, max_side=max_side, clahe_clip=clahe_clip, clahe_tiles=clahe_tiles)
+    edge = max(8, min(31, min(work.shape) // 8))
+    orb = cv2.ORB_create(nfeatures=int(n_features), fastThreshold=int(fast_threshold),
+                         edgeThreshold=edge, patchSize=edge)
+    kps, desc = orb.detectAndCompute(work, None)
+    if desc is None or not kps:
+        pts, desc = np.empty((0, 2), np.float32), np.empty((0, 32), np.uint8)
+    else:
+        pts = (np.array([k.pt for k in kps], np.float32) / np.float32(scale))
+    return Features(points=pts, descriptors=desc, width=int(img.shape[1]), height=int(img.shape[0]),
+                    scale=scale)
