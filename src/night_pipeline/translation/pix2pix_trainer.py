@@ -1,0 +1,273 @@
+"""Training core of pix2pix, shared by the patch and the global translator.
+
+The maths is that of the reference implementation (Isola et al.; ``pix2pix_model.py``): per step the generator
+runs once; the discriminator is updated on ``(A, G(A).detach())`` then ``(A, B)`` with
+``0.5 * (BCE(fake, 0) + BCE(real, 1))``; then, with the discriminator frozen, the generator is updated on
+``BCE(D(A, G(A)), 1) + lambda * L1(G(A), B)``. Adam(lr, (beta1, 0.999)) for both, weights N(0, 0.02).
+
+What differs from the reference is speed and bookkeeping, not the maths (``benchmarks/pix2pix_step.py`` checks
+the losses agree): tensors in channels-last layout, a layout-independent dropout so the random masks do not
+change, fused Adam, and requires-grad toggled only when it changes. The schedule gives every epoch a positive
+rate (:mod:`night_pipeline.translation.schedule`); a checkpoint after every epoch holds models, optimisers,
+schedulers, the epoch, the loss history and all random states, written atomically, and :meth:`fit` resumes
+from it after a kill.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import torch
+import torch.nn.functional as F
+from tqdm.auto import tqdm
+
+from night_pipeline.models import PatchGANDiscriminator, UnetGenerator, init_weights
+from night_pipeline.translation.augment import jitter_flip_pairs
+from night_pipeline.translation.base import atomic_torch_save
+from night_pipeline.translation.schedule import make_scheduler
+
+logger = logging.getLogger(__name__)
+
+CHECKPOINT_FILE = "checkpoint.pt"
+LOSS_COLUMNS = [
+    "epoch",
+    "lr",
+    "loss_D",
+    "loss_D_real",
+    "loss_D_fake",
+    "loss_G",
+    "loss_G_GAN",
+    "loss_G_L1",
+    "steps",
+    "seconds",
+]
+
+
+def rng_state(device: torch.device) -> dict[str, Any]:
+    state: dict[str, Any] = {"torch": torch.get_rng_state()}
+    if device.type == "cuda":
+        state["cuda"] = torch.cuda.get_rng_state(device)
+    return state
+
+
+def set_rng_state(state: dict[str, Any], device: torch.device) -> None:
+    torch.set_rng_state(state["torch"])
+    if device.type == "cuda" and "cuda" in state:
+        torch.cuda.set_rng_state(state["cuda"], device)
+
+
+def fork_devices(device: torch.device) -> list[int]:
+    return [device.index or 0] if device.type == "cuda" else []
+
+
+def make_adam(params, lr: float, beta1: float, device: torch.device, fused: bool) -> torch.optim.Adam:
+    kwargs = {"fused": True} if fused else {}
+    return torch.optim.Adam(params, lr=lr, betas=(beta1, 0.999), **kwargs)
+
+
+class Pix2PixTrainer:
+    """Generator, discriminator, optimisers and schedulers of one pix2pix run.
+
+    Args:
+        in_channels, out_channels: image channels (1 for the thesis's grayscale frames).
+        depth: U-Net down-samplings (7 for 128 px).
+        ngf, ndf: generator and discriminator widths. n_layers_d: PatchGAN layers (3: 70x70).
+        use_dropout: dropout 0.5 in the U-Net's inner blocks.
+        lambda_l1: weight of the L1 term (100). lr, beta1: Adam. n_epochs, n_epochs_decay: schedule.
+        device: torch device. seed: weights, data order, augmentation and dropout.
+        channels_last, fused_adam: speed options that keep the maths.
+    """
+
+    def __init__(
+        self,
+        in_channels: int = 1,
+        out_channels: int = 1,
+        depth: int = 7,
+        ngf: int = 64,
+        ndf: int = 64,
+        n_layers_d: int = 3,
+        use_dropout: bool = True,
+        lambda_l1: float = 100.0,
+        lr: float = 2e-4,
+        beta1: float = 0.5,
+        n_epochs: int = 200,
+        n_epochs_decay: int = 200,
+        device: torch.device | str = "cpu",
+        seed: int = 0,
+        channels_last: bool = True,
+        fused_adam: bool = True,
+    ) -> None:
+        self.device = torch.device(device)
+        self.lambda_l1, self.n_epochs, self.n_epochs_decay = (
+            float(lambda_l1),
+            int(n_epochs),
+            int(n_epochs_decay),
+        )
+        self.seed = int(seed)
+        self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
+        with torch.random.fork_rng(devices=fork_devices(self.device)):
+            torch.manual_seed(self.seed)
+            self.G = init_weights(UnetGenerator(in_channels, out_channels, depth, ngf, use_dropout))
+            self.D = init_weights(PatchGANDiscriminator(in_channels + out_channels, ndf, n_layers_d))
+        self.G.to(self.device, memory_format=self.memory_format)
+        self.D.to(self.device, memory_format=self.memory_format)
+        self.opt_G = make_adam(self.G.parameters(), lr, beta1, self.device, fused_adam)
+        self.opt_D = make_adam(self.D.parameters(), lr, beta1, self.device, fused_adam)
+        self.sched_G = make_scheduler(self.opt_G, self.n_epochs, self.n_epochs_decay)
+        self.sched_D = make_scheduler(self.opt_D, self.n_epochs, self.n_epochs_decay)
+        self.epoch = 0
+        self.history: list[dict[str, float]] = []
+        self._d_requires_grad = True
+
+    # --- one step ----------------------------------------------------------------------------------------
+    def _set_d_requires_grad(self, flag: bool) -> None:
+        if self._d_requires_grad != flag:
+            for p in self.D.parameters():
+                p.requires_grad_(flag)
+            self._d_requires_grad = flag
+
+    def prepare(self, x: torch.Tensor) -> torch.Tensor:
+        return x.to(self.device, non_blocking=True).contiguous(memory_format=self.memory_format)
+
+    def train_step(self, real_a: torch.Tensor, real_b: torch.Tensor) -> dict[str, torch.Tensor]:
+        """One optimisation step on a batch (N, C, H, W) in [-1, 1]; returns the detached losses."""
+        self.G.train()
+        self.D.train()
+        fake_b = self.G(real_a)
+        # discriminator: fake (detached) first, then real, as the reference does (BatchNorm statistics)
+        self._set_d_requires_grad(True)
+        self.opt_D.zero_grad(set_to_none=True)
+        pred_fake = self.D(torch.cat((real_a, fake_b.detach()), 1))
+        loss_d_fake = F.binary_cross_entropy_with_logits(pred_fake, torch.zeros_like(pred_fake))
+        pred_real = self.D(torch.cat((real_a, real_b), 1))
+        loss_d_real = F.binary_cross_entropy_with_logits(pred_real, torch.ones_like(pred_real))
+        loss_d = (loss_d_fake + loss_d_real) * 0.5
+        loss_d.backward()
+        self.opt_D.step()
+        # generator, against the updated discriminator
+        self._set_d_requires_grad(False)
+        self.opt_G.zero_grad(set_to_none=True)
+        pred_fake = self.D(torch.cat((real_a, fake_b), 1))
+        loss_g_gan = F.binary_cross_entropy_with_logits(pred_fake, torch.ones_like(pred_fake))
+        loss_g_l1 = F.l1_loss(fake_b, real_b) * self.lambda_l1
+        loss_g = loss_g_gan + loss_g_l1
+        loss_g.backward()
+        self.opt_G.step()
+        return {
+            "loss_D": loss_d.detach(),
+            "loss_D_real": loss_d_real.detach(),
+            "loss_D_fake": loss_d_fake.detach(),
+            "loss_G": loss_g.detach(),
+            "loss_G_GAN": loss_g_gan.detach(),
+            "loss_G_L1": loss_g_l1.detach(),
+        }
+
+    # --- state -------------------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "epoch": self.epoch,
+            "G": self.G.state_dict(),
+            "D": self.D.state_dict(),
+            "opt_G": self.opt_G.state_dict(),
+            "opt_D": self.opt_D.state_dict(),
+            "sched_G": self.sched_G.state_dict(),
+            "sched_D": self.sched_D.state_dict(),
+            "history": list(self.history),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.G.load_state_dict(state["G"])
+        self.D.load_state_dict(state["D"])
+        self.opt_G.load_state_dict(state["opt_G"])
+        self.opt_D.load_state_dict(state["opt_D"])
+        self.sched_G.load_state_dict(state["sched_G"])
+        self.sched_D.load_state_dict(state["sched_D"])
+        self.epoch = int(state["epoch"])
+        self.history = list(state["history"])
+
+    # --- the loop ----------------------------------------------------------------------------------------
+    def fit(
+        self,
+        night: torch.Tensor,
+        day: torch.Tensor,
+        batch_size: int = 1,
+        load_size: int | None = None,
+        flip: bool = True,
+        checkpoint_dir: str | Path | None = None,
+        fingerprint: str = "",
+        progress: bool = False,
+        on_step: Callable[[int, int], None] | None = None,
+    ) -> pd.DataFrame:
+        """Train on paired tensors (N, C, H, W) in [-1, 1] (kept on CPU; batches move to the device).
+
+        With ``checkpoint_dir`` a checkpoint is written after every epoch and, when one with the same
+        ``fingerprint`` (parameters + data) is there, training resumes after its last epoch. ``on_step(epoch,
+        step)`` is called after every step (tests use it to simulate a kill).
+        Returns the per-epoch loss table.
+        """
+        n_total = self.n_epochs + self.n_epochs_decay
+        ckpt_path = Path(checkpoint_dir) / CHECKPOINT_FILE if checkpoint_dir is not None else None
+        resumed = None
+        if ckpt_path is not None and ckpt_path.is_file():
+            resumed = torch.load(ckpt_path, map_location=self.device, weights_only=False)
+            if resumed.get("fingerprint") != fingerprint:
+                logger.warning(
+                    "Checkpoint %s was written for other parameters or data; starting afresh", ckpt_path
+                )
+                resumed = None
+        n = night.shape[0]
+        with torch.random.fork_rng(devices=fork_devices(self.device)):
+            data_gen = torch.Generator()
+            if resumed is not None:
+                self.load_state_dict(resumed["trainer"])
+                set_rng_state(resumed["rng"], self.device)
+                data_gen.set_state(resumed["rng"]["data"])
+                logger.info("Resuming pix2pix from %s after epoch %d of %d", ckpt_path, self.epoch, n_total)
+            else:
+                torch.manual_seed(self.seed + 1)
+                data_gen.manual_seed(self.seed + 2)
+            epochs = range(self.epoch, n_total)
+            bar = tqdm(
+                epochs, desc="pix2pix", unit="epoch", disable=not progress, initial=self.epoch, total=n_total
+            )
+            for epoch in bar:
+                t0 = time.perf_counter()
+                lr = self.opt_G.param_groups[0]["lr"]
+                order = torch.randperm(n, generator=data_gen)
+                sums: dict[str, torch.Tensor] = {}
+                steps = 0
+                for step, start in enumerate(range(0, n, batch_size)):
+                    idx = order[start : start + batch_size]
+                    a, b = jitter_flip_pairs(night[idx], day[idx], load_size, flip, data_gen)
+                    losses = self.train_step(self.prepare(a), self.prepare(b))
+                    for k, v in losses.items():
+                        sums[k] = sums.get(k, 0.0) + v
+                    steps += 1
+                    if on_step is not None:
+                        on_step(epoch, step)
+                self.sched_G.step()
+                self.sched_D.step()
+                row = {
+                    "epoch": epoch,
+                    "lr": lr,
+                    **{k: float(v) / steps for k, v in sums.items()},
+                    "steps": steps,
+                    "seconds": time.perf_counter() - t0,
+                }
+                self.history.append(row)
+                self.epoch = epoch + 1
+                bar.set_postfix(loss_G_L1=f"{row['loss_G_L1']:.3f}", loss_D=f"{row['loss_D']:.3f}")
+                if ckpt_path is not None:
+                    rng = {**rng_state(self.device), "data": data_gen.get_state()}
+                    atomic_torch_save(
+                        {"fingerprint": fingerprint, "trainer": self.state_dict(), "rng": rng}, ckpt_path
+                    )
+        return self.loss_table()
+
+    def loss_table(self) -> pd.DataFrame:
+        return pd.DataFrame(self.history, columns=LOSS_COLUMNS)
