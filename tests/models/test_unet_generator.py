@@ -4,8 +4,10 @@ import torch
 from night_pipeline.models import UnetGenerator, check_unet_input_size, init_weights, unet_depth_for
 
 
-@pytest.mark.parametrize(("height", "width", "channels", "depth"),
-                         [(32, 32, 1, 5), (64, 64, 1, 6), (128, 128, 1, 7), (32, 64, 3, 5)])
+@pytest.mark.parametrize(
+    ("height", "width", "channels", "depth"),
+    [(32, 32, 1, 5), (64, 64, 1, 6), (128, 128, 1, 7), (32, 64, 3, 5)],
+)
 def test_output_shape_and_range(height, width, channels, depth):
     assert unet_depth_for(height, width) == depth
     torch.manual_seed(0)

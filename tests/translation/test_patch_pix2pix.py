@@ -98,7 +98,10 @@ def test_resume_after_a_kill_equals_the_uninterrupted_run(tiny_pix2pix_params, t
         a = getattr(full.trainer, name).state_dict()
         b = getattr(resumed.trainer, name).state_dict()
         assert all(torch.equal(a[k], b[k]) for k in a), name
-    assert resumed.trainer.opt_G.state_dict()["state"][0]["step"] == full.trainer.opt_G.state_dict()["state"][0]["step"]
+    assert (
+        resumed.trainer.opt_G.state_dict()["state"][0]["step"]
+        == full.trainer.opt_G.state_dict()["state"][0]["step"]
+    )
     assert np.array_equal(resumed.convert(night), full.convert(night))
 
     # a finished run found again is not retrained

@@ -54,8 +54,11 @@ def test_cycle_loss_against_hand_computation():
 def test_vanilla_gan_loss_is_bce_with_logits():
     logits = torch.tensor([0.0, 2.0])
     assert float(vanilla_gan_loss(logits, True)) == pytest.approx(
-        float(torch.nn.functional.softplus(-logits).mean()))
-    assert float(vanilla_gan_loss(logits, False)) == pytest.approx(float(torch.nn.functional.softplus(logits).mean()))
+        float(torch.nn.functional.softplus(-logits).mean())
+    )
+    assert float(vanilla_gan_loss(logits, False)) == pytest.approx(
+        float(torch.nn.functional.softplus(logits).mean())
+    )
 
 
 def test_image_pool_fills_then_swaps():
