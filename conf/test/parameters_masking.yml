@@ -1,0 +1,2 @@
+masking:
+  min_score: 0.0
