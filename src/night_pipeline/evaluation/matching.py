@@ -1,0 +1,95 @@
+"""ORB match counts between a converted patch (or frame) and its true day counterpart.
+
+The thesis's Table 3 counts "ORB matching points" without saying how. Raw matcher output
+over-counts: a cross-checked brute-force matcher pairs every keypoint with *something*, so two
+unrelated patches already give many matches. Three counts are reported side by side:
+
+* ``thesis_matches`` — our reconstruction of the thesis's count (labelled as such): ORB
+  keypoints and cross-checked Hamming brute-force matches, nothing else;
+* ``aligned_matches`` — matches consistent with the known alignment: the pairs are
+  pixel-aligned, so a true match lands within ``tolerance_px`` of the same position;
+* ``ransac_inliers`` — inliers of a RANSAC homography among the raw matches.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
+# OpenCV's ORB defaults: a 31-px border and 31-px patch leave only the centre of a 128-px patch
+OPENCV_DEFAULT_ORB = {"nfeatures": 500, "scaleFactor": 1.2, "nlevels": 8, "edgeThreshold": 31,
+                      "patchSize": 31, "fastThreshold": 20}
+
+
+@dataclass(frozen=True)
+class MatchCounts:
+    keypoints_query: int
+    keypoints_reference: int
+    thesis_matches: int
+    aligned_matches: int
+    ransac_inliers: int
+
+
+def make_orb(settings: dict) -> cv2.ORB:
+    """An ORB detector from a dict of ``cv2.ORB_create`` keyword arguments."""
+    known = {"nfeatures", "scaleFactor", "nlevels", "edgeThreshold", "firstLevel", "WTA_K", "patchSize",
+             "fastThreshold"}
+    unknown = set(settings) - known
+    if unknown:
+        raise ValueError(f"unknown ORB setting(s) {sorted(unknown)}; known: {sorted(known)}")
+    return cv2.ORB_create(**settings)
+
+
+def count_matches(query: np.ndarray, reference: np.ndarray, orb: cv2.ORB, tolerance_px: float = 3.0,
+                  ransac_threshold_px: float = 3.0, offset: tuple[float, float] = (0.0, 0.0)) -> MatchCounts:
+    """Match counts between ``query`` (a converted image) and ``reference`` (the day image).
+
+    ``offset`` is where a query pixel lands in the reference when they are aligned (zero for
+    pixel-aligned pairs).
+    """
+    kq, dq = orb.detectAndCompute(np.ascontiguousarray(query), None)
+    kr, dr = orb.detectAndCompute(np.ascontiguousarray(reference), None)
+    nq, nr = len(kq), len(kr)
+    if dq is None or dr is None or nq == 0 or nr == 0:
+        return MatchCounts(nq, nr, 0, 0, 0)
+    matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(dq, dr)
+    if not matches:
+        return MatchCounts(nq, nr, 0, 0, 0)
+    pq = np.float32([kq[m.queryIdx].pt for m in matches])
+    pr = np.float32([kr[m.trainIdx].pt for m in matches])
+    aligned = int((np.linalg.norm(pq + np.float32(offset) - pr, axis=1) <= tolerance_px).sum())
+    inliers = 0
+    if len(matches) >= 4:
+        _, mask = cv2.findHomography(pq, pr, cv2.RANSAC, ransac_threshold_px)
+        inliers = int(mask.sum()) if mask is not None else 0
+    return MatchCounts(nq, nr, len(matches), aligned, inliers)
+
+
+def image_quality(query: np.ndarray, reference: np.ndarray, data_range: float = 255.0) -> dict[str, float]:
+    """SSIM and PSNR with an explicit data range (scikit-image), and mean absolute error."""
+    q = np.asarray(query, np.float64)
+    r = np.asarray(reference, np.float64)
+    if q.shape != r.shape:
+        raise ValueError(f"images of different shapes {q.shape} and {r.shape}")
+    win = min(7, *[s if s % 2 else s - 1 for s in q.shape[:2]])
+    ssim = structural_similarity(q, r, data_range=data_range, win_size=win,
+                                 channel_axis=-1 if q.ndim == 3 else None)
+    with np.errstate(divide="ignore"):
+        psnr = peak_signal_noise_ratio(r, q, data_range=data_range)
+    return {"ssim": float(ssim), "psnr": float(min(psnr, 100.0)), "mae": float(np.abs(q - r).mean())}
+
+
+def draw_matches(query: np.ndarray, reference: np.ndarray, orb: cv2.ORB, tolerance_px: float) -> np.ndarray:
+    """The query and reference side by side with the alignment-consistent matches drawn."""
+    kq, dq = orb.detectAndCompute(np.ascontiguousarray(query), None)
+    kr, dr = orb.detectAndCompute(np.ascontiguousarray(reference), None)
+    good = []
+    if dq is not None and dr is not None:
+        for m in cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(dq, dr):
+            if np.hypot(*np.subtract(kq[m.queryIdx].pt, kr[m.trainIdx].pt)) <= tolerance_px:
+                good.append(m)
+    return cv2.drawMatches(query, kq, reference, kr, good, None, matchColor=(0, 255, 0),
+                           singlePointColor=(255, 0, 0), flags=cv2.DrawMatchesFlags_DEFAULT)

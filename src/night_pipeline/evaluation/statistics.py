@@ -1,0 +1,41 @@
+"""Intervals and tests that respect how the test patches were drawn: a few physical signs,
+each seen in several frames. Resampling patches as if independent would make intervals too
+narrow, so the bootstrap resamples *signs* (groups) with replacement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+
+def grouped_bootstrap_ci(values: np.ndarray, groups: np.ndarray, n_boot: int = 2000, level: float = 0.95,
+                         seed: int = 0) -> tuple[float, float, float]:
+    """Mean of ``values`` and its bootstrap interval resampling whole ``groups``."""
+    values = np.asarray(values, float)
+    groups = np.asarray(groups)
+    if len(values) == 0:
+        return float("nan"), float("nan"), float("nan")
+    labels, inverse = np.unique(groups, return_inverse=True)
+    sums = np.bincount(inverse, weights=values, minlength=len(labels))
+    counts = np.bincount(inverse, minlength=len(labels)).astype(float)
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, len(labels), size=(n_boot, len(labels)))
+    means = sums[picks].sum(1) / counts[picks].sum(1)
+    alpha = (1 - level) / 2
+    lo, hi = np.quantile(means, [alpha, 1 - alpha])
+    return float(values.mean()), float(lo), float(hi)
+
+
+def paired_comparison(proposed: pd.Series, other: pd.Series, groups: pd.Series, n_boot: int = 2000,
+                      seed: int = 0) -> dict[str, float]:
+    """Proposed minus other on the same patches: the mean difference with a grouped bootstrap
+    interval, and a Wilcoxon signed-rank test on per-group mean differences (the groups,
+    not the patches, are the independent units)."""
+    diff = (proposed - other).to_numpy(float)
+    mean, lo, hi = grouped_bootstrap_ci(diff, groups.to_numpy(), n_boot, seed=seed)
+    per_group = pd.Series(diff).groupby(groups.to_numpy()).mean()
+    nonzero = per_group[per_group != 0]
+    p = float(stats.wilcoxon(nonzero).pvalue) if len(nonzero) >= 2 else float("nan")
+    return {"mean_difference": mean, "ci_low": lo, "ci_high": hi, "groups": int(len(per_group)),
+            "wilcoxon_p": p}
