@@ -7,7 +7,7 @@ pairing:
   max_candidates: 60
   max_heading_diff_deg: 45.0     # null: ignore headings
   retrieval_k: 20                # no GPS: this many day frames by global descriptor
-  verify_top: 5                  # best-ranked candidates verified with ORB + RANSAC
+  neighbour_frames: 1            # best-ranked candidate unverified: try its day-sequence neighbours
   min_inliers: 12                # RANSAC inliers for 'verified'
   ratio: 0.85                    # Lowe's ratio test
   ransac_px: 4.0                 # reprojection threshold, working-image pixels

@@ -9,11 +9,18 @@ For one night frame:
 2. ranking: candidates ordered by global-descriptor similarity (HOG of the CLAHE-normalised
    frame, :mod:`night_pipeline.pairing.retrieval`); on the synthetic drive this tells
    neighbours one metre apart apart far better than local features do at night;
-3. verification: the ``verify_top`` best-ranked candidates are matched with ORB, the ratio
-   test and a RANSAC homography (day -> night); the best-ranked candidate with at least
-   ``min_inliers`` inliers is kept (``verified``) with its homography. When none verifies, the
-   best-ranked candidate is kept as ``unverified`` (its homography NaN); with no candidate at
-   all the night frame is ``unpaired``.
+3. verification: the best-ranked candidate is matched with ORB, the ratio test and a RANSAC
+   homography (day -> night); with at least ``min_inliers`` inliers it is kept (``verified``)
+   with its homography. Otherwise its ``neighbour_frames`` sequence neighbours in the day
+   traversal (about a metre apart, so within the accuracy tolerance) are verified and the one
+   with most inliers is kept. When none verifies, the best-ranked candidate is kept as
+   ``unverified`` (homography NaN); with no candidate at all the night frame is ``unpaired``.
+
+   Measured on the default drive (GPS sigma 3 m): ranking by the global descriptor picks a
+   day frame within 2 m of the true nearest for 99% of the night frames, while choosing among
+   ORB-verified candidates by inliers, by the median inlier flow or by the homography's
+   distance from identity reaches only 44-48%: at night ORB finds 10-20 inliers on any frame
+   of the same street, so it verifies the place but cannot tell frames a metre apart.
 
 Day-frame features are cached in a bounded LRU cache (candidates of consecutive night
 frames overlap), so memory does not grow with the number of frames beyond the global
@@ -46,7 +53,7 @@ class PairingConfig:
     max_candidates: int = 60
     max_heading_diff_deg: float | None = 45.0
     retrieval_k: int = 20
-    verify_top: int = 5
+    neighbour_frames: int = 1
     min_inliers: int = 12
     ratio: float = 0.85
     ransac_px: float = 4.0
@@ -100,6 +107,21 @@ def scale_homography(h: np.ndarray) -> list[float]:
     return [float(v) for v in np.asarray(h, float).ravel()]
 
 
+def _sequence_neighbours(day: pd.DataFrame, window: int) -> dict[int, list[int]]:
+    """Row numbers of the frames within ``window`` places of each day frame in its sequence
+    (same camera, ordered by ``seq``), nearest first."""
+    out: dict[int, list[int]] = {}
+    if window <= 0:
+        return out
+    for _, group in day.groupby("camera", sort=False):
+        rows = group.sort_values("seq", kind="stable").index.to_numpy()
+        for k, r in enumerate(rows):
+            near = [rows[k + d] for step in range(1, window + 1) for d in (-step, step)
+                    if 0 <= k + d < len(rows)]
+            out[int(r)] = [int(v) for v in near]
+    return out
+
+
 def pair_frames(night: pd.DataFrame, day: pd.DataFrame, load: Callable[[str], np.ndarray],
                 config: PairingConfig, *, progress: bool = True) -> pd.DataFrame:
     """Pair every night frame (rows of the ``frame_index``) with a day frame.
@@ -122,41 +144,47 @@ def pair_frames(night: pd.DataFrame, day: pd.DataFrame, load: Callable[[str], np
         if origin is not None else None
     night_xy = _gps_xy(night, origin) if origin is not None else np.full((len(night), 2), np.nan)
     cache = _LRU(int(config.cache_size))
+    day_xy = _gps_xy(day, origin) if origin is not None else None
+    neighbours = _sequence_neighbours(day, int(config.neighbour_frames))
     rows = []
     for i, frame in enumerate(tqdm(night.itertuples(index=False), total=len(night), desc="pairing",
                                    unit="frame", disable=not progress)):
         img = load(frame.path)
         query = global_descriptor(img, **desc_kw)
         if index is not None and bool(frame.gps_valid):
-            cand, dist = index.candidates(night_xy[i], float(frame.heading_deg), radius_m=config.radius_m,
+            cand, _ = index.candidates(night_xy[i], float(frame.heading_deg), radius_m=config.radius_m,
                                           max_candidates=config.max_candidates,
                                           max_heading_diff_deg=config.max_heading_diff_deg)
             cand = day_rows[cand]
             if cand.size:
                 sims = day_desc[cand].astype(np.float32) @ query
                 order = np.argsort(-sims, kind="stable")
-                cand, dist = cand[order], dist[order]
+                cand = cand[order]
         elif len(day):
             cand, _ = top_k(query, day_desc, config.retrieval_k)
-            dist = np.full(len(cand), np.nan)
         else:
-            cand, dist = np.empty(0, int), np.empty(0)
+            cand = np.empty(0, int)
         if cand.size == 0:
             rows.append({"night_frame_id": frame.frame_id, "day_frame_id": None, "gps_distance_m": np.nan,
                          "inliers": 0, "homography": list(NO_HOMOGRAPHY), "status": "unpaired"})
             continue
         night_feat: Features = extract(img, **feat_kw)
-        chosen, best = 0, None
-        for k, j in enumerate(cand[: config.verify_top]):
-            day_feat = cache.get(int(j), lambda j=j: extract(load(day.at[int(j), "path"]), **feat_kw))
-            v = verify_pair(night_feat, day_feat, ratio=config.ratio, ransac_px=config.ransac_px)
-            if v.inliers >= config.min_inliers and v.homography is not None:
-                chosen, best = k, v
+        j0 = int(cand[0])
+        best_j, best = j0, None
+        for group in ([j0], neighbours.get(j0, [])):
+            for j in group:
+                day_feat = cache.get(j, lambda j=j: extract(load(day.at[j, "path"]), **feat_kw))
+                v = verify_pair(night_feat, day_feat, ratio=config.ratio, ransac_px=config.ransac_px)
+                if v.inliers >= config.min_inliers and v.homography is not None and \
+                        (best is None or v.inliers > best.inliers):
+                    best_j, best = j, v
+            if best is not None:
                 break
-        j = int(cand[chosen])
+        gps_dist = float(np.linalg.norm(day_xy[best_j] - night_xy[i])) if origin is not None and \
+            bool(frame.gps_valid) and valid_day[best_j] else np.nan
         rows.append({
-            "night_frame_id": frame.frame_id, "day_frame_id": str(day.at[j, "frame_id"]),
-            "gps_distance_m": float(dist[chosen]),
+            "night_frame_id": frame.frame_id, "day_frame_id": str(day.at[best_j, "frame_id"]),
+            "gps_distance_m": gps_dist,
             "inliers": int(best.inliers) if best else 0,
             "homography": scale_homography(best.homography) if best else list(NO_HOMOGRAPHY),
             "status": "verified" if best else "unverified",

@@ -58,7 +58,8 @@ def evaluate_pairs(frame_pairs: pd.DataFrame, baseline_pairs: pd.DataFrame, fram
     ref, _, day = _split(frame_index, params)
     metrics = {"reference_traversal": ref, **summarise(frame_pairs)}
     ev = params.get("eval", {}) or {}
-    kw = {"max_distance_m": float(ev.get("max_distance_m", 2.0)), "max_angle_deg": float(ev.get("max_angle_deg", 10.0))}
+    kw = {"max_distance_m": float(ev.get("max_distance_m", 2.0)),
+          "max_angle_deg": float(ev.get("max_angle_deg", 10.0))}
     if nearest_day_truth is None or len(nearest_day_truth) == 0:
         metrics["truth"] = None
         return metrics
@@ -66,6 +67,6 @@ def evaluate_pairs(frame_pairs: pd.DataFrame, baseline_pairs: pd.DataFrame, fram
     truth = truth[truth["night_frame_id"].isin(frame_pairs["night_frame_id"])]
     pipe = correct_share(frame_pairs, truth, day, **kw)
     base = correct_share(baseline_pairs, truth, day, **kw)
-    metrics["truth"] = {**kw, "pipeline": pipe, "gps_baseline": base,
-                        "ratio_pipeline_to_baseline": pipe["share"] / base["share"] if base["share"] else None}
+    ratio = pipe["share"] / base["share"] if base["share"] else None
+    metrics["truth"] = {**kw, "pipeline": pipe, "gps_baseline": base, "ratio_pipeline_to_baseline": ratio}
     return metrics
