@@ -1,0 +1,25 @@
+# Labels as labelling tools export them, mapped to canonical classes and linked to frame_index.
+annotation:
+  raw_root: ${globals:raw_root}
+  seed: 0
+  use_raw_annotations: true      # the per-traversal COCO files in raw_root (the synthetic drive's)
+  sources: []                    # user files: [{format: coco|labelme|cvat, path: glob relative to raw_root}]
+  min_area_px: 1                 # smaller masks are dropped and counted
+  class_map:
+    classes: [traffic_sign, street_lamp, car, person, bicycle]
+    aliases: {sign: traffic_sign, traffic-sign: traffic_sign, "traffic sign": traffic_sign,
+              lamp: street_lamp, street-lamp: street_lamp, streetlight: street_lamp, "street light": street_lamp,
+              pedestrian: person, bike: bicycle, vehicle: car}
+    static: [traffic_sign, street_lamp]      # static semantic classes (the thesis's patches)
+    dynamic: [car, person, bicycle]          # potentially moving (the masking study)
+    ignore: []                               # names dropped on import (counted in the report)
+  split:
+    fractions: {train: 0.7, val: 0.15, test: 0.15}
+    method: auto                 # auto | pose | gps | blocks
+    place_length_m: 50.0         # a place is this stretch of route; all its frames share a split
+    block_frames: 25             # without poses or GPS: blocks of consecutive frames
+  label_transfer:
+    classes: null                # null: the static classes
+    statuses: [verified]         # frame_pairs status values to use
+    min_area_px: 4
+    iou_threshold: 0.5

@@ -1,0 +1,70 @@
+"""Nodes of the ``annotation`` pipeline: thin wiring around ``night_pipeline.annotation``."""
+
+from __future__ import annotations
+
+import glob
+from pathlib import Path
+
+import pandas as pd
+
+from night_pipeline.annotation.canonical import build_canonical
+from night_pipeline.annotation.classmap import ClassMap
+from night_pipeline.annotation.importers import ParsedFile, read_coco, read_labels
+from night_pipeline.annotation.split import split_by_place
+from night_pipeline.annotation.transfer import transfer_labels
+
+
+def _source_files(params: dict) -> list[tuple[str, Path]]:
+    """``(format, path)`` of every user label file named in ``params['sources']`` (globs, raw_root-relative)."""
+    root = Path(params["raw_root"])
+    files = []
+    for i, source in enumerate(params.get("sources") or []):
+        if not isinstance(source, dict) or "format" not in source or "path" not in source:
+            raise ValueError(f"annotation.sources[{i}] needs 'format' and 'path', got {source!r}")
+        pattern = Path(source["path"])
+        pattern = pattern if pattern.is_absolute() else root / pattern
+        matches = sorted(glob.glob(str(pattern), recursive=True))
+        if not matches:
+            raise FileNotFoundError(f"annotation.sources[{i}]: no file matches {str(pattern)!r}")
+        files.extend((source["format"], Path(m)) for m in matches)
+    return files
+
+
+def import_annotations(raw_annotations: dict, frame_index: pd.DataFrame, params: dict) -> tuple[dict, dict]:
+    """Read COCO from ``raw_annotations`` (when ``use_raw_annotations``) and the files in ``sources``.
+
+    Returns the canonical COCO set (images linked to ``frame_index`` frame ids) and the import report.
+    """
+    parsed: list[ParsedFile] = []
+    if params.get("use_raw_annotations", True):
+        for partition in sorted(raw_annotations):
+            loader = raw_annotations[partition]
+            data = loader() if callable(loader) else loader
+            parsed.append(read_coco(Path(params["raw_root"]) / partition / "instances_coco.json", data))
+    parsed.extend(read_labels(fmt, path) for fmt, path in _source_files(params))
+    if not parsed:
+        raise ValueError("annotation: no labels — set use_raw_annotations or list files in annotation.sources")
+    class_map = ClassMap.from_params(params["class_map"])
+    return build_canonical(parsed, frame_index, class_map, int(params.get("min_area_px", 1)))
+
+
+def split_frames(frame_index: pd.DataFrame, params: dict) -> tuple[pd.DataFrame, dict]:
+    """Train/val/test split of every frame in ``frame_index`` by place along the route."""
+    split = params["split"]
+    return split_by_place(frame_index, split["fractions"], float(split.get("place_length_m", 25.0)),
+                          int(split.get("block_frames", 25)), split.get("method", "auto"),
+                          int(params.get("seed", 0)))
+
+
+def transfer_day_labels(annotations: dict, frame_pairs: pd.DataFrame, params: dict) -> tuple[dict, dict]:
+    """Day labels of the static classes carried to paired night frames, with agreement on the night labels."""
+    cfg = params.get("label_transfer") or {}
+    classes = cfg.get("classes") or [c["name"] for c in annotations["categories"]
+                                     if c.get("supercategory") == "static"]
+    return transfer_labels(annotations, frame_pairs, classes, list(cfg.get("statuses", ["verified"])),
+                           int(cfg.get("min_area_px", 4)), float(cfg.get("iou_threshold", 0.5)))
+
+
+def report_annotations(import_report: dict, split_summary: dict, transfer_report: dict) -> dict:
+    """``annotation_report.json``: import counts, split sizes and label-transfer agreement."""
+    return {"import": import_report, "split": split_summary, "label_transfer": transfer_report}

@@ -1,0 +1,88 @@
+"""Mask R-CNN evaluation with torchmetrics' ``MeanAveragePrecision`` (bbox and segm), per class and condition."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torchmetrics.detection import MeanAveragePrecision
+
+from night_pipeline.segmentation.data import FrameRecord, target_tensors
+
+IOU_TYPES = ("bbox", "segm")
+
+
+def _finite(value) -> float | None:
+    value = float(value)
+    return None if math.isnan(value) or value < 0 else round(value, 4)
+
+
+def _metric(iou_thresholds=None) -> MeanAveragePrecision:
+    return MeanAveragePrecision(iou_type=list(IOU_TYPES), class_metrics=True, iou_thresholds=iou_thresholds,
+                                backend="pycocotools")
+
+
+def _target(record: FrameRecord, height: int, width: int) -> dict[str, torch.Tensor]:
+    t = target_tensors(record, height, width)
+    return {"boxes": t["boxes"], "labels": t["labels"], "masks": t["masks"].bool()}
+
+
+def _summarise(pairs: list[tuple[dict, dict]], class_names: list[str]) -> dict:
+    """mAP / AP50 / AP75 for bbox and segm, overall and per class (``None`` where a class is absent)."""
+    if not pairs:
+        return {"frames": 0}
+    preds = [p for p, _ in pairs]
+    targets = [t for _, t in pairs]
+    results = {}
+    for key, thresholds in (("map", None), ("map_50", [0.5]), ("map_75", [0.75])):
+        metric = _metric(thresholds)
+        metric.update(preds, targets)
+        results[key] = metric.compute()
+    out: dict = {"frames": len(pairs),
+                 "instances": int(sum(len(t["labels"]) for t in targets)),
+                 "predictions": int(sum(len(p["labels"]) for p in preds))}
+    for iou in IOU_TYPES:
+        out[iou] = {key: _finite(results[key][f"{iou}_map"]) for key in results}
+        per_class = {name: dict.fromkeys(results) for name in class_names}
+        for key, res in results.items():
+            classes = res["classes"].tolist() if res["classes"].ndim else [int(res["classes"])]
+            values = res[f"{iou}_map_per_class"]
+            values = values.tolist() if values.ndim else [float(values)]
+            for label, value in zip(classes, values, strict=True):
+                name = class_names[int(label) - 1]
+                per_class[name][key] = _finite(value)
+        out[iou]["per_class"] = per_class
+    return out
+
+
+def evaluate_predictions(records: list[FrameRecord], predictions: list[dict], class_names: list[str]) -> dict:
+    """Metrics overall and per condition for predictions aligned with ``records``.
+
+    ``predictions[i]`` has ``boxes`` (xyxy), ``scores``, ``labels`` (1-based) and binary ``masks`` (N, H, W).
+    Classes with no ground truth in a subset get ``None`` AP (COCO's -1).
+    """
+    if len(records) != len(predictions):
+        raise ValueError(f"evaluation: {len(records)} frames but {len(predictions)} predictions")
+    pairs_by_condition: dict[str, list] = {}
+    all_pairs = []
+    for record, pred in zip(records, predictions, strict=True):
+        masks = pred["masks"]
+        if masks.ndim == 4:
+            masks = masks[:, 0]
+        height, width = (int(masks.shape[-2]), int(masks.shape[-1])) if len(masks) else _shape(record)
+        p = {"boxes": pred["boxes"].float(), "scores": pred["scores"].float(), "labels": pred["labels"].long(),
+             "masks": masks.bool()}
+        pair = (p, _target(record, height, width))
+        all_pairs.append(pair)
+        pairs_by_condition.setdefault(record.condition or "unknown", []).append(pair)
+    return {"overall": _summarise(all_pairs, class_names),
+            "per_condition": {c: _summarise(v, class_names) for c, v in sorted(pairs_by_condition.items())}}
+
+
+def _shape(record: FrameRecord) -> tuple[int, int]:
+    if record.rles:
+        h, w = record.rles[0]["size"]
+        return int(h), int(w)
+    from night_pipeline.segmentation.data import read_gray_as_rgb
+    image = read_gray_as_rgb(record.path)
+    return image.shape[0], image.shape[1]

@@ -1,0 +1,51 @@
+"""Run a trained Mask R-CNN over frames; predictions as tensors (for metrics) or ``instances`` rows."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from night_pipeline.annotation.masks import encode_rle
+from night_pipeline.segmentation.data import FrameRecord, image_tensor
+
+INSTANCE_COLUMNS = ["frame_id", "class", "score", "x0", "y0", "x1", "y1", "rle", "height", "width",
+                    "source", "model"]
+
+
+@torch.no_grad()
+def predict(model: nn.Module, records: Iterable[FrameRecord], batch_size: int = 2,
+            device: str | torch.device | None = None, progress: bool = True,
+            mask_threshold: float = 0.5) -> Iterator[tuple[FrameRecord, dict[str, torch.Tensor]]]:
+    """Yield ``(record, prediction)`` with ``boxes``, ``scores``, ``labels`` and binary ``masks`` (N, H, W)."""
+    device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    model.eval().to(device)
+    records = list(records)
+    for start in tqdm(range(0, len(records), batch_size), desc="mask r-cnn inference", disable=not progress,
+                      leave=False):
+        chunk = records[start:start + batch_size]
+        outputs = model([image_tensor(r.path).to(device) for r in chunk])
+        for record, out in zip(chunk, outputs, strict=True):
+            yield record, {"boxes": out["boxes"].cpu(), "scores": out["scores"].cpu(),
+                           "labels": out["labels"].cpu(),
+                           "masks": (out["masks"][:, 0] > mask_threshold).cpu()}
+
+
+def prediction_rows(record: FrameRecord, prediction: dict, class_names: list[str], model_name: str,
+                    score_threshold: float = 0.0) -> list[dict]:
+    """Rows of the ``instances`` table for one frame (``source='predicted'``)."""
+    rows = []
+    masks = prediction["masks"].numpy().astype(np.uint8)
+    height, width = masks.shape[1:] if masks.ndim == 3 and len(masks) else (None, None)
+    for i, score in enumerate(prediction["scores"].tolist()):
+        if score < score_threshold:
+            continue
+        x0, y0, x1, y1 = (float(v) for v in prediction["boxes"][i].tolist())
+        rle = encode_rle(masks[i])
+        rows.append({"frame_id": record.frame_id, "class": class_names[int(prediction["labels"][i]) - 1],
+                     "score": float(score), "x0": x0, "y0": y0, "x1": x1, "y1": y1, "rle": rle["counts"],
+                     "height": int(height), "width": int(width), "source": "predicted", "model": model_name})
+    return rows

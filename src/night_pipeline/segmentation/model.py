@@ -1,0 +1,177 @@
+"""Mask R-CNN builder: torchvision's ``MaskRCNN`` over a ResNet-FPN backbone, every choice an argument.
+
+Training from scratch needs trainable normalisation: torchvision's ``resnet_fpn_backbone`` defaults to
+frozen BatchNorm (fixed statistics of an ImageNet model), which does not learn without pretrained
+weights. ``norm="group"`` (GroupNorm) learned fastest from scratch with small batches on CPU.
+"""
+
+from __future__ import annotations
+
+import logging
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+from torchvision.models import resnet
+from torchvision.models.detection import MaskRCNN
+from torchvision.models.detection.anchor_utils import AnchorGenerator
+from torchvision.models.detection.backbone_utils import BackboneWithFPN
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor
+from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
+from torchvision.ops import misc as misc_nn_ops
+
+log = logging.getLogger(__name__)
+
+BACKBONES = ("resnet18", "resnet34", "resnet50", "resnet101", "resnet152")
+NORMS = ("group", "batch", "frozen_batch")
+BUILDER = "night_pipeline.segmentation.model.build_maskrcnn"
+
+
+def _norm_layer(norm: str, groups: int):
+    if norm == "group":
+        return lambda channels: nn.GroupNorm(min(groups, channels), channels)
+    if norm == "batch":
+        return nn.BatchNorm2d
+    if norm == "frozen_batch":
+        return misc_nn_ops.FrozenBatchNorm2d
+    raise ValueError(f"segmentation model: norm must be one of {NORMS}, got {norm!r}")
+
+
+def build_maskrcnn(
+    class_names: list[str],
+    backbone: str = "resnet18",
+    norm: str = "group",
+    norm_groups: int = 32,
+    trainable_layers: int = 5,
+    fpn_channels: int = 256,
+    min_size: int = 512,
+    max_size: int = 640,
+    anchor_sizes: list[int] | None = None,
+    aspect_ratios: list[float] | None = None,
+    rpn_batch_size_per_image: int = 256,
+    rpn_pre_nms_top_n_train: int = 2000,
+    rpn_post_nms_top_n_train: int = 2000,
+    rpn_pre_nms_top_n_test: int = 1000,
+    rpn_post_nms_top_n_test: int = 1000,
+    box_batch_size_per_image: int = 512,
+    box_detections_per_img: int = 100,
+    representation_size: int = 1024,
+    mask_head_layers: int = 4,
+    mask_head_channels: int = 256,
+    box_score_thresh: float = 0.05,
+    image_mean: list[float] | None = None,
+    image_std: list[float] | None = None,
+    pretrained_weights: str | None = None,
+) -> MaskRCNN:
+    """A ready (untrained or checkpoint-initialised) Mask R-CNN for ``class_names`` (background added).
+
+    Args:
+        class_names: the detector's classes, without background; index ``i`` is label ``i + 1``.
+        backbone: a ResNet depth from ``BACKBONES``.
+        norm: ``group`` | ``batch`` (trainable) | ``frozen_batch`` (torchvision's default, for pretrained).
+        anchor_sizes: one anchor size in pixels per FPN level (5 levels), at the model's internal size.
+        aspect_ratios: anchor aspect ratios (height / width), shared by all levels.
+        min_size, max_size: internal resize of ``GeneralizedRCNNTransform`` (800/1333 would upsample 640x512).
+        box_score_thresh: detections below it are dropped at inference (the thesis used 0.6 for its output).
+        pretrained_weights: local torchvision ``state_dict`` (or ``{"state_dict": ...}``) loaded with
+            ``weights_only=True``; predictors whose shapes do not fit ``class_names`` are re-initialised.
+    """
+    if backbone not in BACKBONES:
+        raise ValueError(f"segmentation model: backbone must be one of {BACKBONES}, got {backbone!r}")
+    if not class_names:
+        raise ValueError("segmentation model: class_names is empty")
+    anchor_sizes = list(anchor_sizes or [32, 64, 128, 256, 512])
+    if len(anchor_sizes) != 5:
+        raise ValueError(f"segmentation model: anchor_sizes needs one size per FPN level (5), got {anchor_sizes}")
+    ratios = tuple(float(r) for r in (aspect_ratios or [0.5, 1.0, 2.0]))
+    body = getattr(resnet, backbone)(weights=None, norm_layer=_norm_layer(norm, norm_groups))
+    fpn = _fpn_backbone(body, int(trainable_layers), int(fpn_channels), norm)
+    anchors = AnchorGenerator(tuple((int(s),) for s in anchor_sizes), (ratios,) * len(anchor_sizes))
+    num_classes = len(class_names) + 1
+    model = MaskRCNN(
+        fpn, num_classes=None, min_size=int(min_size), max_size=int(max_size),
+        image_mean=image_mean or [0.485, 0.456, 0.406], image_std=image_std or [0.229, 0.224, 0.225],
+        rpn_anchor_generator=anchors,
+        rpn_batch_size_per_image=int(rpn_batch_size_per_image),
+        rpn_pre_nms_top_n_train=int(rpn_pre_nms_top_n_train), rpn_post_nms_top_n_train=int(rpn_post_nms_top_n_train),
+        rpn_pre_nms_top_n_test=int(rpn_pre_nms_top_n_test), rpn_post_nms_top_n_test=int(rpn_post_nms_top_n_test),
+        box_batch_size_per_image=int(box_batch_size_per_image), box_detections_per_img=int(box_detections_per_img),
+        box_score_thresh=float(box_score_thresh),
+        box_predictor=FastRCNNPredictor(int(representation_size), num_classes),
+        box_head=_box_head(fpn.out_channels, int(representation_size)),
+        mask_head=_mask_head(fpn.out_channels, int(mask_head_layers), int(mask_head_channels)),
+        mask_predictor=MaskRCNNPredictor(int(mask_head_channels), int(mask_head_channels), num_classes),
+    )
+    if pretrained_weights:
+        load_pretrained(model, pretrained_weights)
+    model.night_pipeline_config = {"builder": BUILDER, "kwargs": {
+        "class_names": list(class_names), "backbone": backbone, "norm": norm, "norm_groups": norm_groups,
+        "trainable_layers": trainable_layers, "fpn_channels": fpn_channels, "min_size": min_size, "max_size": max_size,
+        "anchor_sizes": anchor_sizes, "aspect_ratios": list(ratios),
+        "rpn_batch_size_per_image": rpn_batch_size_per_image,
+        "rpn_pre_nms_top_n_train": rpn_pre_nms_top_n_train, "rpn_post_nms_top_n_train": rpn_post_nms_top_n_train,
+        "rpn_pre_nms_top_n_test": rpn_pre_nms_top_n_test, "rpn_post_nms_top_n_test": rpn_post_nms_top_n_test,
+        "box_batch_size_per_image": box_batch_size_per_image, "box_detections_per_img": box_detections_per_img,
+        "representation_size": representation_size, "mask_head_layers": mask_head_layers,
+        "mask_head_channels": mask_head_channels, "box_score_thresh": box_score_thresh,
+        "image_mean": image_mean, "image_std": image_std, "pretrained_weights": None}}
+    return model
+
+
+def _fpn_backbone(body: nn.Module, trainable_layers: int, channels: int, norm: str) -> BackboneWithFPN:
+    """ResNet body + FPN over layers 1-4 (+ max-pool level), as torchvision's, with a chosen width."""
+    if not 0 <= trainable_layers <= 5:
+        raise ValueError(f"segmentation model: trainable_layers must be 0..5, got {trainable_layers}")
+    train = ["layer4", "layer3", "layer2", "layer1", "conv1"][:trainable_layers]
+    if trainable_layers == 5:
+        train.append("bn1")
+    for name, parameter in body.named_parameters():
+        if all(not name.startswith(layer) for layer in train):
+            parameter.requires_grad_(False)
+    widths = [body.inplanes // 8 * (2 ** i) for i in range(4)]
+    groups = min(32, channels // 4) or 1
+    return BackboneWithFPN(body, {f"layer{i + 1}": str(i) for i in range(4)}, widths, channels,
+                           norm_layer=partial(nn.GroupNorm, groups) if norm == "group" else None)
+
+
+def _box_head(channels: int, representation_size: int) -> nn.Module:
+    from torchvision.models.detection.faster_rcnn import TwoMLPHead
+    return TwoMLPHead(channels * 7 * 7, representation_size)
+
+
+def _mask_head(channels: int, layers: int, width: int) -> nn.Module:
+    from torchvision.models.detection.mask_rcnn import MaskRCNNHeads
+    return MaskRCNNHeads(channels, [width] * layers, 1)
+
+
+def load_pretrained(model: MaskRCNN, path: str | Path) -> None:
+    """Load a local torchvision checkpoint (``weights_only=True``) into ``model``.
+
+    Tensors whose shapes differ (the box and mask predictors of another class set) keep their fresh
+    initialisation; when the configured classes are the checkpoint's own, the predictors are kept.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"segmentation model: pretrained_weights {str(path)!r} is not a file")
+    state: Any = torch.load(path, map_location="cpu", weights_only=True)
+    if isinstance(state, dict) and "state_dict" in state:
+        state = state["state_dict"]
+    own = model.state_dict()
+    kept = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
+    replaced = sorted(k for k, v in state.items() if k in own and own[k].shape != v.shape)
+    missing = sorted(k for k in own if k not in state)
+    if not kept:
+        raise ValueError(f"segmentation model: no tensor of {str(path)!r} fits the configured model "
+                         "(check backbone and norm)")
+    model.load_state_dict(kept, strict=False)
+    log.info("loaded %d tensors from %s; re-initialised %d (class-specific), %d not in checkpoint",
+             len(kept), path, len(replaced), len(missing))
+
+
+def rebuild(config: dict) -> MaskRCNN:
+    """Rebuild a model from its ``night_pipeline_config`` (as stored in the model artefact)."""
+    if config.get("builder") != BUILDER:
+        raise ValueError(f"segmentation model: unknown builder {config.get('builder')!r}")
+    return build_maskrcnn(**config["kwargs"])
