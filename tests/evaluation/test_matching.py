@@ -10,8 +10,14 @@ import pytest
 from night_pipeline.evaluation.matching import count_matches, image_quality, make_orb
 from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
 
-ORB = {"nfeatures": 500, "scaleFactor": 1.2, "nlevels": 4, "edgeThreshold": 12, "patchSize": 12,
-       "fastThreshold": 10}
+ORB = {
+    "nfeatures": 500,
+    "scaleFactor": 1.2,
+    "nlevels": 4,
+    "edgeThreshold": 12,
+    "patchSize": 12,
+    "fastThreshold": 10,
+}
 
 
 def _patch(seed: int, size: int = 128) -> np.ndarray:
@@ -71,7 +77,7 @@ def test_image_quality_uses_an_explicit_data_range():
     assert same["ssim"] == pytest.approx(1.0) and same["mae"] == 0 and same["psnr"] == 100.0
     noisy = np.clip(img + np.random.default_rng(0).normal(0, 10, img.shape), 0, 255).astype(np.uint8)
     q = image_quality(noisy, img)
-    assert q["psnr"] == pytest.approx(10 * np.log10(255 ** 2 / np.mean((noisy.astype(float) - img) ** 2)))
+    assert q["psnr"] == pytest.approx(10 * np.log10(255**2 / np.mean((noisy.astype(float) - img) ** 2)))
     assert 0 < q["ssim"] < 1 and q["mae"] > 5
 
 

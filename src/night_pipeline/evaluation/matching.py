@@ -20,8 +20,14 @@ import numpy as np
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 # OpenCV's ORB defaults: a 31-px border and 31-px patch leave only the centre of a 128-px patch
-OPENCV_DEFAULT_ORB = {"nfeatures": 500, "scaleFactor": 1.2, "nlevels": 8, "edgeThreshold": 31,
-                      "patchSize": 31, "fastThreshold": 20}
+OPENCV_DEFAULT_ORB = {
+    "nfeatures": 500,
+    "scaleFactor": 1.2,
+    "nlevels": 8,
+    "edgeThreshold": 31,
+    "patchSize": 31,
+    "fastThreshold": 20,
+}
 
 
 @dataclass(frozen=True)
@@ -35,37 +41,72 @@ class MatchCounts:
 
 def make_orb(settings: dict) -> cv2.ORB:
     """An ORB detector from a dict of ``cv2.ORB_create`` keyword arguments."""
-    known = {"nfeatures", "scaleFactor", "nlevels", "edgeThreshold", "firstLevel", "WTA_K", "patchSize",
-             "fastThreshold"}
+    known = {
+        "nfeatures",
+        "scaleFactor",
+        "nlevels",
+        "edgeThreshold",
+        "firstLevel",
+        "WTA_K",
+        "patchSize",
+        "fastThreshold",
+    }
     unknown = set(settings) - known
     if unknown:
         raise ValueError(f"unknown ORB setting(s) {sorted(unknown)}; known: {sorted(known)}")
     return cv2.ORB_create(**settings)
 
 
-def count_matches(query: np.ndarray, reference: np.ndarray, orb: cv2.ORB, tolerance_px: float = 3.0,
-                  ransac_threshold_px: float = 3.0, offset: tuple[float, float] = (0.0, 0.0)) -> MatchCounts:
-    """Match counts between ``query`` (a converted image) and ``reference`` (the day image).
+Features = tuple[np.ndarray, np.ndarray | None]  # keypoint positions (N, 2), descriptors
 
-    ``offset`` is where a query pixel lands in the reference when they are aligned (zero for
-    pixel-aligned pairs).
-    """
-    kq, dq = orb.detectAndCompute(np.ascontiguousarray(query), None)
-    kr, dr = orb.detectAndCompute(np.ascontiguousarray(reference), None)
-    nq, nr = len(kq), len(kr)
+
+def detect(image: np.ndarray, orb: cv2.ORB) -> Features:
+    """ORB keypoint positions and descriptors of an image (computed once, reused per pair)."""
+    kps, desc = orb.detectAndCompute(np.ascontiguousarray(image), None)
+    return np.float32([k.pt for k in kps]).reshape(-1, 2), desc
+
+
+def count_feature_matches(
+    fq: Features,
+    fr: Features,
+    tolerance_px: float = 3.0,
+    ransac_threshold_px: float = 3.0,
+    offset: tuple[float, float] = (0.0, 0.0),
+) -> MatchCounts:
+    """Match counts between the features of a query and of a reference image (see module doc)."""
+    (pq_all, dq), (pr_all, dr) = fq, fr
+    nq, nr = len(pq_all), len(pr_all)
     if dq is None or dr is None or nq == 0 or nr == 0:
         return MatchCounts(nq, nr, 0, 0, 0)
     matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(dq, dr)
     if not matches:
         return MatchCounts(nq, nr, 0, 0, 0)
-    pq = np.float32([kq[m.queryIdx].pt for m in matches])
-    pr = np.float32([kr[m.trainIdx].pt for m in matches])
+    pq = pq_all[[m.queryIdx for m in matches]]
+    pr = pr_all[[m.trainIdx for m in matches]]
     aligned = int((np.linalg.norm(pq + np.float32(offset) - pr, axis=1) <= tolerance_px).sum())
     inliers = 0
     if len(matches) >= 4:
         _, mask = cv2.findHomography(pq, pr, cv2.RANSAC, ransac_threshold_px)
         inliers = int(mask.sum()) if mask is not None else 0
     return MatchCounts(nq, nr, len(matches), aligned, inliers)
+
+
+def count_matches(
+    query: np.ndarray,
+    reference: np.ndarray,
+    orb: cv2.ORB,
+    tolerance_px: float = 3.0,
+    ransac_threshold_px: float = 3.0,
+    offset: tuple[float, float] = (0.0, 0.0),
+) -> MatchCounts:
+    """Match counts between ``query`` (a converted image) and ``reference`` (the day image).
+
+    ``offset`` is where a query pixel lands in the reference when they are aligned (zero for
+    pixel-aligned pairs).
+    """
+    return count_feature_matches(
+        detect(query, orb), detect(reference, orb), tolerance_px, ransac_threshold_px, offset
+    )
 
 
 def image_quality(query: np.ndarray, reference: np.ndarray, data_range: float = 255.0) -> dict[str, float]:
@@ -75,8 +116,9 @@ def image_quality(query: np.ndarray, reference: np.ndarray, data_range: float = 
     if q.shape != r.shape:
         raise ValueError(f"images of different shapes {q.shape} and {r.shape}")
     win = min(7, *[s if s % 2 else s - 1 for s in q.shape[:2]])
-    ssim = structural_similarity(q, r, data_range=data_range, win_size=win,
-                                 channel_axis=-1 if q.ndim == 3 else None)
+    ssim = structural_similarity(
+        q, r, data_range=data_range, win_size=win, channel_axis=-1 if q.ndim == 3 else None
+    )
     with np.errstate(divide="ignore"):
         psnr = peak_signal_noise_ratio(r, q, data_range=data_range)
     return {"ssim": float(ssim), "psnr": float(min(psnr, 100.0)), "mae": float(np.abs(q - r).mean())}
@@ -91,5 +133,14 @@ def draw_matches(query: np.ndarray, reference: np.ndarray, orb: cv2.ORB, toleran
         for m in cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(dq, dr):
             if np.hypot(*np.subtract(kq[m.queryIdx].pt, kr[m.trainIdx].pt)) <= tolerance_px:
                 good.append(m)
-    return cv2.drawMatches(query, kq, reference, kr, good, None, matchColor=(0, 255, 0),
-                           singlePointColor=(255, 0, 0), flags=cv2.DrawMatchesFlags_DEFAULT)
+    return cv2.drawMatches(
+        query,
+        kq,
+        reference,
+        kr,
+        good,
+        None,
+        matchColor=(0, 255, 0),
+        singlePointColor=(255, 0, 0),
+        flags=cv2.DrawMatchesFlags_DEFAULT,
+    )

@@ -9,8 +9,9 @@ import pandas as pd
 from scipy import stats
 
 
-def grouped_bootstrap_ci(values: np.ndarray, groups: np.ndarray, n_boot: int = 2000, level: float = 0.95,
-                         seed: int = 0) -> tuple[float, float, float]:
+def grouped_bootstrap_ci(
+    values: np.ndarray, groups: np.ndarray, n_boot: int = 2000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
     """Mean of ``values`` and its bootstrap interval resampling whole ``groups``."""
     values = np.asarray(values, float)
     groups = np.asarray(groups)
@@ -27,8 +28,9 @@ def grouped_bootstrap_ci(values: np.ndarray, groups: np.ndarray, n_boot: int = 2
     return float(values.mean()), float(lo), float(hi)
 
 
-def paired_comparison(proposed: pd.Series, other: pd.Series, groups: pd.Series, n_boot: int = 2000,
-                      seed: int = 0) -> dict[str, float]:
+def paired_comparison(
+    proposed: pd.Series, other: pd.Series, groups: pd.Series, n_boot: int = 2000, seed: int = 0
+) -> dict[str, float]:
     """Proposed minus other on the same patches: the mean difference with a grouped bootstrap
     interval, and a Wilcoxon signed-rank test on per-group mean differences (the groups,
     not the patches, are the independent units)."""
@@ -37,5 +39,10 @@ def paired_comparison(proposed: pd.Series, other: pd.Series, groups: pd.Series, 
     per_group = pd.Series(diff).groupby(groups.to_numpy()).mean()
     nonzero = per_group[per_group != 0]
     p = float(stats.wilcoxon(nonzero).pvalue) if len(nonzero) >= 2 else float("nan")
-    return {"mean_difference": mean, "ci_low": lo, "ci_high": hi, "groups": int(len(per_group)),
-            "wilcoxon_p": p}
+    return {
+        "mean_difference": mean,
+        "ci_low": lo,
+        "ci_high": hi,
+        "groups": int(len(per_group)),
+        "wilcoxon_p": p,
+    }

@@ -1,0 +1,50 @@
+patch_scores:
+  type: pandas.ParquetDataset
+  filepath: ${globals:data_root}/08_reporting/patch_scores.parquet
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+matching_table:
+  type: pandas.CSVDataset
+  filepath: ${globals:data_root}/08_reporting/matching_table.csv
+  save_args: {index: false}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+matching_table_md:
+  type: text.TextDataset
+  filepath: ${globals:data_root}/08_reporting/matching_table.md
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+matching_verdict:
+  type: json.JSONDataset
+  filepath: ${globals:data_root}/08_reporting/matching_verdict.json
+  save_args: {indent: 1}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+frame_scores:
+  type: pandas.ParquetDataset
+  filepath: ${globals:data_root}/08_reporting/frame_scores.parquet
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+frame_matching_table:
+  type: pandas.CSVDataset
+  filepath: ${globals:data_root}/08_reporting/frame_matching_table.csv
+  save_args: {index: false}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+patch_grid_figure:
+  type: matplotlib.MatplotlibDataset
+  filepath: ${globals:data_root}/08_reporting/patch_grid.png
+  save_args: {dpi: 110}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+verified_counts_figure:
+  type: matplotlib.MatplotlibDataset
+  filepath: ${globals:data_root}/08_reporting/verified_counts.png
+  save_args: {dpi: 110}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+example_matches_figure:
+  type: matplotlib.MatplotlibDataset
+  filepath: ${globals:data_root}/08_reporting/example_matches.png
+  save_args: {dpi: 110}
+  metadata: {kedro-viz: {layer: 08_reporting}}

@@ -1,0 +1,135 @@
+"""Node-level tests of the evaluation pipeline on constructed patches with known answers."""
+
+from __future__ import annotations
+
+import cv2
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from night_pipeline.pipelines.evaluation.nodes import (
+    plot_example_matches,
+    plot_patch_grid,
+    plot_verified_counts,
+    score_frames,
+    score_patches,
+    summarise_frame_scores,
+    summarise_patch_scores,
+)
+
+PARAMS = {
+    "seed": 0,
+    "proposed_method": "patch_pix2pix",
+    "method_order": ["night_input", "clahe", "patch_pix2pix"],
+    "orb": {
+        "nfeatures": 500,
+        "scaleFactor": 1.2,
+        "nlevels": 4,
+        "edgeThreshold": 12,
+        "patchSize": 12,
+        "fastThreshold": 10,
+    },
+    "frame_orb": {"nfeatures": 1000, "nlevels": 4, "edgeThreshold": 12, "patchSize": 12, "fastThreshold": 10},
+    "tolerance_px": 3.0,
+    "frame_tolerance_px": 3.0,
+    "ransac_threshold_px": 3.0,
+    "bootstrap_samples": 200,
+    "grid_rows": 2,
+    "thesis_reported": {"night_input": 20.8, "patch_pix2pix": 110.8},
+}
+
+
+def _texture(seed, size=128):
+    rng = np.random.default_rng(seed)
+    img = np.full((size, size), 100, np.uint8)
+    for _ in range(30):
+        c = tuple(int(v) for v in rng.integers(0, size, 2))
+        cv2.circle(img, c, int(rng.integers(3, 10)), int(rng.integers(0, 255)), -1)
+    return img
+
+
+@pytest.fixture(scope="module")
+def data():
+    pairs, rows, converted = {}, [], {}
+    for k in range(6):
+        day = _texture(k)
+        night = (day // 6).astype(np.uint8)  # dark: few keypoints survive
+        pid = f"p{k}"
+        pair = np.hstack([night, day])
+        pairs[pid] = lambda a=pair: a
+        rows.append({"patch_id": pid, "object_id": f"sign_{k // 2}", "split": "test"})
+        converted[f"patch_pix2pix/{pid}"] = lambda d=day: d  # a perfect conversion
+        converted[f"clahe/{pid}"] = lambda n=night: cv2.createCLAHE(2.0, (8, 8)).apply(n)
+    rows.append({"patch_id": "t0", "object_id": "sign_9", "split": "train"})
+    patches = pd.DataFrame(rows)
+    scores = score_patches(converted, pairs, patches, PARAMS)
+    return pairs, patches, converted, scores
+
+
+def test_every_test_patch_is_scored_for_every_method(data):
+    _, _, _, scores = data
+    assert len(scores) == 6 * 3 and set(scores["method"]) == {"night_input", "clahe", "patch_pix2pix"}
+    perfect = scores[scores["method"] == "patch_pix2pix"]
+    # cross-checking drops a few keypoints detected twice at one spot on two scales
+    assert (perfect["aligned_matches"] >= 0.9 * perfect["keypoints_query"]).all()
+    assert (perfect["aligned_matches"] == perfect["thesis_matches"]).all()
+    assert (perfect["ssim"] > 0.99).all()
+    # the chance floor is scored against another sign's day patch
+    assert (scores["chance_patch_id"] != scores["patch_id"]).all()
+    assert (perfect["chance_aligned_matches"] < 0.2 * perfect["aligned_matches"]).all()
+    with pytest.raises(KeyError, match="no patch 'p5' for method 'clahe'"):
+        score_patches({k: v for k, v in data[2].items() if k != "clahe/p5"}, data[0], data[1], PARAMS)
+
+
+def test_the_table_has_a_row_per_method_with_grouped_intervals_and_a_verdict(data):
+    _, _, _, scores = data
+    table, md, verdict = summarise_patch_scores(scores, PARAMS)
+    assert list(table["method"]) == ["night_input", "clahe", "patch_pix2pix"]
+    assert (table["signs"] == 3).all()
+    row = table.set_index("method").loc["patch_pix2pix"]
+    assert row["aligned_matches_ci_low"] <= row["aligned_matches"] <= row["aligned_matches_ci_high"]
+    assert row["thesis_reported_matches"] == 110.8
+    night = table.set_index("method").loc["night_input"]
+    assert night["proposed_minus_this_mean_difference"] > 0
+    assert verdict["proposed_beats_every_other_method"] and verdict["interval_clear_of_chance_floor"]
+    assert "| patch_pix2pix (proposed) |" in md and "110.8" in md
+
+
+def test_a_baseline_that_wins_is_said_plainly(data):
+    _, _, _, scores = data
+    swapped = scores.replace({"method": {"patch_pix2pix": "clahe", "clahe": "patch_pix2pix"}})
+    _, md, verdict = summarise_patch_scores(swapped, PARAMS)
+    assert not verdict["proposed_beats_every_other_method"]
+    assert "A baseline wins" in md and "clahe" in md
+
+
+def test_whole_frames_are_compared_with_the_day_frame_warped_onto_them(tmp_path):
+    day = _texture(11, 160)
+    h = np.array([[1.0, 0, 4.0], [0, 1.0, -3.0], [0, 0, 1]])  # day -> night
+    night = cv2.warpPerspective(day, h, (160, 160))
+    cv2.imwrite(str(tmp_path / "d.png"), day)
+    cv2.imwrite(str(tmp_path / "n.png"), night // 5)
+    fi = pd.DataFrame({"frame_id": ["n", "d"], "path": ["n.png", "d.png"]})
+    pairs = pd.DataFrame([{"night_frame_id": "n", "day_frame_id": "d", "homography": h.ravel().tolist()}])
+    converted = {"patch_pix2pix/n": lambda: night, "clahe/n": lambda: night // 5}
+    scores = score_frames(converted, pairs, fi, {**PARAMS, "raw_root": str(tmp_path)})
+    s = scores.set_index("method")
+    assert s.loc["patch_pix2pix", "aligned_matches"] > 0.8 * s.loc["patch_pix2pix", "keypoints_query"]
+    assert s.loc["patch_pix2pix", "aligned_matches"] > s.loc["night_input", "aligned_matches"]
+    table = summarise_frame_scores(scores, PARAMS)
+    assert set(table["method"]) == {"night_input", "patch_pix2pix", "clahe"}
+
+
+def test_figures_are_drawn(data):
+    pairs, _, converted, scores = data
+    table, _, _ = summarise_patch_scores(scores, PARAMS)
+    for fig in (
+        plot_patch_grid(scores, converted, pairs, PARAMS),
+        plot_verified_counts(table),
+        plot_example_matches(scores, converted, pairs, PARAMS),
+    ):
+        assert isinstance(fig, plt.Figure) and fig.axes
+        plt.close(fig)
+    grid = plot_patch_grid(scores, converted, pairs, PARAMS)
+    assert len(grid.axes) == 2 * 4  # night | clahe | proposed | day, two rows
