@@ -10,8 +10,9 @@ def _day():
 
 
 def test_share_counts_neighbours_within_distance_and_unpaired_as_wrong():
-    truth = pd.DataFrame({"night_frame_id": ["n0", "n1", "n2", "n3"], "day_frame_id": ["d1", "d2", "d2", "d0"]})
-    pairs = pd.DataFrame({"night_frame_id": ["n0", "n1", "n2", "n3"], "day_frame_id": ["d1", "d4", "d5", None]})
+    nights = ["n0", "n1", "n2", "n3"]
+    truth = pd.DataFrame({"night_frame_id": nights, "day_frame_id": ["d1", "d2", "d2", "d0"]})
+    pairs = pd.DataFrame({"night_frame_id": nights, "day_frame_id": ["d1", "d4", "d5", None]})
     out = correct_share(pairs, truth, _day(), max_distance_m=2.0, max_angle_deg=10.0)
     assert out == {"share": 0.5, "evaluated": 4, "correct": 2}
 
@@ -25,8 +26,8 @@ def test_share_checks_the_angle_too():
 
 
 def test_summary_counts_statuses():
-    pairs = pd.DataFrame({"status": ["verified", "verified", "unpaired"], "gps_distance_m": [1.0, 3.0, np.nan],
-                          "inliers": [20, 30, 0]})
+    pairs = pd.DataFrame({"status": ["verified", "verified", "unpaired"],
+                          "gps_distance_m": [1.0, 3.0, np.nan], "inliers": [20, 30, 0]})
     out = summarise(pairs)
     assert out["status"] == {"verified": 2, "unverified": 0, "unpaired": 1}
     assert out["median_gps_distance_m"] == 2.0 and out["median_inliers_verified"] == 25.0
