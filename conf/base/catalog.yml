@@ -39,3 +39,7 @@ synthetic_manifest:
 synthetic_world:
   type: MemoryDataset
   copy_mode: assign
+
+synthetic_plan:
+  type: MemoryDataset
+  copy_mode: assign

@@ -1,4 +1,5 @@
 annotation:
   split:
-    place_length_m: 8.0          # the test route is 40 m
+    fractions: {train: 0.5, val: 0.15, test: 0.35}
+    place_length_m: 10.0         # the test route is 60 m
     block_frames: 5

@@ -2,7 +2,7 @@ synthetic:
   workers: 1
   image: {width: 160, height: 128}
   world:
-    route_length_m: 40.0
+    route_length_m: 60.0
     texture_px_per_m: 16.0
     sign_spacing_m: [8.0, 12.0]
   traversals:

@@ -9,6 +9,7 @@ import pytest
 
 from night_pipeline.geometry import Intrinsics, Pose, camera_rotation, project
 from night_pipeline.pipelines.patches.nodes import (
+    check_translation_sizes,
     collect_semantic_objects,
     extract_patch_pairs,
     locate_street_lamps,
@@ -291,3 +292,23 @@ def test_lamps_are_triangulated_from_consecutive_detections():
     assert len(lamps) == 4
     assert lamps[["lamp_x", "lamp_y", "lamp_z"]].iloc[0].to_numpy(float) == pytest.approx(lamp, abs=1e-3)
     assert (lamps["views"] == 4).all()
+
+
+def test_sizes_the_translators_cannot_take_stop_the_run_before_any_work():
+    translation = {
+        "enabled": ["patch_pix2pix", "global_pix2pix"],
+        "methods": {
+            "patch_pix2pix": {"image_size": 64, "ngf": 4, "ndf": 4},
+            "global_pix2pix": {"frame_size": [64, 48], "ngf": 4, "ndf": 4},
+        },
+    }
+    checked = check_translation_sizes(PARAMS, translation)
+    assert checked["patch_size"] == 64 and set(checked["methods"]) == {"patch_pix2pix", "global_pix2pix"}
+    with pytest.raises(ValueError, match="patches.patch_size is 96 but translation.methods.patch_pix2pix"):
+        check_translation_sizes({**PARAMS, "patch_size": 96}, translation)
+    bad = {
+        "enabled": ["global_pix2pix"],
+        "methods": {"global_pix2pix": {"frame_size": [100, 48], "depth": 5}},
+    }
+    with pytest.raises(ValueError, match="global_pix2pix cannot take its input.*100"):
+        check_translation_sizes(PARAMS, bad)

@@ -27,8 +27,9 @@ from night_pipeline.synthetic.spec import ParameterError
 def _run(params: dict):
     spec = validate_synthetic_parameters(params)
     world = build_synthetic_world(spec)
-    traversals, metadata = plan_synthetic_traversals(spec, world)
-    coco, manifest = render_synthetic_frames(spec, world, metadata)
+    plan = plan_synthetic_traversals(spec, world)
+    traversals, metadata, coco, manifest = render_synthetic_frames(spec, world, plan)
+    assert traversals is plan["traversals"]
     return world, traversals, metadata, coco, manifest
 
 
@@ -64,7 +65,7 @@ def test_gps_noise_has_the_configured_size(tmp_path, test_parameters):
     params["world"]["route_length_m"] = 400.0
     params["gps"]["noise_correlation"] = 0.0
     world = build_synthetic_world(params)
-    _, metadata = plan_synthetic_traversals(params, world)
+    metadata = plan_synthetic_traversals(params, world)["metadata"]
     from night_pipeline.geometry import geodetic_to_enu
 
     table = metadata["day_1"]

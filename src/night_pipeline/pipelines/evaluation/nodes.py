@@ -80,8 +80,13 @@ def score_patches(
         pair = _load(patch_pairs[row.patch_id])
         size = pair.shape[0]
         night, day = pair[:, :size], pair[:, size:]
-        others = test[test["object_id"] != row.object_id]["patch_id"].to_numpy()
-        chance_id = others[rng.integers(len(others))] if len(others) else row.patch_id
+        # the chance floor: the day patch of another test sign (of any sign when the test set has one)
+        others = test.loc[test["object_id"] != row.object_id, "patch_id"].to_numpy()
+        if not len(others):
+            others = patches.loc[patches["object_id"] != row.object_id, "patch_id"].to_numpy()
+        if not len(others):
+            raise ValueError("the chance floor needs patches of at least two distinct signs")
+        chance_id = others[rng.integers(len(others))]
         chance_img = _load(patch_pairs[chance_id])[:, size:]
         chance_day = {"tuned": detect(chance_img, orb)}
         day_features = {"tuned": detect(day, orb), "default": detect(day, default_orb)}

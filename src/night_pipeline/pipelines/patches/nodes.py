@@ -17,6 +17,7 @@ from night_pipeline.masking.masks import decode_rle
 from night_pipeline.patches.align import align_object, centred_window, cut_pair
 from night_pipeline.patches.objects import match_to_truth, objects_from_coco, objects_from_instances
 from night_pipeline.patches.tracks import link_tracks, triangulate_rays
+from night_pipeline.translation.registry import build_translator
 
 PATCH_COLUMNS = [
     "patch_id",
@@ -41,6 +42,28 @@ PATCH_COLUMNS = [
     "parallax_dy",
     "scale",
 ]
+
+
+def check_translation_sizes(params: dict, translation: dict) -> dict:
+    """Before any work: the patch size must be what the patch translator is built for, and
+    every enabled translator must take its input size (a U-Net of depth d needs multiples of
+    2^d). The message names the numbers."""
+    size = int(params["patch_size"])
+    methods = translation.get("methods", {})
+    checked = {}
+    for name in translation.get("enabled", []):
+        method = dict(methods.get(name, {}))
+        if "image_size" in method and int(method["image_size"]) != size:
+            raise ValueError(
+                f"patches.patch_size is {size} but translation.methods.{name}.image_size is "
+                f"{method['image_size']}: they must agree"
+            )
+        try:
+            build_translator(name, method, device="cpu")
+        except ValueError as exc:
+            raise ValueError(f"translation.methods.{name} cannot take its input: {exc}") from exc
+        checked[name] = {k: method[k] for k in ("image_size", "frame_size", "depth") if k in method}
+    return {"patch_size": size, "methods": checked}
 
 
 def collect_semantic_objects(
@@ -97,10 +120,15 @@ def _object_splits(objects: pd.DataFrame) -> pd.Series:
 
 
 def extract_patch_pairs(
-    semantic_objects: pd.DataFrame, frame_index: pd.DataFrame, frame_pairs: pd.DataFrame, params: dict
+    semantic_objects: pd.DataFrame,
+    frame_index: pd.DataFrame,
+    frame_pairs: pd.DataFrame,
+    params: dict,
+    size_check: dict | None = None,
 ) -> tuple[dict[str, Callable[[], np.ndarray]], pd.DataFrame, dict]:
     """Square patches around every patch-class object in a verified night frame, each with the
     pixel-aligned day patch of the same place (frame homography refined per object).
+    ``size_check`` only orders this node after :func:`check_translation_sizes`.
 
     Returns the pairs as ``night | day`` images side by side (the aligned A|B form pix2pix
     readers know; A is the night input), the ``patches`` index and the report.

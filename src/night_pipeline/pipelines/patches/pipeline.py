@@ -3,6 +3,7 @@
 from kedro.pipeline import Node, Pipeline
 
 from night_pipeline.pipelines.patches.nodes import (
+    check_translation_sizes,
     collect_semantic_objects,
     extract_patch_pairs,
     locate_street_lamps,
@@ -13,6 +14,12 @@ def create_pipeline(**kwargs) -> Pipeline:
     return Pipeline(
         [
             Node(
+                check_translation_sizes,
+                ["params:patches", "params:translation"],
+                "translation_size_check",
+                name="check_translation_sizes",
+            ),
+            Node(
                 collect_semantic_objects,
                 ["frame_index", "annotations", "instances", "data_split", "params:patches"],
                 "semantic_objects",
@@ -20,7 +27,13 @@ def create_pipeline(**kwargs) -> Pipeline:
             ),
             Node(
                 extract_patch_pairs,
-                ["semantic_objects", "frame_index", "frame_pairs", "params:patches"],
+                [
+                    "semantic_objects",
+                    "frame_index",
+                    "frame_pairs",
+                    "params:patches",
+                    "translation_size_check",
+                ],
                 ["patch_pairs", "patches", "patches_report"],
                 name="extract_patch_pairs",
             ),

@@ -48,10 +48,11 @@ def build_synthetic_world(params: dict) -> World:
                        rgb=int(params["image"].get("channels", 1)) == 3)
 
 
-def plan_synthetic_traversals(params: dict, world: World) -> tuple[pd.DataFrame, dict]:
+def plan_synthetic_traversals(params: dict, world: World) -> dict:
     """Frame timing, true poses and GPS of every traversal.
 
-    Returns the ``traversals`` table and one metadata table per traversal.
+    Returns the plan: the ``traversals`` table and one metadata table per traversal. They are
+    published to the raw layout by :func:`render_synthetic_frames`, once their frames exist.
     """
     ext = params["image"].get("format", "png")
     metadata = {}
@@ -62,17 +63,19 @@ def plan_synthetic_traversals(params: dict, world: World) -> tuple[pd.DataFrame,
     traversals = pd.DataFrame([
         {"traversal": t["name"], "condition": t["condition"], "cameras": cam,
          "frames": len(metadata[t["name"]]), "source": "synthetic"} for t in params["traversals"]])
-    return traversals, metadata
+    return {"traversals": traversals, "metadata": metadata}
 
 
-def render_synthetic_frames(params: dict, world: World, metadata: dict) -> tuple[dict, dict]:
-    """Render every frame into ``raw_root`` and return COCO annotations and the manifest.
+def render_synthetic_frames(params: dict, world: World, plan: dict) -> tuple[pd.DataFrame, dict, dict, dict]:
+    """Render every frame into ``raw_root``; return the traversals table, the metadata tables,
+    the COCO annotations and the manifest — written after the frames, so a reader of the raw
+    layout never finds a metadata row whose frame is not there yet.
 
     Dynamic objects are placed per traversal from its own random stream.
     """
     root = Path(params["raw_root"])
     seed = int(params["seed"])
-    metadata = _load_partitions(metadata, [t["name"] for t in params["traversals"]])
+    metadata = plan["metadata"]
     conditions = {t["name"]: t["condition"] for t in params["traversals"]}
     first_free = max(o.instance for o in world.objects) + 1
     movers = {
@@ -96,7 +99,7 @@ def render_synthetic_frames(params: dict, world: World, metadata: dict) -> tuple
     spec.prune_stale(root, old, frames)
     manifest = {"status": "complete", "generator": "night_pipeline.synthetic", "seed": seed,
                 "frames": frames}
-    return coco, manifest
+    return plan["traversals"], metadata, coco, manifest
 
 
 def compute_nearest_day_truth(traversals: pd.DataFrame, metadata: dict) -> pd.DataFrame:

@@ -1,0 +1,34 @@
+translators:
+  type: night_pipeline.datasets.translator_dataset.TranslatorsDataset
+  path: ${globals:data_root}/06_models/translation/methods
+  metadata: {kedro-viz: {layer: 06_models}}
+
+translation_losses:
+  type: partitions.PartitionedDataset
+  path: ${globals:data_root}/08_reporting/translation_losses
+  dataset: pandas.ParquetDataset
+  filename_suffix: .parquet
+  overwrite: true
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+converted_patches:
+  type: partitions.PartitionedDataset
+  path: ${globals:data_root}/07_model_output/converted_patches
+  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filename_suffix: .png
+  overwrite: true
+  metadata: {kedro-viz: {layer: 07_model_output}}
+
+converted_frames:
+  type: partitions.PartitionedDataset
+  path: ${globals:data_root}/07_model_output/converted_frames
+  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filename_suffix: .png
+  overwrite: true
+  metadata: {kedro-viz: {layer: 07_model_output}}
+
+translation_loss_figure:
+  type: matplotlib.MatplotlibDataset
+  filepath: ${globals:data_root}/08_reporting/translation_losses.png
+  save_args: {dpi: 110}
+  metadata: {kedro-viz: {layer: 08_reporting}}

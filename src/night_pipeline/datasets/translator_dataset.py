@@ -1,0 +1,48 @@
+"""``TranslatorsDataset``: the fitted night-to-day methods, one sub-folder per method, each
+written by ``Translator.save`` and read back whatever its method (``load_translator``)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+from kedro.io.core import AbstractDataset, DatasetError
+
+from night_pipeline.translation.base import META_FILE, Translator
+from night_pipeline.translation.registry import load_translator
+
+
+class TranslatorsDataset(AbstractDataset[dict[str, Translator], dict[str, Translator]]):
+    """A folder of saved translators: ``<path>/<method>/translator.json`` plus method files."""
+
+    def __init__(self, path: str, device: str = "auto", metadata: dict[str, Any] | None = None) -> None:
+        self._path = Path(path)
+        self._device = device
+        self.metadata = metadata
+
+    def _describe(self) -> dict[str, Any]:
+        return {"path": str(self._path), "device": self._device}
+
+    def load(self) -> dict[str, Translator]:
+        found = sorted(p.parent for p in self._path.glob(f"*/{META_FILE}"))
+        if not found:
+            raise DatasetError(f"no saved translator under {self._path}")
+        return {p.name: load_translator(p, device=self._device) for p in found}
+
+    def save(self, data: dict[str, Translator]) -> None:
+        self._path.mkdir(parents=True, exist_ok=True)
+        for name, translator in data.items():
+            # write beside, then swap in: a crash never leaves a half-saved method under its name
+            tmp = self._path / f".{name}.saving"
+            shutil.rmtree(tmp, ignore_errors=True)
+            translator.save(tmp)
+            final = self._path / name
+            old = self._path / f".{name}.old"
+            if final.exists():
+                final.rename(old)
+            tmp.rename(final)
+            shutil.rmtree(old, ignore_errors=True)
+
+    def _exists(self) -> bool:
+        return any(self._path.glob(f"*/{META_FILE}"))

@@ -1,0 +1,119 @@
+"""Node-level tests of the translation pipeline on a tiny constructed data set."""
+
+from __future__ import annotations
+
+import cv2
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from night_pipeline.pipelines.translation.nodes import (
+    convert_test_set,
+    fit_translators,
+    plot_translation_losses,
+)
+
+S = 32
+
+
+def _scene(tmp_path):
+    rng = np.random.default_rng(0)
+    frame_rows, pair_rows, split_rows, patch_rows, pairs = [], [], [], [], {}
+    for i in range(4):
+        day = cv2.GaussianBlur(rng.uniform(0, 255, (64, 96)).astype(np.float32), (0, 0), 2).astype(np.uint8)
+        night = (day // 4).astype(np.uint8)
+        cv2.imwrite(str(tmp_path / f"d{i}.png"), day)
+        cv2.imwrite(str(tmp_path / f"n{i}.png"), night)
+        split = "train" if i < 3 else "test"
+        frame_rows += [
+            {"frame_id": f"d{i}", "path": f"d{i}.png", "condition": "day"},
+            {"frame_id": f"n{i}", "path": f"n{i}.png", "condition": "night"},
+        ]
+        split_rows += [{"frame_id": f"d{i}", "split": split}, {"frame_id": f"n{i}", "split": split}]
+        pair_rows.append(
+            {
+                "night_frame_id": f"n{i}",
+                "day_frame_id": f"d{i}",
+                "status": "verified",
+                "homography": np.eye(3).ravel().tolist(),
+            }
+        )
+        for k, (x0, y0) in enumerate([(8, 8), (40, 20)]):
+            pid = f"n{i}_{k:02d}"
+            pair = np.hstack([night[y0 : y0 + S, x0 : x0 + S], day[y0 : y0 + S, x0 : x0 + S]])
+            pairs[pid] = lambda p=pair: p
+            patch_rows.append(
+                {
+                    "patch_id": pid,
+                    "night_frame_id": f"n{i}",
+                    "split": split,
+                    "patch_x0": x0,
+                    "patch_y0": y0,
+                    "size": S,
+                    "object_id": f"sign_{k}",
+                }
+            )
+    return (
+        pd.DataFrame(patch_rows),
+        pairs,
+        pd.DataFrame(pair_rows),
+        pd.DataFrame(frame_rows),
+        pd.DataFrame(split_rows),
+    )
+
+
+def _params(tmp_path, enabled):
+    tiny = {"ngf": 4, "ndf": 4, "n_epochs": 1, "n_epochs_decay": 1, "num_threads": 1}
+    return {
+        "raw_root": str(tmp_path),
+        "seed": 0,
+        "device": "cpu",
+        "progress": False,
+        "enabled": enabled,
+        "checkpoint_dir": str(tmp_path / "ckpt"),
+        "proposed_method": "patch_pix2pix",
+        "data": {"max_frame_pairs": 2, "max_unpaired_frames": 2, "max_test_frames": 1},
+        "methods": {
+            "patch_pix2pix": {"image_size": S, "batch_size": 2, **tiny},
+            "global_pix2pix": {"frame_size": [32, 32], "batch_size": 2, **tiny},
+            "histogram_matching": {},
+            "clahe": {},
+        },
+    }
+
+
+def test_every_method_is_fitted_on_its_data_and_converts_the_test_set(tmp_path):
+    patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
+    params = _params(tmp_path, ["patch_pix2pix", "global_pix2pix", "histogram_matching", "clahe"])
+    translators, losses = fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
+    assert set(translators) == set(params["enabled"])
+    assert set(losses) == {"patch_pix2pix", "global_pix2pix"}
+    assert (losses["patch_pix2pix"]["lr"] > 0).all()
+    assert (tmp_path / "ckpt" / "patch_pix2pix").exists(), "trainable methods checkpoint every epoch"
+    cp, cf = convert_test_set(translators, patches, pairs, frame_pairs, frame_index, split, params)
+    test_ids = patches.loc[patches["split"] == "test", "patch_id"]
+    assert set(cp) == {f"{m}/{p}" for m in params["enabled"] for p in test_ids}
+    assert set(cf) == {f"{m}/n3" for m in params["enabled"]}
+    assert all(img.shape == (S, S) and img.dtype == np.uint8 for img in cp.values())
+    # global methods are cut from their converted frame: same pixels in both outputs
+    frame = cf["global_pix2pix/n3"]
+    assert (cp["global_pix2pix/n3_01"] == frame[20:52, 40:72]).all()
+    # the proposed method converts the signs only: its frame is the night frame outside the patches
+    night = cv2.imread(str(tmp_path / "n3.png"), cv2.IMREAD_GRAYSCALE)
+    proposed = cf["patch_pix2pix/n3"]
+    assert (proposed[:, 80:] == night[:, 80:]).all()
+    assert (proposed[20:52, 40:72] == cp["patch_pix2pix/n3_01"]).all()
+    histogram = cf["histogram_matching/n3"]
+    assert histogram.mean() > night.mean(), "the fitted tone curve brightens the night frame"
+    fig = plot_translation_losses(losses)
+    assert len(fig.axes) == 2
+    plt.close(fig)
+
+
+def test_fitting_without_training_patches_is_a_clear_error(tmp_path):
+    patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
+    with pytest.raises(ValueError, match="no training patch"):
+        fit_translators(
+            patches.assign(split="test"), pairs, frame_pairs, frame_index, split, _params(tmp_path, ["clahe"])
+        )
