@@ -2,6 +2,11 @@
 
 from kedro.config import OmegaConfigLoader
 
+from night_pipeline.hooks import RunTimingsHooks
+
+# run_timings.csv per run; tells the incremental runner where data_root is (docs/platform.md)
+HOOKS = (RunTimingsHooks(),)
+
 CONFIG_LOADER_CLASS = OmegaConfigLoader
 CONFIG_LOADER_ARGS = {
     "base_env": "base",

@@ -1,0 +1,338 @@
+"""Project hooks: per-node run timings, and the session facts the runners need.
+
+``RunTimingsHooks`` writes ``<data_root>/08_reporting/run_timings.csv`` after every run (also a
+failed one), one row per node of the pipeline that was asked for:
+
+    run_id, node, pipeline, status, wall_s, cpu_s, peak_rss_mb, started
+
+- ``status``: ``run``, ``skipped`` (the incremental runner found it up to date), ``failed`` or
+  ``not_run`` (the run stopped before it);
+- ``wall_s``: from loading the node's first input to saving its last output;
+- ``cpu_s``: CPU time of the process and of the child processes that finished meanwhile
+  (worker pools of the node);
+- ``peak_rss_mb``: the largest resident memory of the process and its children, sampled every
+  50 ms while the node ran;
+- ``pipeline``: the smallest registered pipeline holding the node (its stage).
+
+``parse_stage_budgets`` and ``compare_with_budgets`` check a run's totals per stage against the
+README's table "Stage budgets of conf/base".
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import os
+import re
+import resource
+import tempfile
+import threading
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from kedro.framework.hooks import hook_impl
+
+from night_pipeline.runners import _context
+
+logger = logging.getLogger(__name__)
+
+COLUMNS = ["run_id", "node", "pipeline", "status", "wall_s", "cpu_s", "peak_rss_mb", "started"]
+TIMINGS_FILE = os.path.join("08_reporting", "run_timings.csv")
+AGGREGATES = {"__default__"}
+
+
+def _cpu_seconds() -> float:
+    own = time.process_time()
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own + kids.ru_utime + kids.ru_stime
+
+
+def _rss_bytes() -> int:
+    try:
+        import psutil
+
+        proc = psutil.Process()
+        total = proc.memory_info().rss
+        for child in proc.children(recursive=True):
+            try:
+                total += child.memory_info().rss
+            except psutil.Error:
+                pass
+        return total
+    except Exception:  # noqa: BLE001  (no psutil: the process alone, from /proc)
+        try:
+            with open("/proc/self/statm") as fh:
+                return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+        except OSError:
+            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+class _Sampler(threading.Thread):
+    """Samples resident memory every ``interval`` s into the peaks of the nodes running."""
+
+    def __init__(self, interval: float = 0.05):
+        super().__init__(daemon=True, name="run-timings-rss")
+        self.interval = interval
+        self.active: dict[str, int] = {}
+        self.lock = threading.Lock()
+        self.stopped = threading.Event()
+
+    def start_node(self, name: str) -> None:
+        rss = _rss_bytes()
+        with self.lock:
+            self.active[name] = rss
+
+    def stop_node(self, name: str) -> int:
+        rss = _rss_bytes()
+        with self.lock:
+            return max(self.active.pop(name, 0), rss)
+
+    def run(self) -> None:
+        while not self.stopped.wait(self.interval):
+            rss = _rss_bytes()
+            with self.lock:
+                for name in self.active:
+                    self.active[name] = max(self.active[name], rss)
+
+
+def _pipeline_packages(package: str = "night_pipeline") -> set[str]:
+    """Names of the pipeline packages under ``<package>.pipelines`` (what find_pipelines finds)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec(f"{package}.pipelines")
+    if spec is None or not spec.submodule_search_locations:
+        return set()
+    return {
+        p.name
+        for loc in spec.submodule_search_locations
+        for p in Path(loc).iterdir()
+        if p.is_dir() and (p / "__init__.py").is_file()
+    }
+
+
+def stage_of_nodes(pipelines: dict[str, Any], packages: set[str] | None = None) -> dict[str, str]:
+    """``node name -> the smallest registered pipeline holding it`` (``__default__`` left out).
+
+    Ties (``from_ingestion`` holds as many nodes as ``ingestion`` when only those two are
+    loaded) go to a pipeline that is a package under ``pipelines/``.
+    """
+    packages = _pipeline_packages() if packages is None else packages
+    owner: dict[str, tuple[int, int, str]] = {}
+    for pname, pipe in pipelines.items():
+        if pname in AGGREGATES:
+            continue
+        rank = (len(pipe.nodes), 0 if pname in packages else 1, pname)
+        for node in pipe.nodes:
+            if node.name not in owner or rank < owner[node.name]:
+                owner[node.name] = rank
+    return {name: rank[2] for name, rank in owner.items()}
+
+
+class RunTimingsHooks:
+    """Writes ``run_timings.csv`` per run and tells the runners where ``data_root`` is."""
+
+    def __init__(self) -> None:
+        self.data_root: str | None = None
+        self._reset()
+
+    def _reset(self) -> None:
+        self.rows: dict[str, dict[str, Any]] = {}
+        self.open: dict[str, dict[str, Any]] = {}
+        self.pipeline_nodes: list[str] = []
+        self.stages: dict[str, str] = {}
+        self.run_id = ""
+        self.sampler: _Sampler | None = None
+
+    # -- session
+    @hook_impl
+    def after_context_created(self, context: Any) -> None:
+        try:
+            globals_ = context.config_loader["globals"]
+        except Exception:  # noqa: BLE001
+            globals_ = {}
+        self.data_root = str(globals_.get("data_root", "data"))
+        _context.set_data_root(self.data_root)
+
+    @hook_impl
+    def before_pipeline_run(self, run_params: dict[str, Any], pipeline: Any, catalog: Any) -> None:
+        self._reset()
+        self.run_id = str(run_params.get("run_id") or run_params.get("session_id") or "")
+        self.pipeline_nodes = [n.name for n in pipeline.nodes]
+        try:
+            from kedro.framework.project import pipelines
+
+            self.stages = stage_of_nodes(dict(pipelines))
+        except Exception:  # noqa: BLE001
+            self.stages = {}
+        self.sampler = _Sampler()
+        self.sampler.start()
+
+    # -- nodes
+    def _start(self, node: Any) -> None:
+        if node.name in self.open or node.name in self.rows:
+            return
+        self.open[node.name] = {
+            "t0": time.perf_counter(),
+            "c0": _cpu_seconds(),
+            "started": datetime.now(UTC).isoformat(timespec="seconds"),
+            "saved": set(),
+        }
+        if self.sampler is not None:
+            self.sampler.start_node(node.name)
+
+    def _finish(self, node: Any, status: str) -> None:
+        state = self.open.pop(node.name, None)
+        if state is None:
+            return
+        peak = self.sampler.stop_node(node.name) if self.sampler is not None else _rss_bytes()
+        self.rows[node.name] = {
+            "node": node.name,
+            "status": status,
+            "wall_s": round(time.perf_counter() - state["t0"], 4),
+            "cpu_s": round(_cpu_seconds() - state["c0"], 4),
+            "peak_rss_mb": round(peak / 2**20, 1),
+            "started": state["started"],
+        }
+
+    @hook_impl
+    def before_dataset_loaded(self, dataset_name: str, node: Any) -> None:
+        self._start(node)
+
+    @hook_impl
+    def before_node_run(self, node: Any) -> None:
+        self._start(node)
+
+    @hook_impl
+    def after_node_run(self, node: Any) -> None:
+        if not node.outputs:
+            self._finish(node, "run")
+
+    @hook_impl
+    def after_dataset_saved(self, dataset_name: str, node: Any) -> None:
+        state = self.open.get(node.name)
+        if state is None:
+            return
+        state["saved"].add(dataset_name)
+        if state["saved"] >= set(node.outputs):
+            self._finish(node, "run")
+
+    @hook_impl
+    def on_node_error(self, node: Any) -> None:
+        self._finish(node, "failed")
+
+    # -- end of run
+    @hook_impl
+    def after_pipeline_run(self) -> None:
+        self._write(failed=False)
+
+    @hook_impl
+    def on_pipeline_error(self) -> None:
+        self._write(failed=True)
+
+    def _write(self, failed: bool) -> None:
+        if self.sampler is not None:
+            self.sampler.stopped.set()
+        for name in list(self.open):  # started, never finished
+            self._finish(type("N", (), {"name": name})(), "failed")
+        rows = []
+        for name in self.pipeline_nodes:
+            row = self.rows.get(name) or {
+                "node": name,
+                "status": "not_run" if failed else "skipped",
+                "wall_s": 0.0,
+                "cpu_s": 0.0,
+                "peak_rss_mb": 0.0,
+                "started": "",
+            }
+            rows.append({**row, "run_id": self.run_id, "pipeline": self.stages.get(name, "")})
+        path = Path(self.data_root or _context.data_root() or "data") / TIMINGS_FILE
+        try:
+            write_timings(path, rows)
+        except OSError as exc:
+            logger.warning("Could not write %s: %s", path, exc)
+            return
+        ran = [r for r in rows if r["status"] == "run"]
+        logger.info(
+            "Run timings: %d nodes run (%.1f s), %d skipped -> %s",
+            len(ran), sum(r["wall_s"] for r in ran), sum(r["status"] == "skipped" for r in rows), path,
+        )
+
+
+def write_timings(path: str | os.PathLike, rows: list[dict[str, Any]]) -> None:
+    """Write the rows atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".run_timings-", suffix=".csv", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+            writer.writeheader()
+            writer.writerows({k: r.get(k, "") for k in COLUMNS} for r in rows)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+_DURATION = re.compile(r"^\s*([0-9]*\.?[0-9]+)\s*(s|sec|min|h)\b", re.IGNORECASE)
+
+
+def parse_stage_budgets(readme: str, heading: str = "Stage budgets of") -> dict[str, float]:
+    """The README's stage budget table as ``{stage: seconds}`` (the total row left out).
+
+    Reads the first Markdown table after a heading containing ``heading``; cells like
+    ``1.5 min``, ``30 s`` or ``0.5 h``.
+    """
+    lines = readme.splitlines()
+    headings = (i for i, line in enumerate(lines) if line.lstrip().startswith("#") and heading in line)
+    start = next(headings, None)
+    if start is None:
+        raise ValueError(f"no heading containing {heading!r} in the README")
+    budgets: dict[str, float] = {}
+    in_table = False
+    for line in lines[start + 1:]:
+        if not line.strip().startswith("|"):
+            if in_table:
+                break
+            if line.lstrip().startswith("#"):
+                break
+            continue
+        in_table = True
+        cells = [c.strip().strip("*` ") for c in line.strip().strip("|").split("|")]
+        if len(cells) < 2 or set(cells[1]) <= {"-", ":", " "}:
+            continue
+        match = _DURATION.match(cells[1])
+        if not match or cells[0].lower() in {"total", "stage"}:
+            continue
+        value, unit = float(match.group(1)), match.group(2).lower()
+        budgets[cells[0]] = value * {"s": 1, "sec": 1, "min": 60, "h": 3600}[unit]
+    if not budgets:
+        raise ValueError(f"the table under {heading!r} holds no budgets")
+    return budgets
+
+
+def compare_with_budgets(rows: list[dict[str, Any]], budgets: dict[str, float]) -> list[dict[str, Any]]:
+    """Per stage: seconds spent by the nodes that ran, the budget, and whether it was kept.
+
+    Stages with any skipped node are reported with ``complete=False`` (their total means
+    nothing); stages without a budget get ``budget_s=None``.
+    """
+    totals: dict[str, float] = {}
+    complete: dict[str, bool] = {}
+    for row in rows:
+        stage = row.get("pipeline") or ""
+        totals[stage] = totals.get(stage, 0.0) + float(row.get("wall_s") or 0.0)
+        complete[stage] = complete.get(stage, True) and row.get("status") == "run"
+    out = []
+    for stage in sorted(totals):
+        budget = budgets.get(stage)
+        out.append({
+            "stage": stage,
+            "wall_s": round(totals[stage], 2),
+            "budget_s": budget,
+            "complete": complete[stage],
+            "within": None if budget is None else totals[stage] <= budget,
+        })
+    return out

@@ -1,0 +1,72 @@
+"""The manifest of an incremental run: what each node was made from, kept beside the data.
+
+One JSON file (by default ``<data_root>/.incremental/manifest.json``)::
+
+    {"version": 1,
+     "nodes": {node_name: {"key": ..., "code": ..., "inputs": {name: fp}, "outputs": {name: fp},
+                           "finished": iso-time}},
+     "files": {abs_path: [size, mtime_ns, sha256]}}
+
+A node's record is removed (and the file rewritten) before the node starts and written again
+only after all of its outputs were saved, each time atomically (temporary file, then rename).
+A crash at any moment therefore leaves either the old file or the new one, and never a record
+that claims outputs which were only half written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from night_pipeline.incremental.fingerprint import FileStatCache
+
+VERSION = 1
+
+
+class Manifest:
+    """Records per node, plus the file stat cache, in one JSON file written atomically."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.nodes: dict[str, dict[str, Any]] = {}
+        files: dict[str, list] = {}
+        if self.path.is_file():
+            try:
+                data = json.loads(self.path.read_text())
+            except (OSError, json.JSONDecodeError):
+                data = {}  # an unreadable manifest only means a full run
+            if data.get("version") == VERSION:
+                self.nodes = data.get("nodes", {})
+                files = data.get("files", {})
+        self.cache = FileStatCache(files)
+
+    def get(self, node: str) -> dict[str, Any] | None:
+        return self.nodes.get(node)
+
+    def invalidate(self, node: str) -> None:
+        """Forget a node before it runs (persisted at once)."""
+        if self.nodes.pop(node, None) is not None:
+            self.save()
+
+    def record(self, node: str, record: dict[str, Any]) -> None:
+        """Store a node's record after its outputs were saved (persisted at once)."""
+        self.nodes[node] = {**record, "finished": datetime.now(UTC).isoformat(timespec="seconds")}
+        self.save()
+
+    def save(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries}
+        fd, tmp = tempfile.mkstemp(prefix=".manifest-", suffix=".tmp", dir=self.path.parent)
+        try:
+            with os.fdopen(fd, "w") as fh:
+                json.dump(payload, fh, separators=(",", ":"))
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise

@@ -1,0 +1,279 @@
+"""``IncrementalRunner``: run only the nodes whose outputs are missing or out of date.
+
+Kedro hooks cannot skip a node and ``--only-missing-outputs`` only checks that output files
+exist, so the decision lives in a runner. For every node, in topological order, the runner
+compares what the node would be made from now with what its outputs were made from the last
+time it finished (the manifest, see :mod:`night_pipeline.incremental.manifest`):
+
+- the fingerprint of its code (:func:`night_pipeline.incremental.function_fingerprint`);
+- the value of every parameter input (``params:<x>``: a change re-runs the nodes that take
+  ``params:<x>``, at the granularity of those inputs);
+- the fingerprint of every persisted input (files: size and modification time, the content
+  hash when those changed; partitioned datasets: every partition);
+- for an in-memory input, the fingerprint of the node that produces it (its code and inputs);
+- the fingerprint of every persisted output as it was right after saving: a deleted or edited
+  output makes its producer run again.
+
+A node whose upstream node runs runs too. Then, walking backwards, a node that is up to date
+but produces an in-memory dataset a running node needs is added (in-memory data does not
+outlive a run); such a node re-makes the same outputs, so it does not force its other
+consumers to run.
+
+Before a node starts its record is removed from the manifest; it is written again, with the
+new fingerprints, only after every output is saved. ``force=True`` (``kedro run --full``)
+runs everything and records fresh fingerprints.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections import Counter
+from dataclasses import dataclass, field
+from itertools import chain
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from kedro.pipeline import Pipeline
+from kedro.runner import SequentialRunner
+from kedro.runner.task import Task
+
+from night_pipeline.incremental.codehash import function_fingerprint
+from night_pipeline.incremental.fingerprint import combine
+from night_pipeline.incremental.manifest import Manifest
+from night_pipeline.runners import _context
+from night_pipeline.runners._datasets import FILES, MEMORY, PARAMS, UNKNOWN, fingerprint, kind_of
+
+if TYPE_CHECKING:
+    from kedro.pipeline.node import Node
+
+MANIFEST_NAME = os.path.join(".incremental", "manifest.json")
+
+logger = logging.getLogger(__name__)
+
+
+def default_manifest_path() -> Path:
+    """``<data_root>/.incremental/manifest.json`` for the session's environment.
+
+    ``data_root`` comes from the ``globals`` of the running session (the project's hook
+    records it when the context is created), ``data`` when there is none.
+    """
+    return Path(_context.data_root() or "data") / MANIFEST_NAME
+
+
+@dataclass
+class Plan:
+    """What an incremental run will do: nodes to run (in order) and why."""
+
+    run: list[Node] = field(default_factory=list)
+    skip: list[Node] = field(default_factory=list)
+    reasons: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def run_names(self) -> list[str]:
+        return [n.name for n in self.run]
+
+    @property
+    def skip_names(self) -> list[str]:
+        return [n.name for n in self.skip]
+
+
+class IncrementalRunner(SequentialRunner):
+    """A ``SequentialRunner`` that skips nodes whose outputs are up to date.
+
+    Args:
+        is_async: load and save with threads, as Kedro's runners.
+        force: run every node (and record fresh fingerprints).
+        manifest_path: where the fingerprints live (default: ``<data_root>/.incremental/manifest.json``).
+        packages: the packages whose source counts as the project's code (default: the Kedro
+            project's package).
+    """
+
+    def __init__(
+        self,
+        is_async: bool = False,
+        force: bool = False,
+        manifest_path: str | os.PathLike | None = None,
+        packages: tuple[str, ...] | list[str] | str | None = None,
+    ):
+        super().__init__(is_async=is_async)
+        self.force = bool(force) if not isinstance(force, str) else force.lower() in {"1", "true", "yes"}
+        self.manifest_path = Path(manifest_path) if manifest_path else None
+        if isinstance(packages, str):
+            packages = tuple(p for p in packages.split(",") if p)
+        self.packages = tuple(packages) if packages else None
+        self.last_plan: Plan | None = None
+        self._manifest: Manifest | None = None
+        self._keys: dict[str, str] = {}
+        self._producers: dict[str, Node] = {}
+        self._code: dict[str, str] = {}
+
+    # ---------------------------------------------------------------- fingerprints
+    def _packages(self) -> tuple[str, ...]:
+        if self.packages:
+            return self.packages
+        from kedro.framework.project import PACKAGE_NAME
+
+        return (PACKAGE_NAME or "night_pipeline",)
+
+    def _code_fp(self, node: Node) -> str:
+        if node.name not in self._code:
+            module = getattr(node.func, "__module__", "") or ""
+            package = next(
+                (p for p in self._packages() if module == p or module.startswith(p + ".")),
+                self._packages()[0],
+            )
+            self._code[node.name] = function_fingerprint(node.func, package)
+        return self._code[node.name]
+
+    def _inputs_fp(self, node: Node, catalog: Any) -> dict[str, str | None]:
+        """Fingerprint of each input as it is now (memory: the producer's key)."""
+        cache = self._manifest.cache
+        out: dict[str, str | None] = {}
+        for name in node.inputs:
+            kind, fp = fingerprint(catalog, name, cache)
+            if kind == MEMORY:
+                producer = self._producers.get(name)
+                fp = None if producer is None else "node:" + self._keys.get(producer.name, "?")
+            elif kind == UNKNOWN:
+                fp = None
+            out[name] = fp
+        return out
+
+    def _outputs_fp(self, node: Node, catalog: Any) -> dict[str, str | None]:
+        cache = self._manifest.cache
+        out = {}
+        for name in node.outputs:
+            kind, fp = fingerprint(catalog, name, cache)
+            out[name] = fp if kind in (FILES, UNKNOWN) else MEMORY
+        return out
+
+    def _key(self, node: Node, inputs: dict[str, str | None]) -> str:
+        return combine(
+            [self._code_fp(node), *sorted(node.outputs), *(f"{k}={v}" for k, v in sorted(inputs.items()))]
+        )
+
+    # ---------------------------------------------------------------- planning
+    def plan(self, pipeline: Pipeline, catalog: Any) -> Plan:
+        """Decide which nodes of ``pipeline`` must run, without running anything."""
+        if self._manifest is None:
+            self._manifest = Manifest(self.manifest_path or default_manifest_path())
+        nodes = pipeline.nodes  # topological order
+        self._producers = {out: n for n in nodes for out in n.outputs}
+        self._keys = {}
+        plan = Plan()
+        dirty: set[str] = set()
+        for node in nodes:
+            inputs = self._inputs_fp(node, catalog)
+            self._keys[node.name] = self._key(node, inputs)
+            reason = "full run requested" if self.force else self._reason(node, inputs, catalog, dirty)
+            if reason:
+                dirty.add(node.name)
+                plan.reasons[node.name] = reason
+        # in-memory data does not outlive a run: its producer runs when a consumer does
+        needed = set(dirty)
+        for node in reversed(nodes):
+            if node.name not in needed:
+                continue
+            for name in node.inputs:
+                producer = self._producers.get(name)
+                if producer is not None and producer.name not in needed and kind_of(catalog, name) == MEMORY:
+                    needed.add(producer.name)
+                    plan.reasons[producer.name] = f"makes in-memory '{name}' that '{node.name}' needs"
+        plan.run = [n for n in nodes if n.name in needed]
+        plan.skip = [n for n in nodes if n.name not in needed]
+        self.last_plan = plan
+        return plan
+
+    def _reason(  # noqa: PLR0911  (one return per reason)
+        self, node: Node, inputs: dict[str, str | None], catalog: Any, dirty: set[str]
+    ) -> str:
+        record = self._manifest.get(node.name)
+        if record is None:
+            return "no record of a finished run"
+        if record.get("code") != self._code_fp(node):
+            return "its code changed"
+        old_inputs = record.get("inputs", {})
+        for name, fp in inputs.items():
+            producer = self._producers.get(name)
+            if producer is not None and producer.name in dirty:
+                return f"upstream node '{producer.name}' runs"
+            if fp is None:
+                kind = kind_of(catalog, name)
+                if kind == MEMORY:
+                    return f"in-memory input '{name}' is made outside this run"
+                if kind == UNKNOWN:
+                    return f"input '{name}' cannot be fingerprinted"
+                return f"input '{name}' is missing"
+            if old_inputs.get(name) != fp:
+                kind = kind_of(catalog, name)
+                what = "parameter" if kind == PARAMS else "input"
+                return f"{what} '{name}' changed"
+        if set(old_inputs) != set(inputs):
+            return "its inputs changed"
+        old_outputs = record.get("outputs", {})
+        for name, fp in self._outputs_fp(node, catalog).items():
+            if fp is None:
+                return f"output '{name}' is missing"
+            if old_outputs.get(name) != fp:
+                return f"output '{name}' changed since it was made"
+        return ""
+
+    # ---------------------------------------------------------------- running
+    def run(
+        self,
+        pipeline: Pipeline,
+        catalog: Any,
+        hook_manager: Any = None,
+        run_id: str | None = None,
+        only_missing_outputs: bool = False,
+    ) -> dict[str, Any]:
+        del only_missing_outputs  # subsumed: a missing output always makes its node run
+        self._manifest = Manifest(self.manifest_path or default_manifest_path())
+        for ds in pipeline.datasets():  # materialise factory patterns before fingerprinting
+            catalog.get(ds, fallback_to_runtime_pattern=True)
+        plan = self.plan(pipeline, catalog)
+        total = len(pipeline.nodes)
+        if plan.skip:
+            self._logger.info(
+                "Incremental run: %d of %d nodes up to date, skipped: %s",
+                len(plan.skip), total, ", ".join(plan.skip_names),
+            )
+        for node in plan.run:
+            self._logger.info("Will run %s: %s", node.name, plan.reasons[node.name])
+        self._manifest.cache.prune()
+        self._manifest.save()  # keeps the freshly hashed stats
+        if not plan.run:
+            self._logger.info("Nothing to run: every output is up to date (kedro run --full forces a run).")
+            return {}
+        return super().run(pipeline.only_nodes(*plan.run_names), catalog, hook_manager, run_id)
+
+    def _record(self, node: Node, catalog: Any) -> None:
+        inputs = self._inputs_fp(node, catalog)
+        self._keys[node.name] = self._key(node, inputs)
+        record = {
+            "code": self._code_fp(node),
+            "inputs": inputs,
+            "outputs": self._outputs_fp(node, catalog),
+            "key": self._keys[node.name],
+        }
+        self._manifest.record(node.name, record)
+
+    def _run(
+        self, pipeline: Pipeline, catalog: Any, hook_manager: Any = None, run_id: str | None = None
+    ) -> None:
+        nodes = pipeline.nodes
+        load_counts = Counter(chain.from_iterable(n.inputs for n in nodes))
+        done: list[Node] = []
+        for node in nodes:
+            self._manifest.invalidate(node.name)
+            try:
+                Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
+                     run_id=run_id).execute()
+            except Exception:
+                self._suggest_resume_scenario(pipeline, done, catalog)
+                raise
+            self._record(node, catalog)  # only now: every output is saved
+            done.append(node)
+            self._logger.info("Completed %d out of %d tasks", len(done), len(nodes))
+            self._release_datasets(node, catalog, load_counts, pipeline)

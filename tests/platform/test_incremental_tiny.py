@@ -1,0 +1,118 @@
+"""Every incremental case on a tiny pipeline: what runs after each kind of change."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+ALL = ["clean", "featurise", "split", "report", "side"]
+
+
+def _sorted(names):
+    return sorted(names, key=ALL.index)
+
+
+def test_first_run_runs_everything_and_a_second_run_nothing(tiny):
+    assert _sorted(tiny.run()) == ALL
+    assert tiny.run() == []
+    assert set(tiny.last_plan.skip_names) == set(ALL)
+    assert json.loads((tiny.data / "report.json").read_text()) == {"total": (4 + 6 + 8) * 3}
+
+
+def test_changing_one_parameter_reruns_its_receivers_and_downstream(tiny):
+    tiny.run()
+    tiny.params["b"] = {"factor": 5}
+    assert _sorted(tiny.run()) == ["split", "report", "side"]
+    assert "params:b" in tiny.last_plan.reasons["split"]
+    tiny.params["a"] = {"offset": 2}
+    # clean receives params:a; everything below it runs, side (raw, params:b) does not
+    assert _sorted(tiny.run()) == ["clean", "featurise", "split", "report"]
+    assert tiny.run() == []
+
+
+def test_same_parameter_values_in_another_order_change_nothing(tiny):
+    tiny.params["b"] = {"factor": 3, "other": 1}
+    tiny.run()
+    tiny.params["b"] = {"other": 1, "factor": 3}
+    assert tiny.run() == []
+
+
+def test_deleting_an_output_reruns_its_producer_and_downstream(tiny):
+    tiny.run()
+    (tiny.data / "features.json").unlink()
+    ran = _sorted(tiny.run())
+    # featurise reads the in-memory 'cleaned': its producer must run too
+    assert ran == ["clean", "featurise", "split", "report"]
+    assert "in-memory" in tiny.last_plan.reasons["clean"]
+    assert "missing" in tiny.last_plan.reasons["featurise"]
+
+
+def test_deleting_one_partition_reruns_its_producer(tiny):
+    tiny.run()
+    (tiny.data / "parts" / "part_1.json").unlink()
+    assert _sorted(tiny.run()) == ["split", "report"]
+
+
+def test_editing_an_output_by_hand_reruns_its_producer(tiny):
+    tiny.run()
+    (tiny.data / "report.json").write_text('{"total": -1}')
+    assert tiny.run() == ["report"]
+    assert json.loads((tiny.data / "report.json").read_text())["total"] == 54
+
+
+def test_editing_a_node_function_reruns_that_node_and_downstream(tiny):
+    TINY_NODES = tiny.source
+    tiny.run()
+    tiny.write_nodes(TINY_NODES.replace('return {"total": sum(', 'return {"total": 1 + sum('))
+    assert tiny.run() == ["report"]
+    assert json.loads((tiny.data / "report.json").read_text())["total"] == 55
+    # a helper used by featurise only: featurise and below (and the in-memory producer)
+    tiny.write_nodes(TINY_NODES.replace("SCALE = 2", "SCALE = 10"))
+    assert _sorted(tiny.run()) == ["clean", "featurise", "split", "report"]
+
+
+def test_comments_and_formatting_are_not_code_changes(tiny):
+    TINY_NODES = tiny.source
+    tiny.run()
+    tiny.write_nodes(TINY_NODES.replace("def side(raw, params):", "def side(raw,   params):  # a comment"))
+    assert tiny.run() == []
+
+
+def test_touching_an_input_without_changing_it_runs_nothing(tiny):
+    tiny.run()
+    raw = tiny.data / "raw.json"
+    st = raw.stat()
+    os.utime(raw, ns=(st.st_atime_ns, st.st_mtime_ns + 5_000_000_000))
+    assert tiny.run() == []
+    raw.write_text(json.dumps({"values": [1, 2, 3, 4]}))
+    assert _sorted(tiny.run()) == ALL
+
+
+def test_full_run_runs_everything_and_records_it(tiny):
+    tiny.run()
+    assert _sorted(tiny.run(force=True)) == ALL
+    assert tiny.run() == []
+
+
+def test_a_crash_while_saving_never_leaves_the_output_marked_done(tiny):
+    tiny.run()
+    tiny.params["b"] = {"factor": 3, "explode_at": 1}
+    with pytest.raises(Exception, match="crash while saving"):  # DatasetError wraps it
+        tiny.run()
+    manifest = json.loads(tiny.manifest.read_text())
+    assert "split" not in manifest["nodes"]  # part_0 was written anew, part_1 was not
+    # the half-written output is not trusted, even with the old parameters back
+    tiny.params["b"] = {"factor": 3}
+    assert "split" in tiny.run()
+    assert json.loads((tiny.data / "report.json").read_text()) == {"total": 54}
+    assert tiny.run() == []
+
+
+def test_the_manifest_lives_beside_the_data_and_is_valid_json(tiny):
+    tiny.run()
+    manifest = json.loads(tiny.manifest.read_text())
+    assert set(manifest["nodes"]) == set(ALL)
+    assert manifest["nodes"]["split"]["outputs"]["parts"]
+    assert not list(tiny.manifest.parent.glob("*.tmp"))
