@@ -1,0 +1,155 @@
+"""The pose regressor of the masking study: a torchvision backbone and a 7-d regression head.
+
+``build_pose_regressor`` takes every choice as an argument and returns a ready ``nn.Module``
+whose output is ``[x, y, z, qw, qx, qy, qz]`` (the quaternion is not normalised by the model).
+
+Backbones come from torchvision *without downloaded weights*; an optional local checkpoint
+(a torchvision ``state_dict`` file) is loaded with ``torch.load(weights_only=True)``.
+``googlenet`` is built with its auxiliary heads off; the study's ResNetV2-152 (pre-activation)
+is not in torchvision, so ``resnet152`` (v1.5) stands in for it.
+
+Head: ``Linear(features, 2048) -> BatchNorm1d(momentum=0.01) -> ReLU -> Dropout(0.12) ->
+Linear(2048, 7)`` (TensorFlow's BatchNorm momentum 0.99 is PyTorch's 0.01: PyTorch weighs the
+*new* batch, TensorFlow the running value). The new layers get He (Kaiming normal, fan-in)
+initialisation with zero biases; the output bias may be set to the mean training pose, so the
+untrained regressor starts at the mean-pose baseline instead of at the world origin.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+import torchvision
+from torch import nn
+
+BACKBONES = ("googlenet", "resnet18", "resnet34", "resnet50", "resnet152")
+BUILDER = "night_pipeline.localization.regressor.build_pose_regressor"
+
+
+def _backbone(name: str) -> tuple[nn.Module, int]:
+    """The torchvision trunk (classifier removed) and its feature width."""
+    if name not in BACKBONES:
+        raise ValueError(f"localization: backbone {name!r} is not one of {BACKBONES}")
+    if name == "googlenet":
+        net = torchvision.models.googlenet(
+            weights=None, aux_logits=False, init_weights=True, transform_input=False
+        )
+    else:
+        net = getattr(torchvision.models, name)(weights=None)
+    return net, net.fc.in_features
+
+
+def _load_checkpoint(net: nn.Module, path: str | Path) -> None:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"localization: backbone checkpoint {path} does not exist")
+    state = torch.load(path, map_location="cpu", weights_only=True)
+    if isinstance(state, dict) and "state_dict" in state and isinstance(state["state_dict"], dict):
+        state = state["state_dict"]
+    state = {k: v for k, v in state.items() if not k.startswith(("fc.", "aux1.", "aux2."))}
+    missing, unexpected = net.load_state_dict(state, strict=False)
+    missing = [k for k in missing if not k.startswith("fc.")]
+    if missing or unexpected:
+        raise ValueError(
+            f"localization: checkpoint {path} does not fit the backbone "
+            f"(missing {missing[:5]}, unexpected {list(unexpected)[:5]})"
+        )
+
+
+def _first_conv(net: nn.Module, name: str) -> tuple[nn.Module, str]:
+    return (net.conv1, "conv") if name == "googlenet" else (net, "conv1")
+
+
+def _adapt_input_channels(net: nn.Module, name: str, in_channels: int) -> None:
+    """Replace the first convolution for ``in_channels`` inputs (grayscale frames: 1); trained
+    RGB filters are summed over their input channels, so a gray image gives the response the
+    RGB network gives to the same gray replicated."""
+    if in_channels == 3:
+        return
+    owner, attr = _first_conv(net, name)
+    old: nn.Conv2d = getattr(owner, attr)
+    new = nn.Conv2d(
+        in_channels, old.out_channels, old.kernel_size, old.stride, old.padding, bias=old.bias is not None
+    )
+    with torch.no_grad():
+        summed = old.weight.sum(dim=1, keepdim=True)
+        new.weight.copy_(summed.repeat(1, in_channels, 1, 1) / in_channels)
+        if old.bias is not None:
+            new.bias.copy_(old.bias)
+    setattr(owner, attr, new)
+
+
+class PoseRegressor(nn.Module):
+    """Backbone features -> FC 2048 + BN + ReLU + dropout -> 7-d pose ``[x(3), q(4)]``."""
+
+    def __init__(
+        self,
+        backbone: nn.Module,
+        features: int,
+        fc_units: int = 2048,
+        dropout: float = 0.12,
+        bn_momentum: float = 0.01,
+    ):
+        super().__init__()
+        self.backbone = backbone
+        self.head = nn.Sequential(
+            nn.Linear(features, fc_units),
+            nn.BatchNorm1d(fc_units, momentum=bn_momentum),
+            nn.ReLU(inplace=True),
+            nn.Dropout(dropout),
+        )
+        self.out = nn.Linear(fc_units, 7)
+        for layer in (self.head[0], self.out):
+            nn.init.kaiming_normal_(layer.weight, mode="fan_in", nonlinearity="relu")
+            nn.init.zeros_(layer.bias)
+        nn.init.ones_(self.head[1].weight)
+        nn.init.zeros_(self.head[1].bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.out(self.head(self.backbone(x)))
+
+    def set_output_bias(self, pose: list[float] | torch.Tensor) -> None:
+        """Start the regressor at ``pose`` (7 values, e.g. the mean training pose)."""
+        with torch.no_grad():
+            self.out.bias.copy_(torch.as_tensor(pose, dtype=self.out.bias.dtype))
+
+
+def build_pose_regressor(
+    backbone: str = "resnet18",
+    in_channels: int = 3,
+    fc_units: int = 2048,
+    dropout: float = 0.12,
+    bn_momentum: float = 0.01,
+    checkpoint: str | None = None,
+    output_bias: list[float] | None = None,
+) -> PoseRegressor:
+    """A ready pose regressor.
+
+    ``checkpoint``: optional local torchvision weights for the backbone (``weights_only=True``);
+    ``output_bias``: optional initial 7-d output (the mean training pose). The model carries its
+    config as ``night_pipeline_config`` so ``TorchModelDataset`` can save and rebuild it.
+    """
+    net, features = _backbone(backbone)
+    if checkpoint:
+        _load_checkpoint(net, checkpoint)
+    _adapt_input_channels(net, backbone, int(in_channels))
+    net.fc = nn.Identity()
+    if backbone == "googlenet":
+        net.dropout = nn.Identity()  # the head has its own dropout
+    model = PoseRegressor(net, features, fc_units, dropout, bn_momentum)
+    if output_bias is not None:
+        model.set_output_bias(output_bias)
+    model.night_pipeline_config = {
+        "builder": BUILDER,
+        "kwargs": {
+            "backbone": backbone,
+            "in_channels": int(in_channels),
+            "fc_units": int(fc_units),
+            "dropout": float(dropout),
+            "bn_momentum": float(bn_momentum),
+            "checkpoint": None,
+            "output_bias": None if output_bias is None else [float(v) for v in output_bias],
+        },
+    }
+    return model

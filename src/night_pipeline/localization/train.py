@@ -1,0 +1,256 @@
+"""Training and inference of the pose regressor: Adam, progress bar, atomic checkpoints, resume.
+
+A checkpoint (model, loss weights ``s_x``/``s_q``, optimiser, epoch, random state, history) is
+written after every epoch to ``<checkpoint_dir>/last.pt`` (temporary name, then rename); with
+``resume`` a checkpoint of the same configuration (fingerprint of the training config, the model
+config, the masking and the training frames) continues the run after its last epoch.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import os
+import random
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from night_pipeline.localization.data import PoseFrameDataset, collate
+from night_pipeline.localization.loss import HomoscedasticPoseLoss
+
+log = logging.getLogger(__name__)
+CHECKPOINT_NAME = "last.pt"
+
+
+@dataclass
+class TrainConfig:
+    """Everything that decides a training run."""
+
+    epochs: int = 1
+    batch_size: int = 16
+    steps_per_epoch: int | None = None  # None: one pass over the frames (rounded up) per epoch
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.999)
+    s_x: float = 0.6
+    s_q: float = 0.2
+    seed: int = 0
+
+    def validate(self) -> None:
+        if self.epochs < 1 or self.batch_size < 2:
+            raise ValueError(
+                "localization training: epochs must be >= 1 and batch_size >= 2 "
+                "(BatchNorm needs two frames per batch)"
+            )
+        if self.lr <= 0:
+            raise ValueError("localization training: lr must be > 0")
+
+
+def resolve_device(device: str | None) -> torch.device:
+    if device in (None, "auto"):
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+def fingerprint(config: TrainConfig, model_config: dict, masked: bool, data: dict) -> str:
+    blob = json.dumps(
+        {"train": asdict(config), "model": model_config, "masked": masked, "data": data},
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _rng_state() -> dict:
+    return {
+        "torch": torch.get_rng_state(),
+        "numpy": np.random.get_state(),  # noqa: NPY002
+        "python": random.getstate(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+    }
+
+
+def _set_rng_state(state: dict) -> None:
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])  # noqa: NPY002
+    random.setstate(state["python"])
+    if state.get("cuda") and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def save_atomic(obj, path: Path) -> None:
+    """``torch.save`` to a temporary name in the same folder, then rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def epoch_batches(n: int, steps: int, batch_size: int, seed: int, epoch: int) -> list[list[int]]:
+    """Full batches of one epoch from seeded permutations of the frames."""
+    gen = torch.Generator().manual_seed(seed * 1000003 + epoch)
+    order: list[int] = []
+    while len(order) < steps * batch_size:
+        order.extend(torch.randperm(n, generator=gen).tolist())
+    return [order[i * batch_size : (i + 1) * batch_size] for i in range(steps)]
+
+
+def train_regressor(
+    model: nn.Module,
+    dataset: PoseFrameDataset,
+    config: TrainConfig,
+    checkpoint_dir: str | Path | None = None,
+    resume: bool = True,
+    device: str | None = None,
+    progress: bool = True,
+    stop_after_epochs: int | None = None,
+    name: str = "pose regressor",
+) -> tuple[nn.Module, HomoscedasticPoseLoss, list[dict]]:
+    """Train ``model`` on ``dataset`` with the learned homoscedastic loss and Adam.
+
+    Returns the model (eval mode, on CPU), the loss module (its learned ``s_x``, ``s_q``) and the
+    per-epoch history. ``stop_after_epochs`` ends this call early (as a killed run would), leaving
+    the checkpoint. A non-finite loss raises ``FloatingPointError`` before the epoch is saved.
+    """
+    config.validate()
+    if len(dataset) < 2:
+        raise ValueError(f"localization training: {len(dataset)} training frame(s); at least 2 are needed")
+    dev = resolve_device(device)
+    torch.manual_seed(config.seed)
+    loss_fn = HomoscedasticPoseLoss(config.s_x, config.s_q)
+    model.to(dev)
+    loss_fn.to(dev)
+    optimiser = torch.optim.Adam(
+        [*model.parameters(), *loss_fn.parameters()], lr=config.lr, betas=tuple(config.betas)
+    )
+    steps = int(config.steps_per_epoch or math.ceil(len(dataset) / config.batch_size))
+    model_config = getattr(model, "night_pipeline_config", {})
+    fp = fingerprint(
+        config,
+        model_config,
+        dataset.masked,
+        {
+            "frames": dataset.frame_ids,
+            "resize": dataset.resize_height,
+            "crop": dataset.crop,
+            "mean": dataset.mean.tolist(),
+            "std": dataset.std.tolist(),
+        },
+    )
+    ckpt = Path(checkpoint_dir) / CHECKPOINT_NAME if checkpoint_dir else None
+    start, history = 0, []
+    if resume and ckpt is not None and ckpt.exists():
+        state = torch.load(ckpt, map_location=dev, weights_only=False)
+        if state.get("fingerprint") == fp:
+            model.load_state_dict(state["model"])
+            loss_fn.load_state_dict(state["loss"])
+            optimiser.load_state_dict(state["optimiser"])
+            _set_rng_state(state["rng"])
+            start, history = int(state["epoch"]) + 1, list(state["history"])
+            log.info("%s: resuming from %s after epoch %d", name, ckpt, start)
+        else:
+            log.warning(
+                "%s: checkpoint %s belongs to another configuration; training from scratch", name, ckpt
+            )
+    done = 0
+    for epoch in range(start, config.epochs):
+        if stop_after_epochs is not None and done >= stop_after_epochs:
+            break
+        model.train()
+        dataset.epoch = epoch
+        sums: dict[str, float] = {}
+        t0 = time.perf_counter()
+        bar = tqdm(
+            epoch_batches(len(dataset), steps, config.batch_size, config.seed, epoch),
+            desc=f"{name} epoch {epoch + 1}/{config.epochs}",
+            disable=not progress,
+            leave=False,
+        )
+        for step, idx in enumerate(bar):
+            batch = collate([dataset[i] for i in idx])
+            pred = model(batch["image"].to(dev))
+            loss, parts = loss_fn(pred, batch["pose"].to(dev))
+            if not torch.isfinite(loss):
+                raise FloatingPointError(
+                    f"{name}: loss is {loss.item()} at epoch {epoch + 1} step {step + 1} "
+                    f"({parts}); lower lr. Nothing was saved for this epoch."
+                )
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            for k, v in parts.items():
+                sums[k] = sums.get(k, 0.0) + v
+            bar.set_postfix(lx=f"{parts['lx']:.2f}", lq=f"{parts['lq']:.3f}")
+        bar.close()
+        entry = {
+            "epoch": epoch + 1,
+            "steps": steps,
+            "seconds": round(time.perf_counter() - t0, 3),
+            **{k: v / steps for k, v in sums.items()},
+            "s_x_end": float(loss_fn.s_x.detach()),
+            "s_q_end": float(loss_fn.s_q.detach()),
+        }
+        history.append(entry)
+        log.info(
+            "%s epoch %d/%d: loss %.3f (Lx %.2f m, Lq %.4f) in %.0f s",
+            name,
+            epoch + 1,
+            config.epochs,
+            entry["loss"],
+            entry["lx"],
+            entry["lq"],
+            entry["seconds"],
+        )
+        if ckpt is not None:
+            save_atomic(
+                {
+                    "fingerprint": fp,
+                    "epoch": epoch,
+                    "model": model.state_dict(),
+                    "loss": loss_fn.state_dict(),
+                    "optimiser": optimiser.state_dict(),
+                    "rng": _rng_state(),
+                    "history": history,
+                },
+                ckpt,
+            )
+        done += 1
+    model.eval().to("cpu")
+    loss_fn.to("cpu")
+    return model, loss_fn, history
+
+
+@torch.no_grad()
+def predict_poses(
+    model: nn.Module,
+    dataset: PoseFrameDataset,
+    batch_size: int = 32,
+    device: str | None = None,
+    progress: bool = False,
+    desc: str = "pose inference",
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, 7)`` predicted poses (quaternions normalised, ``qw >= 0``) and the masked fraction of
+    every input crop, in the dataset's order."""
+    dev = resolve_device(device)
+    model.eval().to(dev)
+    preds, fractions = [], []
+    starts = range(0, len(dataset), batch_size)
+    for s in tqdm(starts, desc=desc, disable=not progress, leave=False):
+        batch = collate([dataset[i] for i in range(s, min(s + batch_size, len(dataset)))])
+        preds.append(model(batch["image"].to(dev)).double().cpu().numpy())
+        fractions.append(batch["masked_fraction"].numpy())
+    model.to("cpu")
+    if not preds:
+        return np.zeros((0, 7)), np.zeros(0)
+    out = np.concatenate(preds)
+    q = out[:, 3:]
+    q = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-12)
+    out[:, 3:] = np.where(q[:, :1] < 0, -q, q)
+    return out, np.concatenate(fractions)

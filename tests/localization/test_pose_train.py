@@ -1,0 +1,58 @@
+import torch
+from torch import nn
+
+from night_pipeline.localization.baselines import mean_pose
+from night_pipeline.localization.data import PoseFrameDataset
+from night_pipeline.localization.regressor import PoseRegressor
+from night_pipeline.localization.train import TrainConfig, predict_poses, train_regressor
+
+
+def _setup(toy):
+    frames = toy["frame_index"][toy["frame_index"]["traversal"] == "day_1"]
+    ds = PoseFrameDataset(
+        frames, toy["root"], [120.0], [60.0], 32, 24, train=True, masked=True, masks=toy["masks"], seed=0
+    )
+    torch.manual_seed(0)
+    trunk = nn.Sequential(
+        nn.Conv2d(1, 8, 3, stride=2), nn.BatchNorm2d(8), nn.ReLU(), nn.AdaptiveAvgPool2d(1), nn.Flatten()
+    )  # a tiny backbone under the real head keeps the test fast
+    model = PoseRegressor(trunk, 8, fc_units=16)
+    model.set_output_bias(mean_pose(ds.poses).tolist())
+    return ds, model
+
+
+def test_two_epoch_run_resumes_to_the_same_state(toy, tmp_path):
+    config = TrainConfig(epochs=2, batch_size=4, steps_per_epoch=2, lr=1e-3, seed=5)
+    ds, model = _setup(toy)
+    straight, loss_a, hist_a = train_regressor(model, ds, config, tmp_path / "a", progress=False)
+
+    ds, model = _setup(toy)
+    _, _, hist_first = train_regressor(model, ds, config, tmp_path / "b", stop_after_epochs=1, progress=False)
+    assert len(hist_first) == 1 and (tmp_path / "b" / "last.pt").exists()
+    ds, model = _setup(toy)  # a fresh process: new model, same checkpoint folder
+    resumed, loss_b, hist_b = train_regressor(model, ds, config, tmp_path / "b", progress=False)
+
+    assert [h["epoch"] for h in hist_b] == [1, 2]
+    sa, sb = straight.state_dict(), resumed.state_dict()
+    assert sa.keys() == sb.keys()
+    for k in sa:
+        assert torch.equal(sa[k], sb[k]), k
+    assert torch.equal(loss_a.s_x, loss_b.s_x) and torch.equal(loss_a.s_q, loss_b.s_q)
+    assert float(loss_a.s_x) != 0.6  # the loss weights were learned
+    assert hist_a[-1]["loss"] == hist_b[-1]["loss"]
+    assert not straight.training
+    pred, frac = predict_poses(straight, ds, batch_size=5)
+    assert pred.shape == (len(ds), 7) and frac.shape == (len(ds),)
+    assert torch.allclose(torch.from_numpy(pred[:, 3:]).norm(dim=1), torch.ones(len(ds), dtype=torch.float64))
+
+
+def test_checkpoint_of_another_configuration_is_not_resumed(toy, tmp_path):
+    ds, model = _setup(toy)
+    train_regressor(
+        model, ds, TrainConfig(epochs=1, batch_size=4, steps_per_epoch=1), tmp_path, progress=False
+    )
+    ds, model = _setup(toy)
+    _, _, hist = train_regressor(
+        model, ds, TrainConfig(epochs=1, batch_size=4, steps_per_epoch=1, lr=2e-4), tmp_path, progress=False
+    )
+    assert len(hist) == 1 and hist[0]["steps"] == 1  # trained, not skipped
