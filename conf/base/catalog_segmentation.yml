@@ -1,17 +1,18 @@
 # Segmentation artefacts. One entry per model through dataset factories: "<model>.segmentation_model"
-# for any namespace the pipeline is instantiated under (conf/base: detector; conf/paper: semantic, dynamic).
+# for any namespace the pipeline is instantiated under (conf/base: detector; conf/paper: semantic, dynamic),
+# and that model's metrics and instances.
 "{model}.segmentation_model":
   type: night_pipeline.datasets.torch_model_dataset.TorchModelDataset
   filepath: ${globals:data_root}/06_models/segmentation/{model}/model.pt
   metadata: {kedro-viz: {layer: 06_models}}
 
-"{model}.segmentation_model_metrics":
+"segmentation_metrics_{model}":
   type: json.JSONDataset
   filepath: ${globals:data_root}/08_reporting/segmentation/{model}_metrics.json
   save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-"{model}.model_instances":
+"segmentation_instances_{model}":
   type: pandas.ParquetDataset
   filepath: ${globals:data_root}/07_model_output/segmentation/{model}_instances.parquet
   metadata: {kedro-viz: {layer: 07_model_output}}

@@ -6,10 +6,15 @@ from night_pipeline.annotation.classmap import ClassMap, UnknownClassError
 
 
 def test_resolve_aliases_case_insensitive_and_ignore():
-    cmap = ClassMap.from_params({"classes": ["traffic_sign", "street_lamp", "car"],
-                                 "aliases": {"sign": "traffic_sign", "Traffic-Sign": "traffic_sign"},
-                                 "static": ["traffic_sign", "street_lamp"], "dynamic": ["car"],
-                                 "ignore": ["tree"]})
+    cmap = ClassMap.from_params(
+        {
+            "classes": ["traffic_sign", "street_lamp", "car"],
+            "aliases": {"sign": "traffic_sign", "Traffic-Sign": "traffic_sign"},
+            "static": ["traffic_sign", "street_lamp"],
+            "dynamic": ["car"],
+            "ignore": ["tree"],
+        }
+    )
     assert cmap.resolve("SIGN") == "traffic_sign"
     assert cmap.resolve("traffic-sign") == "traffic_sign"
     assert cmap.resolve(" car ") == "car"
@@ -26,15 +31,18 @@ def test_unlisted_classes_are_dynamic():
     assert ClassMap(classes=["dog"], unlisted_dynamic=False).role("dog") == "static"
 
 
-@pytest.mark.parametrize(("params", "message"), [
-    ({"classes": []}, "'classes' is empty"),
-    ({"classes": ["a"], "aliases": {"b": "c"}}, "alias 'b' points to 'c'"),
-    ({"classes": ["a"], "static": ["z"]}, "static lists"),
-    ({"classes": ["a"], "static": ["a"], "dynamic": ["a"]}, "both static and dynamic"),
-    ({"classes": ["a"], "ignore": ["a"]}, "ignored but also canonical"),
-    ({"classes": ["a", "A"]}, "duplicate canonical"),
-    ({"classes": ["a"], "colour": 1}, "unknown keys"),
-])
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"classes": []}, "'classes' is empty"),
+        ({"classes": ["a"], "aliases": {"b": "c"}}, "alias 'b' points to 'c'"),
+        ({"classes": ["a"], "static": ["z"]}, "static lists"),
+        ({"classes": ["a"], "static": ["a"], "dynamic": ["a"]}, "both static and dynamic"),
+        ({"classes": ["a"], "ignore": ["a"]}, "ignored but also canonical"),
+        ({"classes": ["a", "A"]}, "duplicate canonical"),
+        ({"classes": ["a"], "colour": 1}, "unknown keys"),
+    ],
+)
 def test_bad_class_maps(params, message):
     with pytest.raises(ValueError, match=message):
         ClassMap.from_params(params)

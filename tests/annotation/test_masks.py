@@ -32,5 +32,5 @@ def test_polygon_box_area_bbox():
 
 def test_uncompressed_counts_decode():
     mask = np.zeros((3, 4), np.uint8)
-    mask[1, 1:3] = 1          # column-major runs: 4 zeros, 1 one, 2 zeros, 1 one, 4 zeros
+    mask[1, 1:3] = 1  # column-major runs: 4 zeros, 1 one, 2 zeros, 1 one, 4 zeros
     assert np.array_equal(decode_rle({"size": [3, 4], "counts": [4, 1, 2, 1, 4]}), mask)

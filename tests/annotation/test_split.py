@@ -13,20 +13,32 @@ def _drive(n_per=120, step_m=1.0, with_pose=True, with_gps=True):
     for t, cond, offset in (("day_1", "day", 0.0), ("day_2", "day", 0.4), ("night_1", "night", 0.7)):
         for i in range(n_per):
             s = offset + i * step_m
-            x, y = s * np.cos(0.3), s * np.sin(0.3) + 0.02 * s ** 1.2
+            x, y = s * np.cos(0.3), s * np.sin(0.3) + 0.02 * s**1.2
             lat, lon = enu_to_geodetic(np.array([x]), np.array([y]), 44.3, -96.8)[:2]
-            rows.append({"frame_id": f"{t}_{i:05d}", "traversal": t, "camera": "cam0", "condition": cond,
-                         "seq": i, "x": x if with_pose else np.nan, "y": y if with_pose else np.nan,
-                         "latitude": float(lat[0]) if with_gps else np.nan,
-                         "longitude": float(lon[0]) if with_gps else np.nan, "gps_valid": with_gps})
+            rows.append(
+                {
+                    "frame_id": f"{t}_{i:05d}",
+                    "traversal": t,
+                    "camera": "cam0",
+                    "condition": cond,
+                    "seq": i,
+                    "x": x if with_pose else np.nan,
+                    "y": y if with_pose else np.nan,
+                    "latitude": float(lat[0]) if with_gps else np.nan,
+                    "longitude": float(lon[0]) if with_gps else np.nan,
+                    "gps_valid": with_gps,
+                }
+            )
     return pd.DataFrame(rows)
 
 
 FRACTIONS = {"train": 0.6, "val": 0.2, "test": 0.2}
 
 
-@pytest.mark.parametrize(("kwargs", "method"), [({}, "pose"), ({"with_pose": False}, "gps"),
-                                                ({"with_pose": False, "with_gps": False}, "blocks")])
+@pytest.mark.parametrize(
+    ("kwargs", "method"),
+    [({}, "pose"), ({"with_pose": False}, "gps"), ({"with_pose": False, "with_gps": False}, "blocks")],
+)
 def test_no_place_on_two_sides(kwargs, method):
     frames = _drive(**kwargs)
     split, summary = split_by_place(frames, FRACTIONS, place_length_m=10.0, block_frames=10, seed=3)
@@ -42,7 +54,7 @@ def test_same_place_across_traversals_shares_split_and_is_stratified():
     merged = frames.merge(split, on="frame_id")
     # frame i of every traversal is within 1 m of the others: same place, same split
     by_index = merged.assign(i=merged["seq"]).groupby("i")["split"].nunique()
-    assert (by_index > 1).sum() < summary["places"]      # only at place borders (1 m apart)
+    assert (by_index > 1).sum() < summary["places"]  # only at place borders (1 m apart)
     for cond in ("day", "night"):
         share = merged[merged["condition"] == cond]["split"].value_counts(normalize=True)
         assert abs(share["train"] - 0.6) < 0.15 and share["test"] > 0.05

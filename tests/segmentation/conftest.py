@@ -20,7 +20,7 @@ def make_frames(root, n: int = 6, size: int = 64, seed: int = 0) -> list[FrameRe
             mask = np.zeros((size, size), np.uint8)
             x, y = rng.integers(4, size - 20, 2)
             if label == 1:
-                mask[y:y + 12, x:x + 12] = 1
+                mask[y : y + 12, x : x + 12] = 1
             else:
                 cv2.circle(mask, (int(x) + 7, int(y) + 7), 6, 1, -1)
             image[mask > 0] = 200 if label == 1 else 120
@@ -32,10 +32,22 @@ def make_frames(root, n: int = 6, size: int = 64, seed: int = 0) -> list[FrameRe
     return records
 
 
-TINY_MODEL = dict(backbone="resnet18", norm="group", fpn_channels=16, representation_size=32, mask_head_layers=1,
-                  mask_head_channels=16, min_size=64, max_size=64, anchor_sizes=[8, 16, 32, 64, 128],
-                  rpn_post_nms_top_n_train=64, box_batch_size_per_image=32, rpn_pre_nms_top_n_test=50,
-                  rpn_post_nms_top_n_test=20, box_detections_per_img=10)
+TINY_MODEL = dict(
+    backbone="resnet18",
+    norm="group",
+    fpn_channels=16,
+    representation_size=32,
+    mask_head_layers=1,
+    mask_head_channels=16,
+    min_size=64,
+    max_size=64,
+    anchor_sizes=[8, 16, 32, 64, 128],
+    rpn_post_nms_top_n_train=64,
+    box_batch_size_per_image=32,
+    rpn_pre_nms_top_n_test=50,
+    rpn_post_nms_top_n_test=20,
+    box_detections_per_img=10,
+)
 
 
 @pytest.fixture

@@ -11,14 +11,16 @@ from night_pipeline.segmentation.evaluate import evaluate_predictions
 
 def _mask(y, x, size=10):
     m = np.zeros((64, 64), np.uint8)
-    m[y:y + size, x:x + size] = 1
+    m[y : y + size, x : x + size] = 1
     return m
 
 
 def _records():
     a, b, c = _mask(5, 5), _mask(30, 30), _mask(40, 5)
-    return [FrameRecord("d", "unused.png", "day", [1, 2], [encode_rle(a), encode_rle(b)]),
-            FrameRecord("n", "unused.png", "night", [1], [encode_rle(c)])], [a, b, c]
+    return [
+        FrameRecord("d", "unused.png", "day", [1, 2], [encode_rle(a), encode_rle(b)]),
+        FrameRecord("n", "unused.png", "night", [1], [encode_rle(c)]),
+    ], [a, b, c]
 
 
 def _pred(masks, labels, scores):
@@ -27,24 +29,28 @@ def _pred(masks, labels, scores):
     for m in masks:
         ys, xs = np.nonzero(m)
         boxes.append([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1])
-    return {"boxes": torch.tensor(np.array(boxes), dtype=torch.float32).reshape(-1, 4),
-            "scores": torch.tensor(scores, dtype=torch.float32), "labels": torch.tensor(labels),
-            "masks": torch.from_numpy(masks).bool()}
+    return {
+        "boxes": torch.tensor(np.array(boxes), dtype=torch.float32).reshape(-1, 4),
+        "scores": torch.tensor(scores, dtype=torch.float32),
+        "labels": torch.tensor(labels),
+        "masks": torch.from_numpy(masks).bool(),
+    }
 
 
 def test_perfect_predictions_score_one():
     records, (a, b, c) = _records()
-    out = evaluate_predictions(records, [_pred([a, b], [1, 2], [0.9, 0.8]), _pred([c], [1], [0.9])],
-                               ["sign", "lamp"])
+    out = evaluate_predictions(
+        records, [_pred([a, b], [1, 2], [0.9, 0.8]), _pred([c], [1], [0.9])], ["sign", "lamp"]
+    )
     for iou in ("bbox", "segm"):
         assert out["overall"][iou]["map"] == 1.0 and out["overall"][iou]["map_50"] == 1.0
         assert out["per_condition"]["night"][iou]["per_class"]["sign"]["map_50"] == 1.0
-        assert out["per_condition"]["night"][iou]["per_class"]["lamp"]["map_50"] is None   # no lamp at night
+        assert out["per_condition"]["night"][iou]["per_class"]["lamp"]["map_50"] is None  # no lamp at night
 
 
 def test_one_of_two_found_gives_coco_half_recall_ap():
     records, (a, b, c) = _records()
-    shifted = np.roll(a, 40, axis=1)                   # a false positive far from any sign
+    shifted = np.roll(a, 40, axis=1)  # a false positive far from any sign
     preds = [_pred([a, shifted], [1, 1], [0.9, 0.95]), _pred([], [], [])]
     out = evaluate_predictions(records, preds, ["sign", "lamp"])
     sign = out["overall"]["bbox"]["per_class"]["sign"]["map_50"]

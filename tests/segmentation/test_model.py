@@ -8,8 +8,10 @@ from torchvision.ops.misc import FrozenBatchNorm2d
 from night_pipeline.segmentation.model import build_maskrcnn, rebuild
 
 
-@pytest.mark.parametrize(("norm", "layer"), [("group", nn.GroupNorm), ("batch", nn.BatchNorm2d),
-                                             ("frozen_batch", FrozenBatchNorm2d)])
+@pytest.mark.parametrize(
+    ("norm", "layer"),
+    [("group", nn.GroupNorm), ("batch", nn.BatchNorm2d), ("frozen_batch", FrozenBatchNorm2d)],
+)
 def test_norm_choice_reaches_the_backbone(norm, layer, tiny_model):
     model = build_maskrcnn(["a", "b"], **{**tiny_model, "norm": norm})
     assert isinstance(model.backbone.body.bn1, layer)
@@ -44,7 +46,7 @@ def test_pretrained_weights_replace_or_keep_predictors(tmp_path, tiny_model):
         assert torch.equal(same.state_dict()[key], value), key
     other = build_maskrcnn(["x"], **tiny_model, pretrained_weights=str(path))
     assert torch.equal(other.backbone.body.conv1.weight, source.backbone.body.conv1.weight)
-    assert other.roi_heads.box_predictor.cls_score.out_features == 2      # re-initialised for 1 class
+    assert other.roi_heads.box_predictor.cls_score.out_features == 2  # re-initialised for 1 class
     with pytest.raises(FileNotFoundError, match="pretrained_weights"):
         build_maskrcnn(["x"], **tiny_model, pretrained_weights=str(tmp_path / "none.pth"))
 

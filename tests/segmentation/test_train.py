@@ -6,10 +6,22 @@ from night_pipeline.segmentation.data import FrameDataset
 from night_pipeline.segmentation.model import build_maskrcnn
 from night_pipeline.segmentation.train import CHECKPOINT_NAME, TrainConfig, train_detector
 
-TINY = dict(backbone="resnet18", norm="group", fpn_channels=16, representation_size=32, mask_head_layers=1,
-            mask_head_channels=16, min_size=64, max_size=64, anchor_sizes=[8, 16, 32, 64, 128],
-            rpn_post_nms_top_n_train=64, box_batch_size_per_image=32, rpn_pre_nms_top_n_test=50,
-            rpn_post_nms_top_n_test=20, box_detections_per_img=10)
+TINY = dict(
+    backbone="resnet18",
+    norm="group",
+    fpn_channels=16,
+    representation_size=32,
+    mask_head_layers=1,
+    mask_head_channels=16,
+    min_size=64,
+    max_size=64,
+    anchor_sizes=[8, 16, 32, 64, 128],
+    rpn_post_nms_top_n_train=64,
+    box_batch_size_per_image=32,
+    rpn_pre_nms_top_n_test=50,
+    rpn_post_nms_top_n_test=20,
+    box_detections_per_img=10,
+)
 CONFIG = TrainConfig(epochs=2, steps_per_epoch=1, batch_size=2, lr=1e-3, warmup_steps=1, seed=0, hflip=0.5)
 
 
@@ -19,18 +31,26 @@ def _fresh():
 
 
 def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tmp_path):
-    full, history = train_detector(_fresh(), FrameDataset(tiny_frames, hflip=0.5), CONFIG,
-                                   checkpoint_dir=tmp_path / "a", progress=False)
+    full, history = train_detector(
+        _fresh(), FrameDataset(tiny_frames, hflip=0.5), CONFIG, checkpoint_dir=tmp_path / "a", progress=False
+    )
     assert len(history) == 2 and all(h["loss"] > 0 for h in history)
     assert (tmp_path / "a" / CHECKPOINT_NAME).exists()
     # a run killed after epoch 1 ...
-    train_detector(_fresh(), FrameDataset(tiny_frames, hflip=0.5), CONFIG, checkpoint_dir=tmp_path / "b",
-                   progress=False, stop_after_epochs=1)
+    train_detector(
+        _fresh(),
+        FrameDataset(tiny_frames, hflip=0.5),
+        CONFIG,
+        checkpoint_dir=tmp_path / "b",
+        progress=False,
+        stop_after_epochs=1,
+    )
     state = torch.load(tmp_path / "b" / CHECKPOINT_NAME, weights_only=False)
     assert state["epoch"] == 0 and "optimizer" in state and "scheduler" in state and "rng" in state
     # ... continues from its checkpoint and ends in the same state
-    resumed, history_b = train_detector(_fresh(), FrameDataset(tiny_frames, hflip=0.5), CONFIG,
-                                        checkpoint_dir=tmp_path / "b", progress=False)
+    resumed, history_b = train_detector(
+        _fresh(), FrameDataset(tiny_frames, hflip=0.5), CONFIG, checkpoint_dir=tmp_path / "b", progress=False
+    )
     assert [h["epoch"] for h in history_b] == [1, 2]
     for key, value in full.state_dict().items():
         assert torch.allclose(resumed.state_dict()[key], value, atol=1e-6), key
@@ -38,11 +58,23 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tmp_path):
 
 
 def test_changed_configuration_does_not_resume(tiny_frames, tmp_path):
-    train_detector(_fresh(), FrameDataset(tiny_frames), CONFIG, checkpoint_dir=tmp_path, progress=False,
-                   stop_after_epochs=1)
+    train_detector(
+        _fresh(),
+        FrameDataset(tiny_frames),
+        CONFIG,
+        checkpoint_dir=tmp_path,
+        progress=False,
+        stop_after_epochs=1,
+    )
     other = TrainConfig(**{**CONFIG.__dict__, "lr": 5e-4})
-    _, history = train_detector(_fresh(), FrameDataset(tiny_frames), other, checkpoint_dir=tmp_path,
-                                progress=False, stop_after_epochs=1)
+    _, history = train_detector(
+        _fresh(),
+        FrameDataset(tiny_frames),
+        other,
+        checkpoint_dir=tmp_path,
+        progress=False,
+        stop_after_epochs=1,
+    )
     assert [h["epoch"] for h in history] == [1]
 
 

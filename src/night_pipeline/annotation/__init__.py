@@ -1,1 +1,1 @@
-"""Annotation import (COCO, LabelMe, CVAT), class map, validation, split by place, label transfer (no Kedro)."""
+"""Annotation import (COCO, LabelMe, CVAT), class map, validation, split by place, label transfer."""

@@ -68,8 +68,9 @@ def _geometry_rle(label: RawLabel, width: int, height: int, counts: Counter, whe
     return polygons_to_rle(out, width, height)
 
 
-def build_canonical(parsed: list[ParsedFile], frame_index: pd.DataFrame, class_map: ClassMap,
-                    min_area_px: int = 1) -> tuple[dict, dict]:
+def build_canonical(
+    parsed: list[ParsedFile], frame_index: pd.DataFrame, class_map: ClassMap, min_area_px: int = 1
+) -> tuple[dict, dict]:
     """One COCO dict for all files (images carry ``frame_id``, annotations ``object_id``) and a report.
 
     Raises ``UnknownClassError`` naming the file for a class that is neither mapped nor ignored, and
@@ -100,11 +101,18 @@ def build_canonical(parsed: list[ParsedFile], frame_index: pd.DataFrame, class_m
             row = matcher.rows[fid]
             for dim, given in (("width", im.width), ("height", im.height)):
                 if given is not None and int(given) != int(getattr(row, dim)):
-                    raise ValueError(f"{pf.path}: image {im.key!r} has {dim} {given}, but frame {fid!r} in "
-                                     f"frame_index has {int(getattr(row, dim))}")
+                    raise ValueError(
+                        f"{pf.path}: image {im.key!r} has {dim} {given}, but frame {fid!r} in "
+                        f"frame_index has {int(getattr(row, dim))}"
+                    )
             if fid not in images:
-                images[fid] = {"id": len(images) + 1, "frame_id": fid, "file_name": str(row.path),
-                               "width": int(row.width), "height": int(row.height)}
+                images[fid] = {
+                    "id": len(images) + 1,
+                    "frame_id": fid,
+                    "file_name": str(row.path),
+                    "width": int(row.width),
+                    "height": int(row.height),
+                }
         for label in pf.labels:
             where = f"{pf.path} (annotation {label.source_id}, image {label.image_key!r})"
             canonical = class_map.resolve(label.class_name, where=where)
@@ -113,8 +121,9 @@ def build_canonical(parsed: list[ParsedFile], frame_index: pd.DataFrame, class_m
                 continue
             fid = keys.get(label.image_key)
             if fid is None:
-                entry = unmatched.setdefault(label.image_key, {"file": pf.path, "image": label.image_key,
-                                                               "annotations": 0})
+                entry = unmatched.setdefault(
+                    label.image_key, {"file": pf.path, "image": label.image_key, "annotations": 0}
+                )
                 entry["annotations"] += 1
                 continue
             image = images[fid]
@@ -127,27 +136,56 @@ def build_canonical(parsed: list[ParsedFile], frame_index: pd.DataFrame, class_m
             ys, xs = np.nonzero(mask)
             object_id = str(label.object_id) if label.object_id else f"{canonical}_{fid}_{len(anns) + 1:05d}"
             if (fid, object_id) in object_ids_seen:
-                duplicates.append({"file": pf.path, "kind": "object_id in one frame", "id": object_id,
-                                   "frame_id": fid, "first_in": object_ids_seen[(fid, object_id)]})
+                duplicates.append(
+                    {
+                        "file": pf.path,
+                        "kind": "object_id in one frame",
+                        "id": object_id,
+                        "frame_id": fid,
+                        "first_in": object_ids_seen[(fid, object_id)],
+                    }
+                )
             object_ids_seen[(fid, object_id)] = pf.path
-            anns.append({"id": len(anns) + 1, "image_id": image["id"], "category_id": class_map.label(canonical),
-                         "segmentation": rle, "area": area,
-                         "bbox": [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1),
-                                  int(ys.max() - ys.min() + 1)],
-                         "iscrowd": 0, "object_id": object_id, "source_format": label.kind,
-                         "attributes": label.attributes})
+            anns.append(
+                {
+                    "id": len(anns) + 1,
+                    "image_id": image["id"],
+                    "category_id": class_map.label(canonical),
+                    "segmentation": rle,
+                    "area": area,
+                    "bbox": [
+                        int(xs.min()),
+                        int(ys.min()),
+                        int(xs.max() - xs.min() + 1),
+                        int(ys.max() - ys.min() + 1),
+                    ],
+                    "iscrowd": 0,
+                    "object_id": object_id,
+                    "source_format": label.kind,
+                    "attributes": label.attributes,
+                }
+            )
             per_class[canonical] += 1
-    coco = {"info": {"description": "night_pipeline canonical annotations", "version": "1.0"},
-            "images": sorted(images.values(), key=lambda r: r["id"]), "annotations": anns,
-            "categories": class_map.categories()}
-    report = {"files": counts["files"], "images": len(images), "annotations": len(anns),
-              "per_class": dict(sorted(per_class.items())), "ignored_per_class": dict(sorted(ignored.items())),
-              "polygons_clipped": counts["polygons_clipped"],
-              "dropped_empty_or_small": counts["dropped_empty_or_small"],
-              "skipped_shapes": dict(sorted(skipped.items())),
-              "unmatched_images": len(unmatched),
-              "unmatched_annotations": int(sum(v["annotations"] for v in unmatched.values())),
-              "unmatched": sorted(unmatched.values(), key=lambda v: (v["file"], v["image"]))[:200],
-              "duplicates": len(duplicates), "duplicate_details": duplicates[:200],
-              "frames_without_labels": int(len(frame_index) - len(images))}
+    coco = {
+        "info": {"description": "night_pipeline canonical annotations", "version": "1.0"},
+        "images": sorted(images.values(), key=lambda r: r["id"]),
+        "annotations": anns,
+        "categories": class_map.categories(),
+    }
+    report = {
+        "files": counts["files"],
+        "images": len(images),
+        "annotations": len(anns),
+        "per_class": dict(sorted(per_class.items())),
+        "ignored_per_class": dict(sorted(ignored.items())),
+        "polygons_clipped": counts["polygons_clipped"],
+        "dropped_empty_or_small": counts["dropped_empty_or_small"],
+        "skipped_shapes": dict(sorted(skipped.items())),
+        "unmatched_images": len(unmatched),
+        "unmatched_annotations": int(sum(v["annotations"] for v in unmatched.values())),
+        "unmatched": sorted(unmatched.values(), key=lambda v: (v["file"], v["image"]))[:200],
+        "duplicates": len(duplicates),
+        "duplicate_details": duplicates[:200],
+        "frames_without_labels": int(len(frame_index) - len(images)),
+    }
     return coco, report

@@ -58,10 +58,14 @@ class ClassMap:
         unknown = set(params) - known
         if unknown:
             raise ValueError(f"class_map: unknown keys {sorted(unknown)}; expected {sorted(known)}")
-        return cls(classes=list(params.get("classes") or []), aliases=dict(params.get("aliases") or {}),
-                   static=list(params.get("static") or []), dynamic=list(params.get("dynamic") or []),
-                   ignore=list(params.get("ignore") or []),
-                   unlisted_dynamic=bool(params.get("unlisted_dynamic", True)))
+        return cls(
+            classes=list(params.get("classes") or []),
+            aliases=dict(params.get("aliases") or {}),
+            static=list(params.get("static") or []),
+            dynamic=list(params.get("dynamic") or []),
+            ignore=list(params.get("ignore") or []),
+            unlisted_dynamic=bool(params.get("unlisted_dynamic", True)),
+        )
 
     def resolve(self, name: str, where: str = "") -> str | None:
         """Canonical name, ``None`` for an ignored class; raises ``UnknownClassError`` otherwise."""
@@ -72,7 +76,8 @@ class ClassMap:
             return None
         raise UnknownClassError(
             f"unknown class {name!r}{' in ' + where if where else ''}: add it to annotation.class_map "
-            f"classes, aliases (e.g. {name!r}: {self.classes[0]!r}) or ignore")
+            f"classes, aliases (e.g. {name!r}: {self.classes[0]!r}) or ignore"
+        )
 
     def label(self, canonical: str) -> int:
         """1-based label index of a canonical class."""

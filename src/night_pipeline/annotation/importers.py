@@ -25,7 +25,7 @@ class AnnotationFormatError(ValueError):
 
 @dataclass
 class RawImage:
-    key: str                 # file name / path as the tool wrote it
+    key: str  # file name / path as the tool wrote it
     width: int | None
     height: int | None
     frame_id: str | None = None
@@ -35,9 +35,9 @@ class RawImage:
 class RawLabel:
     image_key: str
     class_name: str
-    kind: str                # rle | polygon | box
-    geometry: Any            # RLE dict | list of flat polygons | [x, y, w, h]
-    source_id: str           # id inside the file (for duplicate checks)
+    kind: str  # rle | polygon | box
+    geometry: Any  # RLE dict | list of flat polygons | [x, y, w, h]
+    source_id: str  # id inside the file (for duplicate checks)
     object_id: str | None = None
     attributes: dict = field(default_factory=dict)
 
@@ -47,7 +47,7 @@ class ParsedFile:
     path: str
     images: list[RawImage] = field(default_factory=list)
     labels: list[RawLabel] = field(default_factory=list)
-    skipped: dict[str, int] = field(default_factory=dict)     # reason -> count
+    skipped: dict[str, int] = field(default_factory=dict)  # reason -> count
     duplicate_ids: list[str] = field(default_factory=list)
 
 
@@ -59,8 +59,9 @@ def _load_json(path: Path) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise AnnotationFormatError(f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: "
-                                    f"{exc.msg}") from exc
+        raise AnnotationFormatError(
+            f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
+        ) from exc
 
 
 def _need(entry: dict, key: str, path: Path, where: str):
@@ -85,13 +86,15 @@ def read_coco(path: Path, data: dict | None = None) -> ParsedFile:
     for i, im in enumerate(data["images"]):
         image_id = _need(im, "id", path, f"images[{i}]")
         if image_id in images:
-            raise AnnotationFormatError(f"{path}: images[{i}] repeats image id {image_id!r}; "
-                                        "its annotations would be ambiguous")
+            raise AnnotationFormatError(
+                f"{path}: images[{i}] repeats image id {image_id!r}; its annotations would be ambiguous"
+            )
         key = str(im.get("file_name") or im.get("frame_id") or "")
         if not key:
             raise AnnotationFormatError(f"{path}: images[{i}] has neither 'file_name' nor 'frame_id'")
-        images[image_id] = RawImage(key, _int_or_none(im.get("width")), _int_or_none(im.get("height")),
-                                    im.get("frame_id"))
+        images[image_id] = RawImage(
+            key, _int_or_none(im.get("width")), _int_or_none(im.get("height")), im.get("frame_id")
+        )
     out.images = list(images.values())
     seen: set = set()
     for i, ann in enumerate(data["annotations"]):
@@ -99,12 +102,14 @@ def read_coco(path: Path, data: dict | None = None) -> ParsedFile:
         ann_id = ann.get("id", f"#{i}") if isinstance(ann, dict) else None
         image_id = _need(ann, "image_id", path, where)
         if image_id not in images:
-            raise AnnotationFormatError(f"{path}: {where} (id {ann_id}) refers to image_id {image_id!r}, "
-                                        "which is not in 'images'")
+            raise AnnotationFormatError(
+                f"{path}: {where} (id {ann_id}) refers to image_id {image_id!r}, which is not in 'images'"
+            )
         cat = _need(ann, "category_id", path, where)
         if cat not in cats:
-            raise AnnotationFormatError(f"{path}: {where} (id {ann_id}) has category_id {cat!r}, "
-                                        "which is not in 'categories'")
+            raise AnnotationFormatError(
+                f"{path}: {where} (id {ann_id}) has category_id {cat!r}, which is not in 'categories'"
+            )
         if ann_id in seen:
             out.duplicate_ids.append(str(ann_id))
         seen.add(ann_id)
@@ -116,15 +121,25 @@ def read_coco(path: Path, data: dict | None = None) -> ParsedFile:
         elif isinstance(seg, list) and seg:
             polys = [p for p in seg if isinstance(p, list)]
             if len(polys) != len(seg) or any(len(p) < 6 or len(p) % 2 for p in polys):
-                raise AnnotationFormatError(f"{path}: {where} (id {ann_id}) polygons must be flat lists of "
-                                            ">= 3 x,y pairs")
+                raise AnnotationFormatError(
+                    f"{path}: {where} (id {ann_id}) polygons must be flat lists of >= 3 x,y pairs"
+                )
             kind, geometry = "polygon", polys
         elif ann.get("bbox"):
             kind, geometry = "box", [float(v) for v in ann["bbox"]]
         else:
             raise AnnotationFormatError(f"{path}: {where} (id {ann_id}) has no segmentation and no bbox")
-        out.labels.append(RawLabel(images[image_id].key, cats[cat], kind, geometry, str(ann_id),
-                                   ann.get("object_id"), dict(ann.get("attributes") or {})))
+        out.labels.append(
+            RawLabel(
+                images[image_id].key,
+                cats[cat],
+                kind,
+                geometry,
+                str(ann_id),
+                ann.get("object_id"),
+                dict(ann.get("attributes") or {}),
+            )
+        )
     return out
 
 
@@ -148,8 +163,10 @@ def read_labelme(path: Path) -> ParsedFile:
     shapes = _need(data, "shapes", path, "the file")
     if not isinstance(shapes, list):
         raise AnnotationFormatError(f"{path}: 'shapes' must be a list")
-    out = ParsedFile(str(path), [RawImage(key, _int_or_none(data.get("imageWidth")),
-                                          _int_or_none(data.get("imageHeight")))])
+    out = ParsedFile(
+        str(path),
+        [RawImage(key, _int_or_none(data.get("imageWidth")), _int_or_none(data.get("imageHeight")))],
+    )
     for i, shape in enumerate(shapes):
         where = f"shapes[{i}]"
         label = str(_need(shape, "label", path, where))
@@ -161,7 +178,9 @@ def read_labelme(path: Path) -> ParsedFile:
         kind = shape.get("shape_type") or "polygon"
         if kind == "polygon":
             if len(pts) < 3:
-                raise AnnotationFormatError(f"{path}: {where} ({label!r}) polygon has {len(pts)} points (< 3)")
+                raise AnnotationFormatError(
+                    f"{path}: {where} ({label!r}) polygon has {len(pts)} points (< 3)"
+                )
             geometry = [pts.ravel().tolist()]
         elif kind == "rectangle":
             if len(pts) != 2:
@@ -173,13 +192,22 @@ def read_labelme(path: Path) -> ParsedFile:
                 raise AnnotationFormatError(f"{path}: {where} ({label!r}) circle needs 2 points")
             geometry = [_circle_polygon(pts[0], pts[1])]
         else:
-            out.skipped[f"labelme shape_type {kind!r} (no area)"] = out.skipped.get(
-                f"labelme shape_type {kind!r} (no area)", 0) + 1
+            out.skipped[f"labelme shape_type {kind!r} (no area)"] = (
+                out.skipped.get(f"labelme shape_type {kind!r} (no area)", 0) + 1
+            )
             continue
         group = shape.get("group_id")
-        out.labels.append(RawLabel(key, label, "polygon", [[float(v) for v in g] for g in geometry], where,
-                                   f"{label}_{group}" if group is not None else None,
-                                   dict(shape.get("flags") or {})))
+        out.labels.append(
+            RawLabel(
+                key,
+                label,
+                "polygon",
+                [[float(v) for v in g] for g in geometry],
+                where,
+                f"{label}_{group}" if group is not None else None,
+                dict(shape.get("flags") or {}),
+            )
+        )
     return out
 
 
@@ -194,12 +222,12 @@ def _cvat_mask(el: ET.Element, width: int, height: int) -> dict:
     pos = 0
     for i, n in enumerate(counts):
         if i % 2:
-            flat[pos:pos + n] = 1
+            flat[pos : pos + n] = 1
         pos += n
     full = np.zeros((height, width), np.uint8)
     local = flat.reshape(h, w)
     y1, x1 = min(top + h, height), min(left + w, width)
-    full[top:y1, left:x1] = local[:y1 - top, :x1 - left]
+    full[top:y1, left:x1] = local[: y1 - top, : x1 - left]
     return encode_rle(full)
 
 
@@ -256,14 +284,18 @@ def read_cvat(path: Path) -> ParsedFile:
             if el.get("id") and source_id in seen:
                 out.duplicate_ids.append(source_id)
             seen.add(source_id)
-            object_id = attrs.pop("object_id", None) or (f"{label}_{el.get('group_id')}"
-                                                          if el.get("group_id") else None)
+            object_id = attrs.pop("object_id", None) or (
+                f"{label}_{el.get('group_id')}" if el.get("group_id") else None
+            )
             out.labels.append(RawLabel(name, label, kind, geometry, source_id, object_id, attrs))
     return out
 
 
-IMPORTERS: dict[str, Callable[[Path], ParsedFile]] = {"coco": read_coco, "labelme": read_labelme,
-                                                       "cvat": read_cvat}
+IMPORTERS: dict[str, Callable[[Path], ParsedFile]] = {
+    "coco": read_coco,
+    "labelme": read_labelme,
+    "cvat": read_cvat,
+}
 
 
 def read_labels(fmt: str, path: str | Path) -> ParsedFile:

@@ -19,8 +19,10 @@ def decode_rle(rle: dict) -> np.ndarray:
     if isinstance(counts, list):
         compressed = mask_utils.frPyObjects({"size": [height, width], "counts": counts}, height, width)
     else:
-        compressed = {"size": [height, width],
-                      "counts": counts.encode("ascii") if isinstance(counts, str) else counts}
+        compressed = {
+            "size": [height, width],
+            "counts": counts.encode("ascii") if isinstance(counts, str) else counts,
+        }
     return mask_utils.decode(compressed).astype(np.uint8)
 
 

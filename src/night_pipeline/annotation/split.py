@@ -29,7 +29,8 @@ def _positions(frames: pd.DataFrame, method: str) -> tuple[np.ndarray | None, st
     if method == "pose":
         raise ValueError("annotation split: method 'pose' but frame_index has missing x/y")
     gps_ok = _has(frames, ["latitude", "longitude"]) and (
-        "gps_valid" not in frames or bool(frames["gps_valid"].fillna(False).astype(bool).all()))
+        "gps_valid" not in frames or bool(frames["gps_valid"].fillna(False).astype(bool).all())
+    )
     if method in ("auto", "gps") and gps_ok:
         lat, lon = frames["latitude"].to_numpy(float), frames["longitude"].to_numpy(float)
         east, north = geodetic_to_enu(lat, lon, float(lat.mean()), float(lon.mean()))[:2]
@@ -49,25 +50,34 @@ def _along_route(frames: pd.DataFrame, xy: np.ndarray) -> np.ndarray:
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
     out = np.empty(len(xy))
     for start in range(0, len(xy), 2048):
-        d = np.linalg.norm(xy[start:start + 2048, None, :] - ref[None, :, :], axis=2)
-        out[start:start + 2048] = arc[np.argmin(d, axis=1)]
+        d = np.linalg.norm(xy[start : start + 2048, None, :] - ref[None, :, :], axis=2)
+        out[start : start + 2048] = arc[np.argmin(d, axis=1)]
     return out
 
 
-def assign_places(frames: pd.DataFrame, place_length_m: float = 25.0, block_frames: int = 25,
-                  method: str = "auto") -> tuple[pd.Series, str]:
+def assign_places(
+    frames: pd.DataFrame, place_length_m: float = 25.0, block_frames: int = 25, method: str = "auto"
+) -> tuple[pd.Series, str]:
     """``place_id`` per frame (index aligned with ``frames``) and the method used."""
     xy, used = _positions(frames, method)
     if xy is not None:
         s = _along_route(frames, xy)
         return pd.Series([f"place_{int(v // place_length_m):04d}" for v in s], index=frames.index), used
     seq = frames["seq"] if "seq" in frames else frames.groupby(["traversal", "camera"]).cumcount()
-    ids = [f"{t}/block_{int(q) // int(block_frames):04d}" for t, q in zip(frames["traversal"], seq, strict=True)]
+    ids = [
+        f"{t}/block_{int(q) // int(block_frames):04d}" for t, q in zip(frames["traversal"], seq, strict=True)
+    ]
     return pd.Series(ids, index=frames.index), used
 
 
-def split_by_place(frames: pd.DataFrame, fractions: dict[str, float], place_length_m: float = 25.0,
-                   block_frames: int = 25, method: str = "auto", seed: int = 0) -> tuple[pd.DataFrame, dict]:
+def split_by_place(
+    frames: pd.DataFrame,
+    fractions: dict[str, float],
+    place_length_m: float = 25.0,
+    block_frames: int = 25,
+    method: str = "auto",
+    seed: int = 0,
+) -> tuple[pd.DataFrame, dict]:
     """``frame_id, split, place_id`` for every frame of ``frames`` and a summary.
 
     Places are visited in a seeded random order and each goes to the split furthest below its target
@@ -81,8 +91,11 @@ def split_by_place(frames: pd.DataFrame, fractions: dict[str, float], place_leng
     if frames.empty:
         return pd.DataFrame(columns=["frame_id", "split", "place_id"]), {"method": method, "places": 0}
     places, used = assign_places(frames, place_length_m, block_frames, method)
-    conditions = frames["condition"].fillna("").astype(str) if "condition" in frames else pd.Series(
-        "", index=frames.index)
+    conditions = (
+        frames["condition"].fillna("").astype(str)
+        if "condition" in frames
+        else pd.Series("", index=frames.index)
+    )
     counts = pd.crosstab(places, conditions)
     totals = counts.sum(axis=0)
     rng = np.random.default_rng(seed)
@@ -96,9 +109,18 @@ def split_by_place(frames: pd.DataFrame, fractions: dict[str, float], place_leng
         split = max(active, key=lambda k: (deficit[k], -SPLITS.index(k)))
         chosen[place] = split
         have[split] += counts.loc[place]
-    out = pd.DataFrame({"frame_id": frames["frame_id"].astype(str).to_numpy(),
-                        "split": places.map(chosen).to_numpy(), "place_id": places.to_numpy()})
-    summary = {"method": used, "places": int(len(counts)), "place_length_m": float(place_length_m),
-               "frames": {k: {c: int(have[k][c]) for c in counts.columns} for k in SPLITS},
-               "places_per_split": {k: sum(v == k for v in chosen.values()) for k in SPLITS}}
+    out = pd.DataFrame(
+        {
+            "frame_id": frames["frame_id"].astype(str).to_numpy(),
+            "split": places.map(chosen).to_numpy(),
+            "place_id": places.to_numpy(),
+        }
+    )
+    summary = {
+        "method": used,
+        "places": int(len(counts)),
+        "place_length_m": float(place_length_m),
+        "frames": {k: {c: int(have[k][c]) for c in counts.columns} for k in SPLITS},
+        "places_per_split": {k: sum(v == k for v in chosen.values()) for k in SPLITS},
+    }
     return out, summary

@@ -42,8 +42,15 @@ class TorchModelDataset(AbstractDataset[nn.Module, nn.Module]):
 
     DEFAULT_LOAD_ARGS: dict[str, Any] = {"map_location": "cpu"}
 
-    def __init__(self, *, filepath: str, load_args: dict | None = None, credentials: dict | None = None,
-                 fs_args: dict | None = None, metadata: dict | None = None):
+    def __init__(
+        self,
+        *,
+        filepath: str,
+        load_args: dict | None = None,
+        credentials: dict | None = None,
+        fs_args: dict | None = None,
+        metadata: dict | None = None,
+    ):
         protocol, path = get_protocol_and_path(filepath)
         self._protocol = protocol
         self._fs = fsspec.filesystem(protocol, **(credentials or {}), **(fs_args or {}))
@@ -70,11 +77,17 @@ class TorchModelDataset(AbstractDataset[nn.Module, nn.Module]):
     def save(self, data: nn.Module) -> None:
         config = getattr(data, "night_pipeline_config", None)
         if not config or "builder" not in config:
-            raise DatasetError("TorchModelDataset: the model has no 'night_pipeline_config' (build it with a "
-                               "project builder such as night_pipeline.segmentation.model.build_maskrcnn)")
+            raise DatasetError(
+                "TorchModelDataset: the model has no 'night_pipeline_config' (build it with a "
+                "project builder such as night_pipeline.segmentation.model.build_maskrcnn)"
+            )
         state = {k: v.detach().cpu() for k, v in data.state_dict().items()}
-        payload = {"format": FORMAT, "config": deepcopy(config), "state_dict": state,
-                   "metadata": deepcopy(getattr(data, "night_pipeline_metadata", {}))}
+        payload = {
+            "format": FORMAT,
+            "config": deepcopy(config),
+            "state_dict": state,
+            "metadata": deepcopy(getattr(data, "night_pipeline_metadata", {})),
+        }
         buffer = io.BytesIO()
         torch.save(payload, buffer)
         path = get_filepath_str(self._filepath, self._protocol)
@@ -83,7 +96,7 @@ class TorchModelDataset(AbstractDataset[nn.Module, nn.Module]):
         tmp = f"{parent}/.{PurePosixPath(path).name}.tmp"
         with self._fs.open(tmp, "wb") as f:
             f.write(buffer.getvalue())
-        self._fs.mv(tmp, path)   # atomic on local disks
+        self._fs.mv(tmp, path)  # atomic on local disks
 
     def _exists(self) -> bool:
         return self._fs.exists(get_filepath_str(self._filepath, self._protocol))

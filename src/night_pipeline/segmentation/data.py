@@ -51,22 +51,28 @@ def target_tensors(record: FrameRecord, height: int, width: int) -> dict[str, to
     for label, rle in zip(record.labels, record.rles, strict=True):
         mask = decode_rle(rle)
         if mask.shape != (height, width):
-            raise ValueError(f"segmentation: mask of frame {record.frame_id!r} is {mask.shape}, "
-                             f"image is {(height, width)}")
+            raise ValueError(
+                f"segmentation: mask of frame {record.frame_id!r} is {mask.shape}, image is {(height, width)}"
+            )
         if mask.any():
             masks.append(mask)
             labels.append(label)
     if not masks:
-        return {"boxes": torch.zeros((0, 4)), "labels": torch.zeros((0,), dtype=torch.int64),
-                "masks": torch.zeros((0, height, width), dtype=torch.uint8)}
+        return {
+            "boxes": torch.zeros((0, 4)),
+            "labels": torch.zeros((0,), dtype=torch.int64),
+            "masks": torch.zeros((0, height, width), dtype=torch.uint8),
+        }
     stack = np.stack(masks)
     boxes = []
     for mask in stack:
         ys, xs = np.nonzero(mask)
         boxes.append([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1])
-    return {"boxes": torch.tensor(np.array(boxes), dtype=torch.float32),
-            "labels": torch.tensor(labels, dtype=torch.int64),
-            "masks": torch.from_numpy(stack)}
+    return {
+        "boxes": torch.tensor(np.array(boxes), dtype=torch.float32),
+        "labels": torch.tensor(labels, dtype=torch.int64),
+        "masks": torch.from_numpy(stack),
+    }
 
 
 class FrameDataset(Dataset):
@@ -79,9 +85,16 @@ class FrameDataset(Dataset):
     model must not resize again in training: ``train_detector`` sets ``transform._skip_resize``.
     """
 
-    def __init__(self, records: list[FrameRecord], hflip: float = 0.0, seed: int = 0,
-                 crop: list[int] | None = None, scale: float = 1.0, object_bias: float = 0.75,
-                 min_mask_px: int = 4):
+    def __init__(
+        self,
+        records: list[FrameRecord],
+        hflip: float = 0.0,
+        seed: int = 0,
+        crop: list[int] | None = None,
+        scale: float = 1.0,
+        object_bias: float = 0.75,
+        min_mask_px: int = 4,
+    ):
         self.records = records
         self.hflip = float(hflip)
         self.seed = int(seed)
@@ -98,11 +111,13 @@ class FrameDataset(Dataset):
         if abs(self.scale - 1.0) < 1e-6:
             return image, target
         size = (round(image.shape[1] * self.scale), round(image.shape[2] * self.scale))
-        image = torch.nn.functional.interpolate(image[None], size=size, mode="bilinear",
-                                                align_corners=False)[0]
+        image = torch.nn.functional.interpolate(image[None], size=size, mode="bilinear", align_corners=False)[
+            0
+        ]
         if len(target["masks"]):
             target["masks"] = torch.nn.functional.interpolate(
-                target["masks"][None].float(), size=size, mode="nearest")[0].to(torch.uint8)
+                target["masks"][None].float(), size=size, mode="nearest"
+            )[0].to(torch.uint8)
         return image, _refit(target, self.min_mask_px)
 
     def _crop(self, image: torch.Tensor, target: dict, rng: np.random.Generator):
@@ -115,8 +130,8 @@ class FrameDataset(Dataset):
             x0 = int(np.clip(cx - cw / 2 + rng.uniform(-cw / 4, cw / 4), 0, w - cw))
         else:
             y0, x0 = int(rng.integers(h - ch + 1)), int(rng.integers(w - cw + 1))
-        image = image[:, y0:y0 + ch, x0:x0 + cw]
-        target["masks"] = target["masks"][:, y0:y0 + ch, x0:x0 + cw]
+        image = image[:, y0 : y0 + ch, x0 : x0 + cw]
+        target["masks"] = target["masks"][:, y0 : y0 + ch, x0 : x0 + cw]
         return image, _refit(target, self.min_mask_px)
 
     def __getitem__(self, index: int):

@@ -1,4 +1,4 @@
-"""Mask R-CNN evaluation with torchmetrics' ``MeanAveragePrecision`` (bbox and segm), per class and condition."""
+"""Mask R-CNN evaluation with torchmetrics' ``MeanAveragePrecision`` (bbox, segm) per class and condition."""
 
 from __future__ import annotations
 
@@ -17,9 +17,16 @@ def _finite(value) -> float | None:
     return None if math.isnan(value) or value < 0 else round(value, 4)
 
 
-def _metric(iou_thresholds=None) -> MeanAveragePrecision:
-    return MeanAveragePrecision(iou_type=list(IOU_TYPES), class_metrics=True, iou_thresholds=iou_thresholds,
-                                backend="pycocotools")
+def _metric() -> MeanAveragePrecision:
+    return MeanAveragePrecision(
+        iou_type=list(IOU_TYPES), class_metrics=True, extended_summary=True, backend="pycocotools"
+    )
+
+
+def _ap_at(precision: torch.Tensor, iou_index: int, k: int) -> float:
+    """COCO AP of class column ``k`` at one IoU threshold (area all, max detections 100); -1 if no truth."""
+    p = precision[iou_index, :, k, 0, -1]
+    return -1.0 if bool((p < 0).all()) else float(p.clamp(min=0).mean())
 
 
 def _target(record: FrameRecord, height: int, width: int) -> dict[str, torch.Tensor]:
@@ -33,24 +40,27 @@ def _summarise(pairs: list[tuple[dict, dict]], class_names: list[str]) -> dict:
         return {"frames": 0}
     preds = [p for p, _ in pairs]
     targets = [t for _, t in pairs]
-    results = {}
-    for key, thresholds in (("map", None), ("map_50", [0.5]), ("map_75", [0.75])):
-        metric = _metric(thresholds)
-        metric.update(preds, targets)
-        results[key] = metric.compute()
-    out: dict = {"frames": len(pairs),
-                 "instances": int(sum(len(t["labels"]) for t in targets)),
-                 "predictions": int(sum(len(p["labels"]) for p in preds))}
+    metric = _metric()
+    metric.update(preds, targets)
+    res = metric.compute()
+    out: dict = {
+        "frames": len(pairs),
+        "instances": int(sum(len(t["labels"]) for t in targets)),
+        "predictions": int(sum(len(p["labels"]) for p in preds)),
+    }
+    classes = res["classes"].tolist() if res["classes"].ndim else [int(res["classes"])]
     for iou in IOU_TYPES:
-        out[iou] = {key: _finite(results[key][f"{iou}_map"]) for key in results}
-        per_class = {name: dict.fromkeys(results) for name in class_names}
-        for key, res in results.items():
-            classes = res["classes"].tolist() if res["classes"].ndim else [int(res["classes"])]
-            values = res[f"{iou}_map_per_class"]
-            values = values.tolist() if values.ndim else [float(values)]
-            for label, value in zip(classes, values, strict=True):
-                name = class_names[int(label) - 1]
-                per_class[name][key] = _finite(value)
+        out[iou] = {key: _finite(res[f"{iou}_{key}"]) for key in ("map", "map_50", "map_75")}
+        per_class = {name: dict.fromkeys(("map", "map_50", "map_75")) for name in class_names}
+        values = res[f"{iou}_map_per_class"]
+        values = values.tolist() if values.ndim else [float(values)]
+        precision = res[f"{iou}_precision"]
+        for k, (label, value) in enumerate(zip(classes, values, strict=True)):
+            per_class[class_names[int(label) - 1]] = {
+                "map": _finite(value),
+                "map_50": _finite(_ap_at(precision, 0, k)),
+                "map_75": _finite(_ap_at(precision, 5, k)),
+            }
         out[iou]["per_class"] = per_class
     return out
 
@@ -70,13 +80,19 @@ def evaluate_predictions(records: list[FrameRecord], predictions: list[dict], cl
         if masks.ndim == 4:
             masks = masks[:, 0]
         height, width = (int(masks.shape[-2]), int(masks.shape[-1])) if len(masks) else _shape(record)
-        p = {"boxes": pred["boxes"].float(), "scores": pred["scores"].float(), "labels": pred["labels"].long(),
-             "masks": masks.bool()}
+        p = {
+            "boxes": pred["boxes"].float(),
+            "scores": pred["scores"].float(),
+            "labels": pred["labels"].long(),
+            "masks": masks.bool(),
+        }
         pair = (p, _target(record, height, width))
         all_pairs.append(pair)
         pairs_by_condition.setdefault(record.condition or "unknown", []).append(pair)
-    return {"overall": _summarise(all_pairs, class_names),
-            "per_condition": {c: _summarise(v, class_names) for c, v in sorted(pairs_by_condition.items())}}
+    return {
+        "overall": _summarise(all_pairs, class_names),
+        "per_condition": {c: _summarise(v, class_names) for c, v in sorted(pairs_by_condition.items())},
+    }
 
 
 def _shape(record: FrameRecord) -> tuple[int, int]:
@@ -84,5 +100,6 @@ def _shape(record: FrameRecord) -> tuple[int, int]:
         h, w = record.rles[0]["size"]
         return int(h), int(w)
     from night_pipeline.segmentation.data import read_gray_as_rgb
+
     image = read_gray_as_rgb(record.path)
     return image.shape[0], image.shape[1]

@@ -12,30 +12,59 @@ from tqdm.auto import tqdm
 from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.segmentation.data import FrameRecord, image_tensor
 
-INSTANCE_COLUMNS = ["frame_id", "class", "score", "x0", "y0", "x1", "y1", "rle", "height", "width",
-                    "source", "model"]
+INSTANCE_COLUMNS = [
+    "frame_id",
+    "class",
+    "score",
+    "x0",
+    "y0",
+    "x1",
+    "y1",
+    "rle",
+    "height",
+    "width",
+    "source",
+    "model",
+]
 
 
 @torch.no_grad()
-def predict(model: nn.Module, records: Iterable[FrameRecord], batch_size: int = 2,
-            device: str | torch.device | None = None, progress: bool = True,
-            mask_threshold: float = 0.5) -> Iterator[tuple[FrameRecord, dict[str, torch.Tensor]]]:
-    """Yield ``(record, prediction)`` with ``boxes``, ``scores``, ``labels`` and binary ``masks`` (N, H, W)."""
+def predict(
+    model: nn.Module,
+    records: Iterable[FrameRecord],
+    batch_size: int = 2,
+    device: str | torch.device | None = None,
+    progress: bool = True,
+    mask_threshold: float = 0.5,
+) -> Iterator[tuple[FrameRecord, dict[str, torch.Tensor]]]:
+    """Yield ``(record, prediction)``: ``boxes``, ``scores``, ``labels`` and binary ``masks`` (N, H, W)."""
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     model.eval().to(device)
     records = list(records)
-    for start in tqdm(range(0, len(records), batch_size), desc="mask r-cnn inference", disable=not progress,
-                      leave=False):
-        chunk = records[start:start + batch_size]
+    for start in tqdm(
+        range(0, len(records), batch_size), desc="mask r-cnn inference", disable=not progress, leave=False
+    ):
+        chunk = records[start : start + batch_size]
         outputs = model([image_tensor(r.path).to(device) for r in chunk])
         for record, out in zip(chunk, outputs, strict=True):
-            yield record, {"boxes": out["boxes"].cpu(), "scores": out["scores"].cpu(),
-                           "labels": out["labels"].cpu(),
-                           "masks": (out["masks"][:, 0] > mask_threshold).cpu()}
+            yield (
+                record,
+                {
+                    "boxes": out["boxes"].cpu(),
+                    "scores": out["scores"].cpu(),
+                    "labels": out["labels"].cpu(),
+                    "masks": (out["masks"][:, 0] > mask_threshold).cpu(),
+                },
+            )
 
 
-def prediction_rows(record: FrameRecord, prediction: dict, class_names: list[str], model_name: str,
-                    score_threshold: float = 0.0) -> list[dict]:
+def prediction_rows(
+    record: FrameRecord,
+    prediction: dict,
+    class_names: list[str],
+    model_name: str,
+    score_threshold: float = 0.0,
+) -> list[dict]:
     """Rows of the ``instances`` table for one frame (``source='predicted'``)."""
     rows = []
     masks = prediction["masks"].numpy().astype(np.uint8)
@@ -45,7 +74,20 @@ def prediction_rows(record: FrameRecord, prediction: dict, class_names: list[str
             continue
         x0, y0, x1, y1 = (float(v) for v in prediction["boxes"][i].tolist())
         rle = encode_rle(masks[i])
-        rows.append({"frame_id": record.frame_id, "class": class_names[int(prediction["labels"][i]) - 1],
-                     "score": float(score), "x0": x0, "y0": y0, "x1": x1, "y1": y1, "rle": rle["counts"],
-                     "height": int(height), "width": int(width), "source": "predicted", "model": model_name})
+        rows.append(
+            {
+                "frame_id": record.frame_id,
+                "class": class_names[int(prediction["labels"][i]) - 1],
+                "score": float(score),
+                "x0": x0,
+                "y0": y0,
+                "x1": x1,
+                "y1": y1,
+                "rle": rle["counts"],
+                "height": int(height),
+                "width": int(width),
+                "source": "predicted",
+                "model": model_name,
+            }
+        )
     return rows

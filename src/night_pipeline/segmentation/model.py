@@ -84,20 +84,29 @@ def build_maskrcnn(
         raise ValueError("segmentation model: class_names is empty")
     anchor_sizes = list(anchor_sizes or [32, 64, 128, 256, 512])
     if len(anchor_sizes) != 5:
-        raise ValueError(f"segmentation model: anchor_sizes needs one size per FPN level (5), got {anchor_sizes}")
+        raise ValueError(
+            f"segmentation model: anchor_sizes needs one size per FPN level (5), got {anchor_sizes}"
+        )
     ratios = tuple(float(r) for r in (aspect_ratios or [0.5, 1.0, 2.0]))
     body = getattr(resnet, backbone)(weights=None, norm_layer=_norm_layer(norm, norm_groups))
     fpn = _fpn_backbone(body, int(trainable_layers), int(fpn_channels), norm)
     anchors = AnchorGenerator(tuple((int(s),) for s in anchor_sizes), (ratios,) * len(anchor_sizes))
     num_classes = len(class_names) + 1
     model = MaskRCNN(
-        fpn, num_classes=None, min_size=int(min_size), max_size=int(max_size),
-        image_mean=image_mean or [0.485, 0.456, 0.406], image_std=image_std or [0.229, 0.224, 0.225],
+        fpn,
+        num_classes=None,
+        min_size=int(min_size),
+        max_size=int(max_size),
+        image_mean=image_mean or [0.485, 0.456, 0.406],
+        image_std=image_std or [0.229, 0.224, 0.225],
         rpn_anchor_generator=anchors,
         rpn_batch_size_per_image=int(rpn_batch_size_per_image),
-        rpn_pre_nms_top_n_train=int(rpn_pre_nms_top_n_train), rpn_post_nms_top_n_train=int(rpn_post_nms_top_n_train),
-        rpn_pre_nms_top_n_test=int(rpn_pre_nms_top_n_test), rpn_post_nms_top_n_test=int(rpn_post_nms_top_n_test),
-        box_batch_size_per_image=int(box_batch_size_per_image), box_detections_per_img=int(box_detections_per_img),
+        rpn_pre_nms_top_n_train=int(rpn_pre_nms_top_n_train),
+        rpn_post_nms_top_n_train=int(rpn_post_nms_top_n_train),
+        rpn_pre_nms_top_n_test=int(rpn_pre_nms_top_n_test),
+        rpn_post_nms_top_n_test=int(rpn_post_nms_top_n_test),
+        box_batch_size_per_image=int(box_batch_size_per_image),
+        box_detections_per_img=int(box_detections_per_img),
         box_score_thresh=float(box_score_thresh),
         box_predictor=FastRCNNPredictor(int(representation_size), num_classes),
         box_head=_box_head(fpn.out_channels, int(representation_size)),
@@ -106,17 +115,35 @@ def build_maskrcnn(
     )
     if pretrained_weights:
         load_pretrained(model, pretrained_weights)
-    model.night_pipeline_config = {"builder": BUILDER, "kwargs": {
-        "class_names": list(class_names), "backbone": backbone, "norm": norm, "norm_groups": norm_groups,
-        "trainable_layers": trainable_layers, "fpn_channels": fpn_channels, "min_size": min_size, "max_size": max_size,
-        "anchor_sizes": anchor_sizes, "aspect_ratios": list(ratios),
-        "rpn_batch_size_per_image": rpn_batch_size_per_image,
-        "rpn_pre_nms_top_n_train": rpn_pre_nms_top_n_train, "rpn_post_nms_top_n_train": rpn_post_nms_top_n_train,
-        "rpn_pre_nms_top_n_test": rpn_pre_nms_top_n_test, "rpn_post_nms_top_n_test": rpn_post_nms_top_n_test,
-        "box_batch_size_per_image": box_batch_size_per_image, "box_detections_per_img": box_detections_per_img,
-        "representation_size": representation_size, "mask_head_layers": mask_head_layers,
-        "mask_head_channels": mask_head_channels, "box_score_thresh": box_score_thresh,
-        "image_mean": image_mean, "image_std": image_std, "pretrained_weights": None}}
+    model.night_pipeline_config = {
+        "builder": BUILDER,
+        "kwargs": {
+            "class_names": list(class_names),
+            "backbone": backbone,
+            "norm": norm,
+            "norm_groups": norm_groups,
+            "trainable_layers": trainable_layers,
+            "fpn_channels": fpn_channels,
+            "min_size": min_size,
+            "max_size": max_size,
+            "anchor_sizes": anchor_sizes,
+            "aspect_ratios": list(ratios),
+            "rpn_batch_size_per_image": rpn_batch_size_per_image,
+            "rpn_pre_nms_top_n_train": rpn_pre_nms_top_n_train,
+            "rpn_post_nms_top_n_train": rpn_post_nms_top_n_train,
+            "rpn_pre_nms_top_n_test": rpn_pre_nms_top_n_test,
+            "rpn_post_nms_top_n_test": rpn_post_nms_top_n_test,
+            "box_batch_size_per_image": box_batch_size_per_image,
+            "box_detections_per_img": box_detections_per_img,
+            "representation_size": representation_size,
+            "mask_head_layers": mask_head_layers,
+            "mask_head_channels": mask_head_channels,
+            "box_score_thresh": box_score_thresh,
+            "image_mean": image_mean,
+            "image_std": image_std,
+            "pretrained_weights": None,
+        },
+    }
     return model
 
 
@@ -130,19 +157,26 @@ def _fpn_backbone(body: nn.Module, trainable_layers: int, channels: int, norm: s
     for name, parameter in body.named_parameters():
         if all(not name.startswith(layer) for layer in train):
             parameter.requires_grad_(False)
-    widths = [body.inplanes // 8 * (2 ** i) for i in range(4)]
+    widths = [body.inplanes // 8 * (2**i) for i in range(4)]
     groups = min(32, channels // 4) or 1
-    return BackboneWithFPN(body, {f"layer{i + 1}": str(i) for i in range(4)}, widths, channels,
-                           norm_layer=partial(nn.GroupNorm, groups) if norm == "group" else None)
+    return BackboneWithFPN(
+        body,
+        {f"layer{i + 1}": str(i) for i in range(4)},
+        widths,
+        channels,
+        norm_layer=partial(nn.GroupNorm, groups) if norm == "group" else None,
+    )
 
 
 def _box_head(channels: int, representation_size: int) -> nn.Module:
     from torchvision.models.detection.faster_rcnn import TwoMLPHead
+
     return TwoMLPHead(channels * 7 * 7, representation_size)
 
 
 def _mask_head(channels: int, layers: int, width: int) -> nn.Module:
     from torchvision.models.detection.mask_rcnn import MaskRCNNHeads
+
     return MaskRCNNHeads(channels, [width] * layers, 1)
 
 
@@ -163,11 +197,18 @@ def load_pretrained(model: MaskRCNN, path: str | Path) -> None:
     replaced = sorted(k for k, v in state.items() if k in own and own[k].shape != v.shape)
     missing = sorted(k for k in own if k not in state)
     if not kept:
-        raise ValueError(f"segmentation model: no tensor of {str(path)!r} fits the configured model "
-                         "(check backbone and norm)")
+        raise ValueError(
+            f"segmentation model: no tensor of {str(path)!r} fits the configured model "
+            "(check backbone and norm)"
+        )
     model.load_state_dict(kept, strict=False)
-    log.info("loaded %d tensors from %s; re-initialised %d (class-specific), %d not in checkpoint",
-             len(kept), path, len(replaced), len(missing))
+    log.info(
+        "loaded %d tensors from %s; re-initialised %d (class-specific), %d not in checkpoint",
+        len(kept),
+        path,
+        len(replaced),
+        len(missing),
+    )
 
 
 def rebuild(config: dict) -> MaskRCNN:

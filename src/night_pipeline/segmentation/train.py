@@ -32,7 +32,7 @@ class TrainConfig:
     """Everything that decides the training run (its fingerprint decides whether a checkpoint resumes)."""
 
     epochs: int = 1
-    steps_per_epoch: int | None = None   # None: one pass over the frames per epoch
+    steps_per_epoch: int | None = None  # None: one pass over the frames per epoch
     batch_size: int = 2
     optimizer: str = "adamw"
     lr: float = 3e-4
@@ -40,32 +40,38 @@ class TrainConfig:
     weight_decay: float = 1e-4
     warmup_steps: int = 50
     schedule: str = "constant"
-    step_milestones: tuple[float, ...] = (0.75,)   # fractions of all steps, for schedule "step"
+    step_milestones: tuple[float, ...] = (0.75,)  # fractions of all steps, for schedule "step"
     grad_clip: float | None = 10.0
     hflip: float = 0.5
     seed: int = 0
 
     def validate(self) -> None:
         if self.optimizer not in OPTIMISERS:
-            raise ValueError(f"segmentation training: optimizer must be one of {OPTIMISERS}, "
-                             f"got {self.optimizer!r}")
+            raise ValueError(
+                f"segmentation training: optimizer must be one of {OPTIMISERS}, got {self.optimizer!r}"
+            )
         if self.schedule not in SCHEDULES:
-            raise ValueError(f"segmentation training: schedule must be one of {SCHEDULES}, got {self.schedule!r}")
+            raise ValueError(
+                f"segmentation training: schedule must be one of {SCHEDULES}, got {self.schedule!r}"
+            )
         if self.epochs < 1 or self.batch_size < 1:
             raise ValueError("segmentation training: epochs and batch_size must be >= 1")
 
 
 def fingerprint(config: TrainConfig, model_config: dict, data_ids: list[str]) -> str:
     """Hash of the training config, the model config and the training frames."""
-    blob = json.dumps({"train": asdict(config), "model": model_config, "data": data_ids},
-                      sort_keys=True, default=str)
+    blob = json.dumps(
+        {"train": asdict(config), "model": model_config, "data": data_ids}, sort_keys=True, default=str
+    )
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 def make_optimizer(model: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
     params = [p for p in model.parameters() if p.requires_grad]
     if config.optimizer == "sgd":
-        return torch.optim.SGD(params, lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay)
+        return torch.optim.SGD(
+            params, lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay
+        )
     return torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
 
 
@@ -86,8 +92,11 @@ def make_scheduler(optimizer: torch.optim.Optimizer, config: TrainConfig, total_
 
 
 def _rng_state() -> dict:
-    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(),  # noqa: NPY002
-            "python": random.getstate()}
+    return {
+        "torch": torch.get_rng_state(),
+        "numpy": np.random.get_state(),  # noqa: NPY002
+        "python": random.getstate(),
+    }
 
 
 def _set_rng_state(state: dict) -> None:
@@ -110,7 +119,7 @@ def epoch_indices(n: int, steps: int, batch_size: int, seed: int, epoch: int) ->
     order: list[int] = []
     while len(order) < steps * batch_size:
         order.extend(torch.randperm(n, generator=gen).tolist())
-    return [order[i * batch_size:(i + 1) * batch_size] for i in range(steps)]
+    return [order[i * batch_size : (i + 1) * batch_size] for i in range(steps)]
 
 
 def train_detector(
@@ -166,8 +175,9 @@ def train_detector(
         dataset.epoch = epoch
         batches = epoch_indices(len(dataset), steps, config.batch_size, config.seed, epoch)
         running, sums, t0 = None, {}, time.perf_counter()
-        bar = tqdm(batches, desc=f"mask r-cnn epoch {epoch + 1}/{config.epochs}", disable=not progress,
-                   leave=False)
+        bar = tqdm(
+            batches, desc=f"mask r-cnn epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False
+        )
         for step, batch in enumerate(bar):
             images, targets = collate([dataset[i] for i in batch])
             images = [im.to(device) for im in images]
@@ -179,7 +189,8 @@ def train_detector(
                 raise FloatingPointError(
                     f"segmentation training: loss is {loss.item()} at epoch {epoch + 1} step {step + 1} "
                     f"({parts}); lower lr (now {scheduler.get_last_lr()[0]:.2e}) or raise warmup_steps. "
-                    "Nothing was saved for this epoch.")
+                    "Nothing was saved for this epoch."
+                )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             if config.grad_clip:
@@ -192,14 +203,36 @@ def train_detector(
                 sums[k] = sums.get(k, 0.0) + v.item()
             bar.set_postfix(loss=f"{running:.3f}", lr=f"{scheduler.get_last_lr()[0]:.1e}")
         bar.close()
-        history.append({"epoch": epoch + 1, "steps": steps, "seconds": time.perf_counter() - t0,
-                        "loss": sum(sums.values()) / steps, **{k: v / steps for k, v in sums.items()}})
-        log.info("segmentation epoch %d/%d: loss %.4f in %.0f s", epoch + 1, config.epochs,
-                 history[-1]["loss"], history[-1]["seconds"])
+        history.append(
+            {
+                "epoch": epoch + 1,
+                "steps": steps,
+                "seconds": time.perf_counter() - t0,
+                "loss": sum(sums.values()) / steps,
+                **{k: v / steps for k, v in sums.items()},
+            }
+        )
+        log.info(
+            "segmentation epoch %d/%d: loss %.4f in %.0f s",
+            epoch + 1,
+            config.epochs,
+            history[-1]["loss"],
+            history[-1]["seconds"],
+        )
         if ckpt_path is not None:
-            save_atomic({"fingerprint": fp, "epoch": epoch, "model": model.state_dict(),
-                         "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
-                         "rng": _rng_state(), "history": history, "model_config": model_config}, ckpt_path)
+            save_atomic(
+                {
+                    "fingerprint": fp,
+                    "epoch": epoch,
+                    "model": model.state_dict(),
+                    "optimizer": optimizer.state_dict(),
+                    "scheduler": scheduler.state_dict(),
+                    "rng": _rng_state(),
+                    "history": history,
+                    "model_config": model_config,
+                },
+                ckpt_path,
+            )
         done_here += 1
         if on_epoch_end is not None:
             on_epoch_end(epoch, model, history)

@@ -15,7 +15,7 @@ from night_pipeline.annotation.transfer import transfer_labels
 
 
 def _source_files(params: dict) -> list[tuple[str, Path]]:
-    """``(format, path)`` of every user label file named in ``params['sources']`` (globs, raw_root-relative)."""
+    """``(format, path)`` of every user label file in ``params['sources']`` (globs, relative to raw_root)."""
     root = Path(params["raw_root"])
     files = []
     for i, source in enumerate(params.get("sources") or []):
@@ -43,7 +43,9 @@ def import_annotations(raw_annotations: dict, frame_index: pd.DataFrame, params:
             parsed.append(read_coco(Path(params["raw_root"]) / partition / "instances_coco.json", data))
     parsed.extend(read_labels(fmt, path) for fmt, path in _source_files(params))
     if not parsed:
-        raise ValueError("annotation: no labels — set use_raw_annotations or list files in annotation.sources")
+        raise ValueError(
+            "annotation: no labels — set use_raw_annotations or list files in annotation.sources"
+        )
     class_map = ClassMap.from_params(params["class_map"])
     return build_canonical(parsed, frame_index, class_map, int(params.get("min_area_px", 1)))
 
@@ -51,18 +53,30 @@ def import_annotations(raw_annotations: dict, frame_index: pd.DataFrame, params:
 def split_frames(frame_index: pd.DataFrame, params: dict) -> tuple[pd.DataFrame, dict]:
     """Train/val/test split of every frame in ``frame_index`` by place along the route."""
     split = params["split"]
-    return split_by_place(frame_index, split["fractions"], float(split.get("place_length_m", 25.0)),
-                          int(split.get("block_frames", 25)), split.get("method", "auto"),
-                          int(params.get("seed", 0)))
+    return split_by_place(
+        frame_index,
+        split["fractions"],
+        float(split.get("place_length_m", 25.0)),
+        int(split.get("block_frames", 25)),
+        split.get("method", "auto"),
+        int(params.get("seed", 0)),
+    )
 
 
 def transfer_day_labels(annotations: dict, frame_pairs: pd.DataFrame, params: dict) -> tuple[dict, dict]:
     """Day labels of the static classes carried to paired night frames, with agreement on the night labels."""
     cfg = params.get("label_transfer") or {}
-    classes = cfg.get("classes") or [c["name"] for c in annotations["categories"]
-                                     if c.get("supercategory") == "static"]
-    return transfer_labels(annotations, frame_pairs, classes, list(cfg.get("statuses", ["verified"])),
-                           int(cfg.get("min_area_px", 4)), float(cfg.get("iou_threshold", 0.5)))
+    classes = cfg.get("classes") or [
+        c["name"] for c in annotations["categories"] if c.get("supercategory") == "static"
+    ]
+    return transfer_labels(
+        annotations,
+        frame_pairs,
+        classes,
+        list(cfg.get("statuses", ["verified"])),
+        int(cfg.get("min_area_px", 4)),
+        float(cfg.get("iou_threshold", 0.5)),
+    )
 
 
 def report_annotations(import_report: dict, split_summary: dict, transfer_report: dict) -> dict:

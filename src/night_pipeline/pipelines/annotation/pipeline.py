@@ -13,14 +13,30 @@ from night_pipeline.pipelines.annotation.nodes import (
 def create_pipeline(**kwargs) -> Pipeline:
     return Pipeline(
         [
-            Node(import_annotations, ["raw_annotations", "frame_index", "params:annotation"],
-                 ["annotations", "annotation_import_report"], name="import_annotations"),
-            Node(split_frames, ["frame_index", "params:annotation"], ["data_split", "data_split_summary"],
-                 name="split_frames_by_place"),
-            Node(transfer_day_labels, ["annotations", "frame_pairs", "params:annotation"],
-                 ["transferred_annotations", "label_transfer_report"], name="transfer_day_labels"),
-            Node(report_annotations, ["annotation_import_report", "data_split_summary", "label_transfer_report"],
-                 "annotation_report", name="report_annotations"),
+            Node(
+                import_annotations,
+                ["raw_annotations", "frame_index", "params:annotation"],
+                ["annotations", "annotation_import_report"],
+                name="import_annotations",
+            ),
+            Node(
+                split_frames,
+                ["frame_index", "params:annotation"],
+                ["data_split", "data_split_summary"],
+                name="split_frames_by_place",
+            ),
+            Node(
+                transfer_day_labels,
+                ["annotations", "frame_pairs", "params:annotation"],
+                ["transferred_annotations", "label_transfer_report"],
+                name="transfer_day_labels",
+            ),
+            Node(
+                report_annotations,
+                ["annotation_import_report", "data_split_summary", "label_transfer_report"],
+                "annotation_report",
+                name="report_annotations",
+            ),
         ],
         tags=["annotation"],
     )

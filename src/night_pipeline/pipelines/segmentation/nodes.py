@@ -27,24 +27,36 @@ def _device(shared: dict) -> str:
     return ("cuda" if torch.cuda.is_available() else "cpu") if device in (None, "auto") else device
 
 
-def _records(frame_index: pd.DataFrame, annotations: dict, classes: list[str], raw_root: str,
-             frame_ids: set[str] | None = None) -> list[FrameRecord]:
+def _records(
+    frame_index: pd.DataFrame,
+    annotations: dict,
+    classes: list[str],
+    raw_root: str,
+    frame_ids: set[str] | None = None,
+) -> list[FrameRecord]:
     """Labelled frames (those in ``annotations``) as records with the model's label indices."""
     names = {c["id"]: c["name"] for c in annotations["categories"]}
     by_image: dict[int, list[dict]] = {}
     for a in annotations["annotations"]:
         by_image.setdefault(a["image_id"], []).append(a)
-    conditions = dict(zip(frame_index["frame_id"].astype(str), frame_index["condition"].fillna("").astype(str),
-                          strict=True))
+    conditions = dict(
+        zip(frame_index["frame_id"].astype(str), frame_index["condition"].fillna("").astype(str), strict=True)
+    )
     records = []
     for im in annotations["images"]:
         fid = im["frame_id"]
         if fid not in conditions or (frame_ids is not None and fid not in frame_ids):
             continue
         anns = [a for a in by_image.get(im["id"], []) if names[a["category_id"]] in classes]
-        records.append(FrameRecord(fid, str(Path(raw_root) / im["file_name"]), conditions[fid],
-                                   [classes.index(names[a["category_id"]]) + 1 for a in anns],
-                                   [a["segmentation"] for a in anns]))
+        records.append(
+            FrameRecord(
+                fid,
+                str(Path(raw_root) / im["file_name"]),
+                conditions[fid],
+                [classes.index(names[a["category_id"]]) + 1 for a in anns],
+                [a["segmentation"] for a in anns],
+            )
+        )
     return records
 
 
@@ -58,8 +70,9 @@ def _input_scale(frame_index: pd.DataFrame, model_params: dict) -> float:
     return min(model_params["min_size"] / min(h, w), model_params["max_size"] / max(h, w))
 
 
-def train_segmentation_model(frame_index: pd.DataFrame, annotations: dict, data_split: pd.DataFrame,
-                             shared: dict, params: dict) -> nn.Module:
+def train_segmentation_model(
+    frame_index: pd.DataFrame, annotations: dict, data_split: pd.DataFrame, shared: dict, params: dict
+) -> nn.Module:
     """Build the Mask R-CNN of ``params['model']`` and train it on the labelled train frames.
 
     Checkpoints go to ``<shared.checkpoint_dir>/<params.name>/last.pt`` after every epoch; a rerun
@@ -74,48 +87,87 @@ def train_segmentation_model(frame_index: pd.DataFrame, annotations: dict, data_
     records = _records(frame_index, annotations, classes, shared["raw_root"], _split_ids(data_split, "train"))
     if not records:
         raise ValueError(f"segmentation[{params['name']}]: no labelled frame in the train split")
-    dataset = FrameDataset(records, hflip=config.hflip, seed=config.seed, crop=crop, object_bias=object_bias,
-                           scale=_input_scale(frame_index, params["model"]))
+    dataset = FrameDataset(
+        records,
+        hflip=config.hflip,
+        seed=config.seed,
+        crop=crop,
+        object_bias=object_bias,
+        scale=_input_scale(frame_index, params["model"]),
+    )
     if int(config.epochs) == 0:
         return model.eval()
-    model, history = train_detector(model, dataset, config,
-                                    checkpoint_dir=Path(shared["checkpoint_dir"]) / params["name"],
-                                    resume=bool(shared.get("resume", True)), device=_device(shared),
-                                    progress=bool(shared.get("progress", True)))
-    model.night_pipeline_metadata = {"name": params["name"], "history": history,
-                                     "train_frames": len(records)}
+    model, history = train_detector(
+        model,
+        dataset,
+        config,
+        checkpoint_dir=Path(shared["checkpoint_dir"]) / params["name"],
+        resume=bool(shared.get("resume", True)),
+        device=_device(shared),
+        progress=bool(shared.get("progress", True)),
+    )
+    model.night_pipeline_metadata = {"name": params["name"], "history": history, "train_frames": len(records)}
     return model
 
 
-def evaluate_segmentation_model(model: nn.Module, frame_index: pd.DataFrame, annotations: dict,
-                                data_split: pd.DataFrame, shared: dict, params: dict) -> dict:
+def evaluate_segmentation_model(
+    model: nn.Module,
+    frame_index: pd.DataFrame,
+    annotations: dict,
+    data_split: pd.DataFrame,
+    shared: dict,
+    params: dict,
+) -> dict:
     """mAP, AP50, AP75 (bbox, segm) overall, per class and per condition on the test split."""
     classes = list(params["classes"])
     split = params.get("eval_split", "test")
     records = _records(frame_index, annotations, classes, shared["raw_root"], _split_ids(data_split, split))
-    preds = [p for _, p in predict(model, records, batch_size=int(params.get("eval_batch_size", 2)),
-                                   device=_device(shared), progress=bool(shared.get("progress", True)))]
+    preds = [
+        p
+        for _, p in predict(
+            model,
+            records,
+            batch_size=int(params.get("eval_batch_size", 2)),
+            device=_device(shared),
+            progress=bool(shared.get("progress", True)),
+        )
+    ]
     metrics = evaluate_predictions(records, preds, classes) if records else {"overall": {"frames": 0}}
     meta = getattr(model, "night_pipeline_metadata", {})
     history = meta.get("history", [])
-    return {"model": params["name"], "split": split, "classes": classes,
-            "train_iterations": int(sum(h["steps"] for h in history)),
-            "train_seconds": round(sum(h["seconds"] for h in history), 1),
-            "final_loss": round(history[-1]["loss"], 4) if history else None, **metrics}
+    return {
+        "model": params["name"],
+        "split": split,
+        "classes": classes,
+        "train_iterations": int(sum(h["steps"] for h in history)),
+        "train_seconds": round(sum(h["seconds"] for h in history), 1),
+        "final_loss": round(history[-1]["loss"], 4) if history else None,
+        **metrics,
+    }
 
 
-def predict_instances(model: nn.Module, frame_index: pd.DataFrame, shared: dict, params: dict) -> pd.DataFrame:
+def predict_instances(
+    model: nn.Module, frame_index: pd.DataFrame, shared: dict, params: dict
+) -> pd.DataFrame:
     """The ``instances`` rows of this model over every frame (empty when the source is ``ground_truth``)."""
     if shared.get("source", "predicted") == "ground_truth":
         return pd.DataFrame(columns=INSTANCE_COLUMNS)
     classes = list(params["classes"])
-    records = [FrameRecord(str(r.frame_id), str(Path(shared["raw_root"]) / r.path), str(r.condition))
-               for r in frame_index.itertuples(index=False)]
+    records = [
+        FrameRecord(str(r.frame_id), str(Path(shared["raw_root"]) / r.path), str(r.condition))
+        for r in frame_index.itertuples(index=False)
+    ]
     rows = []
-    for record, pred in predict(model, records, batch_size=int(params.get("eval_batch_size", 2)),
-                                device=_device(shared), progress=bool(shared.get("progress", True))):
-        rows.extend(prediction_rows(record, pred, classes, params["name"],
-                                    float(params.get("score_threshold", 0.6))))
+    for record, pred in predict(
+        model,
+        records,
+        batch_size=int(params.get("eval_batch_size", 2)),
+        device=_device(shared),
+        progress=bool(shared.get("progress", True)),
+    ):
+        rows.extend(
+            prediction_rows(record, pred, classes, params["name"], float(params.get("score_threshold", 0.6)))
+        )
     return pd.DataFrame(rows, columns=INSTANCE_COLUMNS)
 
 
@@ -130,11 +182,24 @@ def ground_truth_instances(annotations: dict) -> pd.DataFrame:
         counts = a["segmentation"]["counts"]
         if not isinstance(counts, str):
             from night_pipeline.annotation.masks import decode_rle
+
             counts = encode_rle(decode_rle(a["segmentation"]))["counts"]
-        rows.append({"frame_id": im["frame_id"], "class": names[a["category_id"]], "score": 1.0,
-                     "x0": float(x), "y0": float(y), "x1": float(x + w), "y1": float(y + h), "rle": counts,
-                     "height": int(im["height"]), "width": int(im["width"]), "source": "ground_truth",
-                     "model": "ground_truth"})
+        rows.append(
+            {
+                "frame_id": im["frame_id"],
+                "class": names[a["category_id"]],
+                "score": 1.0,
+                "x0": float(x),
+                "y0": float(y),
+                "x1": float(x + w),
+                "y1": float(y + h),
+                "rle": counts,
+                "height": int(im["height"]),
+                "width": int(im["width"]),
+                "source": "ground_truth",
+                "model": "ground_truth",
+            }
+        )
     return pd.DataFrame(rows, columns=INSTANCE_COLUMNS)
 
 
@@ -153,5 +218,4 @@ def select_instances(annotations: dict, shared: dict, *predicted: pd.DataFrame) 
 
 def collect_segmentation_metrics(shared: dict, *metrics: dict) -> dict:
     """``segmentation_metrics.json``: each model's metrics and which instance source later pipelines use."""
-    return {"instances_source": shared.get("source", "predicted"),
-            "models": {m["model"]: m for m in metrics}}
+    return {"instances_source": shared.get("source", "predicted"), "models": {m["model"]: m for m in metrics}}
