@@ -27,7 +27,7 @@ translation:
       flip: true
       inference_mode: eval      # eval | train (pix2pix paper: dropout on at test time; seeded either way)
       inference_batch_size: 32
-      channels_last: true
+      channels_last: false      # slower on CPU (benchmarks/pix2pix_step.py)
       fused_adam: true
       num_threads: null         # torch threads during fit/convert; null: torch's default
     global_pix2pix:             # the same model family on whole aligned frames
@@ -50,7 +50,7 @@ translation:
       flip: true
       inference_mode: eval
       inference_batch_size: 4
-      channels_last: true
+      channels_last: false
       fused_adam: true
       num_threads: null
     todaygan:                   # unpaired: night and day frames, no pairs needed

@@ -74,7 +74,7 @@ class PatchPix2Pix(Translator):
         "flip": True,
         "inference_mode": "eval",  # eval | train (pix2pix paper: dropout and batch statistics on)
         "inference_batch_size": 32,
-        "channels_last": True,  # speed options that keep the maths (see benchmarks/pix2pix_step.py)
+        "channels_last": False,  # speed options that keep the maths (see benchmarks/pix2pix_step.py)
         "fused_adam": True,
         "num_threads": None,  # torch intra-op threads during fit/convert; null: torch's default
     }

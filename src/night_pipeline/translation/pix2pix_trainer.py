@@ -5,10 +5,13 @@ runs once; the discriminator is updated on ``(A, G(A).detach())`` then ``(A, B)`
 ``0.5 * (BCE(fake, 0) + BCE(real, 1))``; then, with the discriminator frozen, the generator is updated on
 ``BCE(D(A, G(A)), 1) + lambda * L1(G(A), B)``. Adam(lr, (beta1, 0.999)) for both, weights N(0, 0.02).
 
-What differs from the reference is speed and bookkeeping, not the maths (``benchmarks/pix2pix_step.py`` checks
-the losses agree): tensors in channels-last layout, a layout-independent dropout so the random masks do not
-change, fused Adam, and requires-grad toggled only when it changes. The schedule gives every epoch a positive
-rate (:mod:`night_pipeline.translation.schedule`); a checkpoint after every epoch holds models, optimisers,
+What differs from the reference is speed and bookkeeping, not the maths (``benchmarks/pix2pix_step.py``
+checks the losses agree): fused Adam (one pass over parameters, gradients and moments instead of a loop of
+element-wise kernels per tensor; the largest saving at batch 1, where the optimiser step of the 42 M-parameter
+U-Net costs about a third of the step) and requires-grad toggled only when it changes. Channels-last layout
+is an option (``channels_last``, off by default: slower on CPU in the benchmark); a layout-independent dropout
+keeps the random masks the same with it. The schedule gives every epoch a positive rate
+(:mod:`night_pipeline.translation.schedule`); a checkpoint after every epoch holds models, optimisers,
 schedulers, the epoch, the loss history and all random states, written atomically, and :meth:`fit` resumes
 from it after a kill.
 """
@@ -99,7 +102,7 @@ class Pix2PixTrainer:
         n_epochs_decay: int = 200,
         device: torch.device | str = "cpu",
         seed: int = 0,
-        channels_last: bool = True,
+        channels_last: bool = False,
         fused_adam: bool = True,
     ) -> None:
         self.device = torch.device(device)

@@ -85,14 +85,16 @@ class ToDayGAN(Translator):
 
     def __init__(self, params=None, device="auto", seed=0) -> None:
         super().__init__(params, device, seed)
+        self.G: TwoDomainGenerator | None = None  # built by fit or load: construction only validates
+        self.D: torch.nn.ModuleList | None = None
+        self.history: list[dict[str, float]] = []
+
+    def _build_generator(self) -> TwoDomainGenerator:
         c = self.params["channels"]
         with torch.random.fork_rng(devices=fork_devices(self.device)):
             torch.manual_seed(self.seed)
-            self.G = init_weights(TwoDomainGenerator(c, self.params["ngf"], self.params["n_blocks"])).to(
-                self.device
-            )
-        self.D: torch.nn.ModuleList | None = None
-        self.history: list[dict[str, float]] = []
+            g = init_weights(TwoDomainGenerator(c, self.params["ngf"], self.params["n_blocks"]))
+        return g.to(self.device)
 
     def validate_params(self) -> None:
         width, height = (int(v) for v in self.params["frame_size"])
@@ -124,7 +126,7 @@ class ToDayGAN(Translator):
     # --- training ----------------------------------------------------------------------------------------
     def _train_step(self, real_n, real_d, opt_g, opt_d, pools) -> dict[str, torch.Tensor]:
         g, d = self.G, self.D
-        assert d is not None
+        assert g is not None and d is not None
         for p in d.parameters():
             p.requires_grad_(False)
         opt_g.zero_grad(set_to_none=True)
@@ -168,6 +170,7 @@ class ToDayGAN(Translator):
         p, c = self.params, self.params["channels"]
         fp = fingerprint(self.name, self.params, self.seed, night_m, day_m)
         night_t, day_t = to_tensor(night_m, c), to_tensor(day_m, c)
+        self.G = self._build_generator()
         n_total = p["n_epochs"] + p["n_epochs_decay"]
         with torch_threads(p["num_threads"]), torch.random.fork_rng(devices=fork_devices(self.device)):
             torch.manual_seed(self.seed + 3)
@@ -269,6 +272,7 @@ class ToDayGAN(Translator):
     def convert(self, images: Images, seed: int | None = None) -> Images:
         """Night uint8 frames -> day uint8 frames of the same sizes (through ``frame_size``)."""
         self._require_fitted()
+        assert self.G is not None
         items = as_image_list(images, "images")
         if not items:
             return like_input([], images)
@@ -304,7 +308,9 @@ class ToDayGAN(Translator):
 
     def _save_state(self, path: Path) -> None:
         self._require_fitted()
+        assert self.G is not None
         atomic_torch_save({k: v.detach().cpu() for k, v in self.G.state_dict().items()}, path / WEIGHTS_FILE)
 
     def _load_state(self, path: Path, state: dict[str, Any]) -> None:
+        self.G = self._build_generator()
         self.G.load_state_dict(torch.load(path / WEIGHTS_FILE, map_location=self.device, weights_only=True))
