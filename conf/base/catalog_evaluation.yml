@@ -31,20 +31,35 @@ frame_matching_table:
   save_args: {index: false}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-patch_grid_figure:
+patch_grid_figure@plot:
   type: matplotlib.MatplotlibDataset
   filepath: ${globals:data_root}/08_reporting/patch_grid.png
   save_args: {dpi: 110}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-verified_counts_figure:
+patch_grid_figure@png:
+  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filepath: ${globals:data_root}/08_reporting/patch_grid.png
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+verified_counts_figure@plot:
   type: matplotlib.MatplotlibDataset
   filepath: ${globals:data_root}/08_reporting/verified_counts.png
   save_args: {dpi: 110}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-example_matches_figure:
+verified_counts_figure@png:
+  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filepath: ${globals:data_root}/08_reporting/verified_counts.png
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+example_matches_figure@plot:
   type: matplotlib.MatplotlibDataset
   filepath: ${globals:data_root}/08_reporting/example_matches.png
   save_args: {dpi: 110}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+example_matches_figure@png:
+  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filepath: ${globals:data_root}/08_reporting/example_matches.png
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -27,8 +27,13 @@ converted_frames:
   overwrite: true
   metadata: {kedro-viz: {layer: 07_model_output}}
 
-translation_loss_figure:
+translation_loss_figure@plot:
   type: matplotlib.MatplotlibDataset
   filepath: ${globals:data_root}/08_reporting/translation_losses.png
   save_args: {dpi: 110}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+translation_loss_figure@png:
+  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filepath: ${globals:data_root}/08_reporting/translation_losses.png
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -220,17 +220,15 @@ def summarise_patch_scores(patch_scores: pd.DataFrame, params: dict) -> tuple[pd
     md = _markdown(table, "Patch matching (the thesis's Table 3, counted honestly)", proposed)
     v = verdict(table, proposed)
     if v.get("evaluated"):
-        md += (
-            "\n"
-            + (
-                "The proposed method has the highest mean verified count."
-                if v["proposed_beats_every_other_method"]
-                else f"**A baseline wins**: {v['best_other_method']} has a higher mean verified count "
-                f"({v['best_other_verified_mean']:.1f}) than the proposed method "
-                f"({v['proposed_verified_mean']:.1f})."
-            )
-            + "\n"
-        )
+        if v["proposed_beats_every_other_method"]:
+            md += "\nThe proposed method has the highest mean verified count.\n"
+        elif v["best_other_verified_mean"] == v["proposed_verified_mean"]:
+            md += (f"\nNo method wins: the proposed method ties with {v['best_other_method']} at "
+                   f"{v['proposed_verified_mean']:.1f} verified matches.\n")
+        else:
+            md += (f"\n**A baseline wins**: {v['best_other_method']} has a higher mean verified count "
+                   f"({v['best_other_verified_mean']:.1f}) than the proposed method "
+                   f"({v['proposed_verified_mean']:.1f}).\n")
     return table, md, v
 
 

@@ -43,16 +43,19 @@ def create_pipeline(**kwargs) -> Pipeline:
             Node(
                 plot_patch_grid,
                 ["patch_scores", "converted_patches", "patch_pairs", "params:evaluation"],
-                "patch_grid_figure",
+                "patch_grid_figure@plot",
                 name="plot_patch_grid",
             ),
             Node(
-                plot_verified_counts, "matching_table", "verified_counts_figure", name="plot_verified_counts"
+                plot_verified_counts,
+                "matching_table",
+                "verified_counts_figure@plot",
+                name="plot_verified_counts",
             ),
             Node(
                 plot_example_matches,
                 ["patch_scores", "converted_patches", "patch_pairs", "params:evaluation"],
-                "example_matches_figure",
+                "example_matches_figure@plot",
                 name="plot_example_matches",
             ),
         ],

@@ -35,7 +35,7 @@ def create_pipeline(**kwargs) -> Pipeline:
             Node(
                 plot_translation_losses,
                 "translation_losses",
-                "translation_loss_figure",
+                "translation_loss_figure@plot",
                 name="plot_translation_losses",
             ),
         ],

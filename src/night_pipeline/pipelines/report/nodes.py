@@ -1,0 +1,142 @@
+"""The ``report`` node: one self-contained HTML page with a section per stage."""
+
+from __future__ import annotations
+
+import html
+
+import pandas as pd
+
+from night_pipeline.reporting.html import frame_table, image_tag, metrics_table, page, section
+
+MATCHING_COLUMNS = [
+    "method",
+    "patches",
+    "signs",
+    "aligned_matches",
+    "aligned_matches_ci_low",
+    "aligned_matches_ci_high",
+    "ransac_inliers",
+    "thesis_matches",
+    "thesis_reported_matches",
+    "chance_aligned_matches",
+    "chance_thesis_matches",
+    "keypoints_query",
+    "ssim",
+    "psnr",
+    "proposed_minus_this_mean_difference",
+    "proposed_minus_this_wilcoxon_p",
+]
+FRAME_COLUMNS = [
+    "method",
+    "frames",
+    "aligned_matches",
+    "aligned_matches_ci_low",
+    "aligned_matches_ci_high",
+    "ransac_inliers",
+    "thesis_matches",
+    "ssim",
+    "psnr",
+]
+
+
+def _get(d: dict, *keys, default="?"):
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return default
+        d = d[k]
+    return d
+
+
+def build_report(
+    params: dict,
+    ingestion_report: dict,
+    pairing_metrics: dict,
+    annotation_report: dict,
+    segmentation_metrics: dict,
+    masking_metrics: dict,
+    patches_report: dict,
+    translation_losses: dict,
+    translation_loss_figure: object,
+    matching_table: pd.DataFrame,
+    frame_matching_table: pd.DataFrame,
+    matching_verdict: dict,
+    patch_grid: object,
+    verified_counts: object,
+    example_matches: object,
+) -> str:
+    """The report page (HTML text): what ran, on which data, with which profile, and its numbers."""
+    profile, data = params["profile"], params["raw_root"]
+    on = f"on {data} (profile {profile})"
+    sections = [
+        section(
+            "Ingestion",
+            f"ingestion ran {on}: {_get(ingestion_report, 'accepted')} frames accepted, "
+            f"{_get(ingestion_report, 'rejected')} rejected.",
+            metrics_table(ingestion_report),
+        ),
+        section(
+            "Pairing",
+            f"pairing ran {on} against reference traversal "
+            f"{_get(pairing_metrics, 'reference_traversal')}: share within the truth thresholds "
+            f"{_get(pairing_metrics, 'truth', 'pipeline', 'share')} (GPS-only baseline "
+            f"{_get(pairing_metrics, 'truth', 'gps_baseline', 'share')}).",
+            metrics_table(pairing_metrics),
+        ),
+        section(
+            "Annotation",
+            f"annotation ran {on}: {_get(annotation_report, 'import', 'annotations')} "
+            f"annotations on {_get(annotation_report, 'import', 'images')} frames, split by "
+            f"{_get(annotation_report, 'split', 'method')}.",
+            metrics_table(annotation_report),
+        ),
+        section(
+            "Segmentation",
+            f"segmentation ran {on}; later stages use instances from "
+            f"{_get(segmentation_metrics, 'instances_source')}. mAP per class and condition below.",
+            metrics_table(segmentation_metrics),
+        ),
+        section(
+            "Masking",
+            f"masking ran {on} with instances from {_get(masking_metrics, 'instance_source')}: "
+            f"mean masked fraction {_get(masking_metrics, 'mean_masked_fraction')}.",
+            metrics_table(masking_metrics),
+        ),
+        section(
+            "Patches",
+            f"patches ran {on}: pairs per split {_get(patches_report, 'pairs_per_split')}.",
+            metrics_table(patches_report),
+        ),
+    ]
+    losses = {k: (v() if callable(v) else v) for k, v in sorted(translation_losses.items())}
+    last = pd.DataFrame([t.iloc[-1] for t in losses.values()]) if losses else pd.DataFrame()
+    sections.append(
+        section(
+            "Translation",
+            f"translation ran {on}: methods trained {sorted(losses)}; last epoch's losses below.",
+            (frame_table(last) if len(last) else "") + image_tag(translation_loss_figure, "loss curves"),
+        )
+    )
+    verdict = matching_verdict
+    said = (
+        "the proposed method has the highest mean verified count"
+        if verdict.get("proposed_beats_every_other_method")
+        else f"a baseline wins: {verdict.get('best_other_method')} "
+        f"({verdict.get('best_other_verified_mean')}) beats the proposed method "
+        f"({verdict.get('proposed_verified_mean')})"
+    )
+    sections.append(
+        section(
+            "Matching",
+            f"evaluation ran {on} on {int(matching_table['patches'].max())} test patches "
+            f"of {int(matching_table['signs'].max())} signs: {said}.",
+            "<h3>Patches (the thesis's Table 3, counted honestly)</h3>"
+            + frame_table(matching_table, MATCHING_COLUMNS)
+            + metrics_table(verdict)
+            + image_tag(verified_counts, "verified counts")
+            + image_tag(patch_grid, "patches")
+            + image_tag(example_matches, "example matches")
+            + "<h3>Whole frames</h3>"
+            + frame_table(frame_matching_table, FRAME_COLUMNS),
+        )
+    )
+    return page(f"night_pipeline report — profile {html.escape(str(profile))}", sections)

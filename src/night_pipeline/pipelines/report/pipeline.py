@@ -1,0 +1,35 @@
+"""The ``report`` pipeline: last in the default run."""
+
+from kedro.pipeline import Node, Pipeline
+
+from night_pipeline.pipelines.report.nodes import build_report
+
+
+def create_pipeline(**kwargs) -> Pipeline:
+    return Pipeline(
+        [
+            Node(
+                build_report,
+                {
+                    "params": "params:report",
+                    "ingestion_report": "ingestion_report",
+                    "pairing_metrics": "pairing_metrics",
+                    "annotation_report": "annotation_report",
+                    "segmentation_metrics": "segmentation_metrics",
+                    "masking_metrics": "masking_metrics",
+                    "patches_report": "patches_report",
+                    "translation_losses": "translation_losses",
+                    "translation_loss_figure": "translation_loss_figure@png",
+                    "matching_table": "matching_table",
+                    "frame_matching_table": "frame_matching_table",
+                    "matching_verdict": "matching_verdict",
+                    "patch_grid": "patch_grid_figure@png",
+                    "verified_counts": "verified_counts_figure@png",
+                    "example_matches": "example_matches_figure@png",
+                },
+                "report_html",
+                name="build_report",
+            )
+        ],
+        tags=["report"],
+    )

@@ -1,0 +1,116 @@
+"""The report holds every section with its numbers, and needs nothing from the network."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pandas as pd
+
+from night_pipeline.pipelines.report.nodes import build_report
+
+
+def _inputs():
+    img = np.full((20, 30, 3), 128, np.uint8)
+    matching = pd.DataFrame(
+        [
+            {
+                "method": "night_input",
+                "patches": 50,
+                "signs": 12,
+                "aligned_matches": 3.25,
+                "aligned_matches_ci_low": 2.5,
+                "aligned_matches_ci_high": 4.0,
+                "thesis_matches": 41.0,
+                "thesis_reported_matches": 20.8,
+            },
+            {
+                "method": "patch_pix2pix",
+                "patches": 50,
+                "signs": 12,
+                "aligned_matches": 17.75,
+                "aligned_matches_ci_low": 15.0,
+                "aligned_matches_ci_high": 20.5,
+                "thesis_matches": 66.0,
+                "thesis_reported_matches": 110.8,
+            },
+        ]
+    )
+    return {
+        "params": {"profile": "quality", "raw_root": "data/01_raw/synthetic_drive"},
+        "ingestion_report": {"accepted": 1234, "rejected": 7, "reasons": {"truncated image": 7}},
+        "pairing_metrics": {
+            "reference_traversal": "day_1",
+            "truth": {"pipeline": {"share": 0.9731}, "gps_baseline": {"share": 0.4117}},
+        },
+        "annotation_report": {"import": {"annotations": 5555, "images": 900}, "split": {"method": "pose"}},
+        "segmentation_metrics": {
+            "instances_source": "predicted",
+            "models": {"detector": {"per_class": {"traffic_sign": {"night": {"ap50": 0.6123}}}}},
+        },
+        "masking_metrics": {"instance_source": ["predicted"], "mean_masked_fraction": 0.0314},
+        "patches_report": {"pairs_per_split": {"train": 1024, "test": 64}},
+        "translation_losses": {
+            "patch_pix2pix": lambda: pd.DataFrame({"epoch": [1, 2], "loss_G_L1": [9.5, 4.25]})
+        },
+        "translation_loss_figure": img,
+        "matching_table": matching,
+        "frame_matching_table": pd.DataFrame(
+            [{"method": "global_pix2pix", "frames": 40, "aligned_matches": 88.5}]
+        ),
+        "matching_verdict": {"proposed_beats_every_other_method": True, "proposed_verified_mean": 17.75},
+        "patch_grid": img,
+        "verified_counts": img,
+        "example_matches": img,
+    }
+
+
+def test_every_section_opens_with_what_ran_and_carries_the_numbers():
+    page = build_report(**_inputs())
+    for title in (
+        "Ingestion",
+        "Pairing",
+        "Annotation",
+        "Segmentation",
+        "Masking",
+        "Patches",
+        "Translation",
+        "Matching",
+    ):
+        assert f"<h2>{title}</h2>" in page
+    assert page.count('class="ran"') == 8
+    assert page.count("(profile quality)") == 8
+    for number in (
+        "1234",
+        "0.9731",
+        "0.4117",
+        "5555",
+        "0.6123",
+        "0.0314",
+        "1024",
+        "4.25",
+        "17.75",
+        "20.8",
+        "110.8",
+        "88.5",
+    ):
+        assert number in page, number
+    assert "the proposed method has the highest mean verified count" in page
+
+
+def test_the_page_is_self_contained():
+    page = build_report(**_inputs())
+    assert page.count("data:image/png;base64,") == 4
+    assert not re.search(r"(src|href)=\"https?://", page)
+    assert "<script" not in page
+
+
+def test_a_winning_baseline_is_said_plainly():
+    inputs = _inputs()
+    inputs["matching_verdict"] = {
+        "proposed_beats_every_other_method": False,
+        "best_other_method": "clahe",
+        "best_other_verified_mean": 19.0,
+        "proposed_verified_mean": 17.75,
+    }
+    assert "a baseline wins: clahe (19.0) beats the proposed method (17.75)" in build_report(**inputs)
