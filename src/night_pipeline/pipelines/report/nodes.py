@@ -117,13 +117,15 @@ def build_report(
         )
     )
     verdict = matching_verdict
-    said = (
-        "the proposed method has the highest mean verified count"
-        if verdict.get("proposed_beats_every_other_method")
-        else f"a baseline wins: {verdict.get('best_other_method')} "
-        f"({verdict.get('best_other_verified_mean')}) beats the proposed method "
-        f"({verdict.get('proposed_verified_mean')})"
-    )
+    if verdict.get("proposed_beats_every_other_method"):
+        said = "the proposed method has the highest mean verified count"
+    elif verdict.get("best_other_verified_mean") == verdict.get("proposed_verified_mean"):
+        said = f"no method wins: the proposed method ties with {verdict.get('best_other_method')}"
+    else:
+        said = (
+            f"a baseline wins: {verdict.get('best_other_method')} ({verdict.get('best_other_verified_mean')}) "
+            f"beats the proposed method ({verdict.get('proposed_verified_mean')})"
+        )
     sections.append(
         section(
             "Matching",
