@@ -123,8 +123,8 @@ def build_report(
         said = f"no method wins: the proposed method ties with {verdict.get('best_other_method')}"
     else:
         said = (
-            f"a baseline wins: {verdict.get('best_other_method')} ({verdict.get('best_other_verified_mean')}) "
-            f"beats the proposed method ({verdict.get('proposed_verified_mean')})"
+            f"a baseline wins: {verdict.get('best_other_method')} "
+            f"({verdict.get('best_other_verified_mean')}) beats the proposed method ({verdict.get('proposed_verified_mean')})"
         )
     sections.append(
         section(
