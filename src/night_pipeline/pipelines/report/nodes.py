@@ -124,7 +124,8 @@ def build_report(
     else:
         said = (
             f"a baseline wins: {verdict.get('best_other_method')} "
-            f"({verdict.get('best_other_verified_mean')}) beats the proposed method ({verdict.get('proposed_verified_mean')})"
+            f"({verdict.get('best_other_verified_mean')}) beats the proposed method "
+            f"({verdict.get('proposed_verified_mean')})"
         )
     sections.append(
         section(
