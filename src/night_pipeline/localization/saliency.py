@@ -32,6 +32,8 @@ import torch
 from captum.attr import IntegratedGradients, NoiseTunnel
 from torch import nn
 
+from night_pipeline.localization.train import resolve_device
+
 TARGETS = ("position", "rotation")
 
 
@@ -84,7 +86,7 @@ def attribute(
     device: str | None = None,
 ) -> SaliencyResult:
     """Integrated Gradients + SmoothGrad map of one standardised input ``image`` ``(C, H, W)``."""
-    dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    dev = resolve_device(device)
     model = model.eval().to(dev)
     x = image.unsqueeze(0).to(dev) if image.dim() == 3 else image.to(dev)
     baseline = torch.as_tensor(np.asarray(black_value, np.float32), device=dev).view(1, -1, 1, 1).expand_as(x)
