@@ -60,3 +60,18 @@ def test_synthetic_drive_is_in_the_raw_layout(test_run):
         assert len(coco["images"]) == len(meta)
     assert (root / "truth" / "nearest_day.csv").is_file()
     assert json.loads((root / "synthetic_manifest.json").read_text())["status"] == "complete"
+
+
+def test_the_notebook_runs_headless_on_the_test_profiles_outputs(test_run, monkeypatch):
+    import nbformat
+    from nbclient import NotebookClient
+
+    nb = nbformat.read(PROJECT_ROOT / "notebooks" / "explore_matching.ipynb", as_version=4)
+    monkeypatch.setenv("NIGHT_PIPELINE_PROJECT", str(test_run))
+    monkeypatch.setenv("NIGHT_PIPELINE_ENV", "test")
+    NotebookClient(nb, timeout=300, kernel_name="python3").execute()
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    table_html = "".join(o.get("data", {}).get("text/html", "") for o in code[1].outputs)
+    assert "aligned_matches" in table_html and "patch_pix2pix" in table_html
+    images = [o for c in code for o in c.outputs if "image/png" in o.get("data", {})]
+    assert len(images) >= 2, "the patch grid and the drawn matches are shown"

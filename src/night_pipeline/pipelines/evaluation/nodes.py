@@ -6,15 +6,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import cv2
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from tqdm.auto import tqdm  # noqa: E402
-
-from night_pipeline.evaluation.matching import (  # noqa: E402
+from night_pipeline.evaluation.matching import (
     OPENCV_DEFAULT_ORB,
     count_feature_matches,
     count_matches,
@@ -23,7 +20,7 @@ from night_pipeline.evaluation.matching import (  # noqa: E402
     image_quality,
     make_orb,
 )
-from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison  # noqa: E402
+from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
 
 NIGHT_INPUT = "night_input"
 COUNTS = ["thesis_matches", "aligned_matches", "ransac_inliers", "keypoints_query"]

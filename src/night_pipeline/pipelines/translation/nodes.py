@@ -6,16 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import cv2
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from night_pipeline.translation.base import Translator  # noqa: E402
-from night_pipeline.translation.global_pix2pix import warp_day_onto_night  # noqa: E402
-from night_pipeline.translation.registry import build_translator, get_translator_class  # noqa: E402
+from night_pipeline.translation.base import Translator
+from night_pipeline.translation.global_pix2pix import warp_day_onto_night
+from night_pipeline.translation.registry import build_translator, get_translator_class
 
 FRAME_METHODS = ("global_pix2pix", "todaygan")  # convert whole frames; patches are cut from them
 
