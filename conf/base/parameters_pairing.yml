@@ -11,6 +11,7 @@ pairing:
   min_inliers: 12                # RANSAC inliers for 'verified'
   ratio: 0.85                    # Lowe's ratio test
   ransac_px: 4.0                 # reprojection threshold, working-image pixels
+  ransac_method: usac            # usac (OpenCV USAC, fast) | ransac (classic) | magsac
   n_features: 1500               # ORB keypoints per frame
   max_side: 640                  # frames are scaled down to this longer side for ORB
   clahe_clip: 3.0

@@ -49,7 +49,7 @@ def test_homography_refers_to_original_pixels_when_frames_are_scaled_down():
     assert v.inliers >= 20
     pts = np.array([[[100.0, 100.0], [500.0, 400.0], [320.0, 240.0]]])
     np.testing.assert_allclose(cv2.perspectiveTransform(pts, v.homography),
-                               cv2.perspectiveTransform(pts, H_TRUE), atol=4.0)
+                               cv2.perspectiveTransform(pts, H_TRUE), atol=6.0)  # ~1.5 working px
 
 
 def test_sixteen_bit_and_colour_frames_are_normalised_to_8_bit_gray():

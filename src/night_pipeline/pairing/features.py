@@ -62,6 +62,7 @@ def extract(img: np.ndarray, *, n_features: int = 1500, max_side: int = 640, cla
     if desc is None or not kps:
         pts, desc = np.empty((0, 2), np.float32), np.empty((0, 32), np.uint8)
     else:
-        pts = (np.array([k.pt for k in kps], np.float32) / np.float32(scale))
+        # pixel centres: x_original = (x_work + 0.5) / scale - 0.5
+        pts = (np.array([k.pt for k in kps], np.float32) + 0.5) / np.float32(scale) - 0.5
     return Features(points=pts, descriptors=desc, width=int(img.shape[1]), height=int(img.shape[0]),
                     scale=scale)

@@ -57,6 +57,7 @@ class PairingConfig:
     min_inliers: int = 12
     ratio: float = 0.85
     ransac_px: float = 4.0
+    ransac_method: str = "usac"
     n_features: int = 1500
     max_side: int = 640
     clahe_clip: float = 3.0
@@ -174,7 +175,8 @@ def pair_frames(night: pd.DataFrame, day: pd.DataFrame, load: Callable[[str], np
         for group in ([j0], neighbours.get(j0, [])):
             for j in group:
                 day_feat = cache.get(j, lambda j=j: extract(load(day.at[j, "path"]), **feat_kw))
-                v = verify_pair(night_feat, day_feat, ratio=config.ratio, ransac_px=config.ransac_px)
+                v = verify_pair(night_feat, day_feat, ratio=config.ratio, ransac_px=config.ransac_px,
+                                method=config.ransac_method)
                 if v.inliers >= config.min_inliers and v.homography is not None and \
                         (best is None or v.inliers > best.inliers):
                     best_j, best = j, v

@@ -16,9 +16,12 @@ from night_pipeline.pairing.features import normalise
 
 
 def global_descriptor(img: np.ndarray, *, size: tuple[int, int] = (128, 96), cells: int = 8,
-                      orientations: int = 9) -> np.ndarray:
-    """L2-normalised HOG of the CLAHE-normalised frame resized to ``size`` (width, height)."""
-    work, _ = normalise(img, max_side=max(img.shape[:2]))
+                      orientations: int = 9, work_side: int = 640) -> np.ndarray:
+    """L2-normalised HOG of the CLAHE-normalised frame resized to ``size`` (width, height).
+
+    CLAHE runs on the frame scaled down to ``work_side`` (as for ORB), so large frames cost
+    little more than small ones."""
+    work, _ = normalise(img, max_side=work_side)
     small = cv2.resize(work, tuple(int(s) for s in size), interpolation=cv2.INTER_AREA)
     d = hog(small, orientations=int(orientations), pixels_per_cell=(int(cells), int(cells)),
             cells_per_block=(2, 2), block_norm="L2-Hys", feature_vector=True).astype(np.float32)

@@ -28,8 +28,8 @@ def drive(tmp_path_factory, test_parameters):
     params["raw_root"] = str(root)
     spec = validate_synthetic_parameters(params)
     world = build_synthetic_world(spec)
-    traversals, metadata = plan_synthetic_traversals(spec, world)
-    render_synthetic_frames(spec, world, metadata)
+    plan = plan_synthetic_traversals(spec, world)
+    traversals, metadata, _, _ = render_synthetic_frames(spec, world, plan)
     truth = compute_nearest_day_truth(traversals, metadata)
     ing = {**test_parameters["ingestion"], "raw_root": str(root)}
     listing = list_frames(traversals, metadata, ing)
