@@ -20,8 +20,8 @@ translation:
       lambda_l1: 100.0
       lr: 0.0002
       beta1: 0.5
-      n_epochs: 4               # at the base rate (thesis 200)
-      n_epochs_decay: 4         # linear decay, every epoch's rate > 0 (thesis 200)
+      n_epochs: 3               # at the base rate (thesis 200)
+      n_epochs_decay: 3         # linear decay, every epoch's rate > 0 (thesis 200)
       batch_size: 4             # thesis 1
       load_size: null           # null: no rescaling of the crops (thesis); e.g. 142 for resize-and-crop jitter
       flip: true
@@ -43,8 +43,8 @@ translation:
       lambda_l1: 100.0
       lr: 0.0002
       beta1: 0.5
-      n_epochs: 3
-      n_epochs_decay: 3
+      n_epochs: 2
+      n_epochs_decay: 2
       batch_size: 2
       load_size: null
       flip: true
@@ -68,6 +68,7 @@ translation:
       n_epochs: 2
       n_epochs_decay: 2
       batch_size: 1
+      steps_per_epoch: 75       # frames drawn at random per epoch (null: all, max(night, day) per epoch)
       flip: true
       inference_batch_size: 4
       num_threads: null

@@ -28,3 +28,4 @@ translation:
       n_epochs: 100
       n_epochs_decay: 100
       batch_size: 1
+      steps_per_epoch: null

@@ -19,3 +19,4 @@ translation:
       n_blocks: 6
       n_epochs: 4
       n_epochs_decay: 4
+      steps_per_epoch: 300

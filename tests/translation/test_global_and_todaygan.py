@@ -4,6 +4,7 @@ import torch
 
 from night_pipeline.translation import GlobalPix2Pix, ToDayGAN, load_translator, warp_day_onto_night
 from night_pipeline.translation.pix2pix_trainer import CHECKPOINT_FILE
+from night_pipeline.translation.todaygan import sample_order
 
 TINY_GLOBAL = {
     "frame_size": [32, 32],
@@ -98,6 +99,17 @@ def test_todaygan_resume_after_a_kill_equals_the_uninterrupted_run(tmp_path):
     assert all(torch.equal(a[k], b[k]) for k in a)
     a, b = full.D.state_dict(), resumed.D.state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_sample_order_covers_every_frame_before_repeating():
+    gen = torch.Generator().manual_seed(0)
+    order = sample_order(5, 12, gen)
+    assert (
+        len(order) == 12
+        and sorted(order[:5].tolist()) == list(range(5))
+        and sorted(order[5:10].tolist()) == list(range(5))
+    )
+    assert len(set(sample_order(10, 4, gen).tolist())) == 4
 
 
 def test_todaygan_frame_size_checked():

@@ -59,6 +59,16 @@ LOSS_COLUMNS = [
 ]
 
 
+def sample_order(n_items: int, n_needed: int, generator: torch.Generator) -> torch.Tensor:
+    """``n_needed`` indices into ``n_items``: whole random permutations, concatenated and cut, so every item
+    is drawn once before any is drawn twice."""
+    parts, total = [], 0
+    while total < n_needed:
+        parts.append(torch.randperm(n_items, generator=generator))
+        total += n_items
+    return torch.cat(parts)[:n_needed]
+
+
 class ToDayGAN(Translator):
     name: ClassVar[str] = "todaygan"
     requires_pairs: ClassVar[bool] = False
@@ -80,6 +90,7 @@ class ToDayGAN(Translator):
         "batch_size": 1,
         "flip": True,
         "inference_batch_size": 4,
+        "steps_per_epoch": None,  # null: max(night, day frames) / batch_size; else frames drawn at random
         "num_threads": None,
     }
 
@@ -210,7 +221,7 @@ class ToDayGAN(Translator):
                     logger.warning(
                         "Checkpoint %s was written for other parameters or data; starting afresh", ckpt
                     )
-            n_steps = max(len(night_m), len(day_m)) // p["batch_size"] or 1
+            n_steps = p["steps_per_epoch"] or max(len(night_m), len(day_m)) // p["batch_size"] or 1
             bar = tqdm(
                 range(start_epoch, n_total),
                 desc="todaygan",
@@ -221,8 +232,8 @@ class ToDayGAN(Translator):
             )
             for epoch in bar:
                 t0, lr = time.perf_counter(), opt_g.param_groups[0]["lr"]
-                order_n = torch.randperm(n_steps * p["batch_size"], generator=data_gen) % len(night_m)
-                order_d = torch.randperm(n_steps * p["batch_size"], generator=data_gen) % len(day_m)
+                order_n = sample_order(len(night_m), n_steps * p["batch_size"], data_gen)
+                order_d = sample_order(len(day_m), n_steps * p["batch_size"], data_gen)
                 sums: dict[str, torch.Tensor] = {}
                 for step in range(n_steps):
                     sl = slice(step * p["batch_size"], (step + 1) * p["batch_size"])
