@@ -9,7 +9,8 @@ localization:
   backbones: [resnet18]                # googlenet | resnet18 | resnet34 | resnet50 | resnet152 (stands in for ResNetV2-152)
   checkpoints: {}                      # backbone -> local torchvision weights (.pth), loaded with weights_only=True
   device: auto                         # auto: cuda when available, else cpu
-  num_threads: null                    # torch CPU threads (null: torch's default; 1 is faster on a busy CPU)
+  num_threads: 1                       # torch CPU threads in these nodes (null: torch's default = all cores);
+                                       # 1 is ~4x faster than 2 when other processes share the 2 cores
   checkpoint_dir: ${globals:data_root}/06_models/localization/checkpoints
   resume: true                         # a rerun of the same configuration continues after the last epoch
   progress: true
@@ -18,7 +19,11 @@ localization:
     fc_units: 2048
     dropout: 0.12
     bn_momentum: 0.01                  # PyTorch momentum = 1 - TensorFlow's 0.99
-    init_output_to_mean_pose: true     # the output bias starts at the mean training pose
+    init_output_to_mean_pose: true     # output = mean training pose + scale * Linear(h): starts at the baseline
+    scale_output_to_training_spread: true   # scale = std of the training poses per output (floors below);
+                                       # false: scale 1, the study's plain layer (needs many more steps)
+    min_position_scale: 1.0            # metres
+    min_rotation_scale: 0.05           # quaternion components
   input:
     resize_height: 128
     crop: 112                          # random crop for training, central crop for testing

@@ -25,13 +25,20 @@ def test_head_shapes_and_initialisation():
     assert model(torch.randn(2, 1, 64, 64)).shape == (2, 7)
 
 
-def test_output_bias_starts_at_the_mean_pose_and_googlenet_without_aux():
+def test_output_affine_and_googlenet_without_aux():
     pose = [1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0]
-    model = build_pose_regressor("googlenet", in_channels=3, fc_units=64, output_bias=pose).eval()
+    scale = [10.0, 10.0, 1.0, 0.1, 0.1, 0.1, 0.1]
+    model = build_pose_regressor(
+        "googlenet", in_channels=3, fc_units=64, output_offset=pose, output_scale=scale
+    ).eval()
     assert model.backbone.aux1 is None and model.backbone.aux2 is None
     assert model.head[0].in_features == 1024
-    assert torch.equal(model.out.bias, torch.tensor(pose))
-    assert model(torch.randn(2, 3, 64, 64)).shape == (2, 7)
+    x = torch.randn(2, 3, 64, 64)
+    raw = model.out(model.head(model.backbone(x)))
+    torch.testing.assert_close(model(x), torch.tensor(pose) + torch.tensor(scale) * raw)
+    with torch.no_grad():
+        model.out.weight.zero_()
+    torch.testing.assert_close(model(x), torch.tensor(pose).expand(2, 7))  # zero output: the offset
     assert model.night_pipeline_config["kwargs"]["backbone"] == "googlenet"
 
 

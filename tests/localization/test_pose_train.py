@@ -17,7 +17,7 @@ def _setup(toy):
         nn.Conv2d(1, 8, 3, stride=2), nn.BatchNorm2d(8), nn.ReLU(), nn.AdaptiveAvgPool2d(1), nn.Flatten()
     )  # a tiny backbone under the real head keeps the test fast
     model = PoseRegressor(trunk, 8, fc_units=16)
-    model.set_output_bias(mean_pose(ds.poses).tolist())
+    model.set_output_affine(mean_pose(ds.poses).tolist(), [2.0, 2.0, 1.0, 0.1, 0.1, 0.1, 0.1])
     return ds, model
 
 

@@ -11,8 +11,14 @@ is not in torchvision, so ``resnet152`` (v1.5) stands in for it.
 Head: ``Linear(features, 2048) -> BatchNorm1d(momentum=0.01) -> ReLU -> Dropout(0.12) ->
 Linear(2048, 7)`` (TensorFlow's BatchNorm momentum 0.99 is PyTorch's 0.01: PyTorch weighs the
 *new* batch, TensorFlow the running value). The new layers get He (Kaiming normal, fan-in)
-initialisation with zero biases; the output bias may be set to the mean training pose, so the
-untrained regressor starts at the mean-pose baseline instead of at the world origin.
+initialisation with zero biases.
+
+The 7-d output is ``offset + scale * Linear(h)`` with two fixed buffers (an affine
+re-parametrisation of the last layer, not extra capacity): ``offset`` may be the mean training
+pose, so the untrained regressor starts at the mean-pose baseline instead of the world origin, and
+``scale`` the training poses' spread per output, so that Adam at lr 1e-4 moves positions by metres
+rather than centimetres per step — without it a 600 m route needs thousands of steps before the
+outputs even span it (defaults: offset 0, scale 1, the study's plain linear layer).
 """
 
 from __future__ import annotations
@@ -105,14 +111,19 @@ class PoseRegressor(nn.Module):
             nn.init.zeros_(layer.bias)
         nn.init.ones_(self.head[1].weight)
         nn.init.zeros_(self.head[1].bias)
+        self.register_buffer("output_offset", torch.zeros(7))
+        self.register_buffer("output_scale", torch.ones(7))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.out(self.head(self.backbone(x)))
+        return self.output_offset + self.output_scale * self.out(self.head(self.backbone(x)))
 
-    def set_output_bias(self, pose: list[float] | torch.Tensor) -> None:
-        """Start the regressor at ``pose`` (7 values, e.g. the mean training pose)."""
+    def set_output_affine(self, offset: list[float] | None = None, scale: list[float] | None = None) -> None:
+        """Fix the output's ``offset`` (e.g. the mean training pose) and ``scale`` (7 values each)."""
         with torch.no_grad():
-            self.out.bias.copy_(torch.as_tensor(pose, dtype=self.out.bias.dtype))
+            if offset is not None:
+                self.output_offset.copy_(torch.as_tensor(offset, dtype=torch.float32))
+            if scale is not None:
+                self.output_scale.copy_(torch.as_tensor(scale, dtype=torch.float32))
 
 
 def build_pose_regressor(
@@ -122,13 +133,14 @@ def build_pose_regressor(
     dropout: float = 0.12,
     bn_momentum: float = 0.01,
     checkpoint: str | None = None,
-    output_bias: list[float] | None = None,
+    output_offset: list[float] | None = None,
+    output_scale: list[float] | None = None,
 ) -> PoseRegressor:
     """A ready pose regressor.
 
     ``checkpoint``: optional local torchvision weights for the backbone (``weights_only=True``);
-    ``output_bias``: optional initial 7-d output (the mean training pose). The model carries its
-    config as ``night_pipeline_config`` so ``TorchModelDataset`` can save and rebuild it.
+    ``output_offset`` / ``output_scale``: the fixed output affine (see the module docstring).
+    The model carries its config as ``night_pipeline_config`` (``TorchModelDataset`` rebuilds it).
     """
     net, features = _backbone(backbone)
     if checkpoint:
@@ -138,8 +150,7 @@ def build_pose_regressor(
     if backbone == "googlenet":
         net.dropout = nn.Identity()  # the head has its own dropout
     model = PoseRegressor(net, features, fc_units, dropout, bn_momentum)
-    if output_bias is not None:
-        model.set_output_bias(output_bias)
+    model.set_output_affine(output_offset, output_scale)
     model.night_pipeline_config = {
         "builder": BUILDER,
         "kwargs": {
@@ -149,7 +160,8 @@ def build_pose_regressor(
             "dropout": float(dropout),
             "bn_momentum": float(bn_momentum),
             "checkpoint": None,
-            "output_bias": None if output_bias is None else [float(v) for v in output_bias],
+            "output_offset": None if output_offset is None else [float(v) for v in output_offset],
+            "output_scale": None if output_scale is None else [float(v) for v in output_scale],
         },
     }
     return model

@@ -98,7 +98,13 @@ def params(toy):
         "resume": True,
         "progress": False,
         "seed": 0,
-        "model": {"fc_units": 16, "dropout": 0.12, "bn_momentum": 0.01, "init_output_to_mean_pose": True},
+        "model": {
+            "fc_units": 16,
+            "dropout": 0.12,
+            "bn_momentum": 0.01,
+            "init_output_to_mean_pose": True,
+            "scale_output_to_training_spread": True,
+        },
         "input": {"resize_height": 32, "crop": 32},
         "train": {
             "epochs": 1,

@@ -193,7 +193,13 @@ def train_pose_models(
     dataset = _dataset(train, params, channel_statistics, train=True, masked=masked, masks=dynamic_masks)
     config = _train_config(params)
     m = params.get("model", {})
-    start = mean_pose(dataset.poses).tolist() if m.get("init_output_to_mean_pose", True) else None
+    offset = mean_pose(dataset.poses).tolist() if m.get("init_output_to_mean_pose", True) else None
+    scale = None
+    if m.get("scale_output_to_training_spread", False):
+        floor = np.array(
+            [float(m.get("min_position_scale", 1.0))] * 3 + [float(m.get("min_rotation_scale", 0.05))] * 4
+        )
+        scale = np.maximum(dataset.poses.std(axis=0), floor).tolist()
     models = {}
     for backbone in params["backbones"]:
         torch.manual_seed(config.seed)
@@ -204,7 +210,8 @@ def train_pose_models(
             dropout=float(m.get("dropout", 0.12)),
             bn_momentum=float(m.get("bn_momentum", 0.01)),
             checkpoint=(params.get("checkpoints") or {}).get(backbone),
-            output_bias=start,
+            output_offset=offset,
+            output_scale=scale,
         )
         ckpt_dir = (
             Path(params["checkpoint_dir"]) / f"{backbone}_{tag}" if params.get("checkpoint_dir") else None

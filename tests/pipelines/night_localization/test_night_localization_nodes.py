@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+
+from night_pipeline.pipelines.localization.nodes import select_pose_frames, train_pose_models_ut
+from night_pipeline.pipelines.night_localization.nodes import AS_IS, DAY, evaluate_night_localization
+from night_pipeline.pipelines.night_localization.pipeline import create_pipeline, night_localization_pipeline
+
+
+@pytest.fixture(scope="module")
+def models(toy, params):
+    frames = select_pose_frames(toy["frame_index"], toy["mask_stats"], params)
+    return train_pose_models_ut(frames, toy["masks"], toy["channel_statistics"], params)
+
+
+def _converted(toy):
+    night = toy["frame_index"][toy["frame_index"]["traversal"] == "night_1"]
+    out = {}
+    for i, fid in enumerate(night["frame_id"]):
+        img = np.asarray(toy["masks"][fid] * 0 + 200, np.uint8)  # any image of the frame's size
+        out[f"brighten/{fid}"] = lambda img=img: img
+        if i % 2 == 0:
+            out[f"colour/{fid}"] = np.repeat(img[..., None], 3, axis=2)  # a 3-channel method
+    return out
+
+
+def test_night_localization_table(toy, params, models):
+    table, errors = evaluate_night_localization(
+        models, _converted(toy), toy["frame_index"], toy["channel_statistics"], params
+    )
+    assert table["input"].tolist() == [AS_IS, "night → brighten", "night → colour", DAY]
+    assert table.set_index("input")["frames"].to_dict() == {
+        AS_IS: 6,
+        "night → brighten": 6,
+        "night → colour": 3,
+        DAY: 6,
+    }
+    for col in ("within_0.25m_2deg", "within_0.5m_5deg", "within_5m_10deg"):
+        assert table[col].between(0, 1).all()
+    assert (table["median_translation_m_lo"] <= table["median_translation_m"]).all()
+    assert set(errors["input"]) == set(table["input"]) and len(errors) == 21
+    assert (errors.loc[errors["input"] == DAY, "traversal"] == "day_2").all()
+
+
+def test_night_localization_without_conversions_and_bad_keys(toy, params, models):
+    table, _ = evaluate_night_localization(models, {}, toy["frame_index"], toy["channel_statistics"], params)
+    assert table["input"].tolist() == [AS_IS, DAY]
+    with pytest.raises(ValueError, match="<method>/<frame_id>"):
+        evaluate_night_localization(
+            models, {"nomethod": np.zeros((40, 48))}, toy["frame_index"], toy["channel_statistics"], params
+        )
+    with pytest.raises(ValueError, match="absent from converted_frames"):
+        evaluate_night_localization(
+            models,
+            _converted(toy),
+            toy["frame_index"],
+            toy["channel_statistics"],
+            {**params, "night": {**params["night"], "methods": ["todaygan"]}},
+        )
+
+
+def test_pipeline_is_empty_until_converted_frames_exist():
+    assert len(create_pipeline().nodes) == 0
+    node = night_localization_pipeline().nodes[0]
+    assert node.name == "evaluate_night_localization"
+    assert set(node.inputs) == {
+        "pose_models_ut",
+        "converted_frames",
+        "frame_index",
+        "channel_statistics",
+        "params:localization",
+    }
