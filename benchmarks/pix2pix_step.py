@@ -370,6 +370,37 @@ def bench_inference(ngf: int, n_patches: int, rounds: int, seed: int) -> dict:
     }
 
 
+def probe_compile(ngf: int, batch: int, rounds: int = 2, iters: int = 2) -> dict:
+    """Does torch.compile (inductor) speed up the U-Net's forward + backward on CPU? Compile time apart."""
+    trainer = Pix2PixTrainer(1, 1, depth=7, ngf=ngf, ndf=8, device="cpu", seed=0)
+    g = trainer.G.train()
+    x, _ = make_pair(batch, 128, 0)
+
+    def step(m):
+        m.zero_grad(set_to_none=True)
+        m(x).abs().mean().backward()
+
+    step(g)
+    compiled = torch.compile(g)
+    w0, c0 = time.perf_counter(), time.process_time()
+    step(compiled)
+    compile_wall, compile_cpu = time.perf_counter() - w0, time.process_time() - c0
+    step(compiled)
+    rates = interleaved(
+        {"eager": functools.partial(step, g), "compiled": functools.partial(step, compiled)}, rounds, iters
+    )
+    cpu = {k: statistics.median(v["cpu"]) for k, v in rates.items()}
+    return {
+        "what": f"U-Net forward+backward, batch {batch}, ngf {ngf}",
+        "compile_wall_s": compile_wall,
+        "compile_cpu_s_this_process": compile_cpu,
+        "cpu_it_per_s": cpu,
+        "speedup": cpu["compiled"] / cpu["eager"],
+        "rounds_it_per_s": rates,
+        "verdict": "used" if cpu["compiled"] > 1.05 * cpu["eager"] else "not used: no gain on CPU",
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=1)
@@ -381,10 +412,27 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=RESULT)
+    parser.add_argument(
+        "--compile-only",
+        action="store_true",
+        help="only probe torch.compile and add the result to an existing result file",
+    )
     args = parser.parse_args()
     if args.quick:
         args.rounds, args.iters, args.batch16_rounds = 3, 2, 2
     torch.set_num_threads(args.threads)
+    if args.compile_only:
+        result = json.loads(args.out.read_text())
+        result["torch_compile"] = probe_compile(args.ngf, 16)
+        result["torch_compile"]["command"] = "nice -n 5 python benchmarks/pix2pix_step.py --compile-only"
+        args.out.write_text(json.dumps(result, indent=2))
+        tc = result["torch_compile"]
+        print(
+            f"torch.compile: compile {tc['compile_wall_s']:.0f} s wall; "
+            f"eager {tc['cpu_it_per_s']['eager']:.3f} it/s, "
+            f"compiled {tc['cpu_it_per_s']['compiled']:.3f} it/s (cpu clock) -> {tc['verdict']}"
+        )
+        return
 
     check = compare_losses(1, args.ngf, args.ndf, steps=3, seed=args.seed)
     check16 = compare_losses(16, args.ngf, args.ndf, steps=2, seed=args.seed)

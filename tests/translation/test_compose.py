@@ -22,3 +22,23 @@ def test_windows_outside_the_frame_are_errors():
         crop_patches(frame, [(25, 0)], 8)
     with pytest.raises(ValueError, match="2 patches but 1 origins"):
         paste_patches(frame, [frame[:4, :4], frame[:4, :4]], [(0, 0)])
+
+
+def test_loss_curve_figure_draws_every_loss():
+    import pandas as pd
+
+    from night_pipeline.translation.report import loss_curve_figure
+
+    table = pd.DataFrame(
+        {
+            "epoch": [0, 1, 2],
+            "lr": [2e-4, 1e-4, 5e-5],
+            "loss_D": [0.7, 0.6, 0.5],
+            "loss_G_L1": [30.0, 20.0, 15.0],
+        }
+    )
+    fig = loss_curve_figure(table, "patch_pix2pix")
+    assert [line.get_label() for line in fig.axes[0].get_lines()] == ["loss_D", "loss_G_L1"]
+    assert fig.axes[0].get_title() == "patch_pix2pix"
+    empty = loss_curve_figure(pd.DataFrame([{"epoch": 0}]))
+    assert empty.axes[0].texts

@@ -74,3 +74,12 @@ def test_gamma_then_clahe():
     assert np.array_equal(bright[0], expected)
     with pytest.raises(ValueError, match="gamma"):
         GammaClahe({"gamma": 0})
+
+
+def test_gamma_clahe_save_load(tmp_path):
+    t = build_translator("gamma_clahe", {"gamma": 0.7, "clip_limit": 3.0})
+    t.save(tmp_path / "g")
+    loaded = load_translator(tmp_path / "g")
+    x = np.tile(np.linspace(0, 90, 32).astype(np.uint8), (32, 1))[None]
+    assert isinstance(loaded, GammaClahe) and loaded.params == t.params
+    assert np.array_equal(loaded.convert(x), t.convert(x))
