@@ -168,6 +168,7 @@ class RunTimingsHooks:
             self.stages = {}
         self.sampler = _Sampler()
         self.sampler.start()
+        _context.pop_remote()
 
     # -- nodes
     def _start(self, node: Any) -> None:
@@ -236,6 +237,12 @@ class RunTimingsHooks:
             self.sampler.stopped.set()
         for name in list(self.open):  # started, never finished
             self._finish(type("N", (), {"name": name})(), "failed")
+        for name, report in _context.pop_remote().items():  # nodes run on Dask workers
+            self.rows.setdefault(name, {
+                "node": name, "status": "run", "wall_s": round(report["wall_s"], 4),
+                "cpu_s": round(report["cpu_s"], 4), "peak_rss_mb": round(report["peak_rss_mb"], 1),
+                "started": "",
+            })
         rows = []
         for name in self.pipeline_nodes:
             row = self.rows.get(name) or {

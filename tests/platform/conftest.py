@@ -161,3 +161,9 @@ def copy_project(dest: Path) -> Path:
     (dest / "conf" / "local").mkdir(exist_ok=True)
     (dest / "src").mkdir(exist_ok=True)
     return dest
+
+
+@pytest.fixture(scope="session")
+def project_copier():
+    """``copy_project`` as a fixture (test modules cannot import conftest)."""
+    return copy_project

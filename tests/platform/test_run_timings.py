@@ -1,0 +1,88 @@
+"""The run-timings file and the check of a run's totals against the README's stage budgets."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from night_pipeline.hooks import COLUMNS, compare_with_budgets, parse_stage_budgets, stage_of_nodes
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+README = PROJECT_ROOT / "README.md"
+BASE_TIMINGS = PROJECT_ROOT / "data" / "08_reporting" / "run_timings.csv"
+
+
+def test_the_readme_budget_table_parses():
+    budgets = parse_stage_budgets(README.read_text())
+    assert budgets["synthetic"] == 90 and budgets["ingestion"] == 60
+    assert "total" not in {k.lower() for k in budgets}
+    assert sum(budgets.values()) <= 20 * 60  # the demo run's promise
+
+
+def test_the_parser_reads_units_and_stops_at_the_table_end():
+    text = "# x\n### Stage budgets of conf/base\n\n| stage | budget |\n| --- | --- |\n| a | 30 s |\n" \
+           "| b | 1.5 min |\n| **total** | **2 min** |\n\nlater | not | a row\n"
+    assert parse_stage_budgets(text) == {"a": 30.0, "b": 90.0}
+    with pytest.raises(ValueError, match="no heading"):
+        parse_stage_budgets("# nothing here\n")
+
+
+def test_totals_per_stage_are_compared_with_the_budgets():
+    rows = [
+        {"pipeline": "a", "status": "run", "wall_s": 20},
+        {"pipeline": "a", "status": "run", "wall_s": 15},
+        {"pipeline": "b", "status": "run", "wall_s": 10},
+        {"pipeline": "c", "status": "skipped", "wall_s": 0},
+    ]
+    out = {r["stage"]: r for r in compare_with_budgets(rows, {"a": 30, "b": 60})}
+    assert out["a"]["within"] is False and out["a"]["wall_s"] == 35
+    assert out["b"]["within"] is True
+    assert out["c"]["budget_s"] is None and out["c"]["complete"] is False
+
+
+def test_nodes_belong_to_their_smallest_pipeline():
+    class P:
+        def __init__(self, *names):
+            self.nodes = [type("N", (), {"name": n})() for n in names]
+
+    pipes = {"__default__": P("a", "b", "c"), "from_x": P("b", "c"), "x": P("b", "c"), "s": P("a")}
+    assert stage_of_nodes(pipes, packages={"x", "s"}) == {"a": "s", "b": "x", "c": "x"}
+
+
+def test_a_session_run_writes_the_timings_file(tmp_path, project_copier):
+    """The hook works with Kedro's own runner too (the end-to-end test's way of running)."""
+    import os
+
+    from kedro.framework.session import KedroSession
+    from kedro.framework.startup import bootstrap_project
+
+    project = project_copier(tmp_path / "p")
+    bootstrap_project(project)
+    cwd = os.getcwd()
+    os.chdir(project)
+    try:
+        with KedroSession.create(project_path=project, env="test") as session:
+            session.run(pipeline_names=["synthetic"])
+    finally:
+        os.chdir(cwd)
+    with open(project / "data" / "test" / "08_reporting" / "run_timings.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == COLUMNS
+    assert {r["status"] for r in rows} == {"run"} and {r["pipeline"] for r in rows} == {"synthetic"}
+    render = next(r for r in rows if r["node"] == "render_synthetic_frames")
+    assert float(render["wall_s"]) > 0 and float(render["peak_rss_mb"]) > 10 and float(render["cpu_s"]) > 0
+    assert compare_with_budgets(rows, parse_stage_budgets(README.read_text()))[0]["stage"] == "synthetic"
+
+
+@pytest.mark.skipif(not BASE_TIMINGS.is_file(), reason="no conf/base run in data/ (run `kedro run --full`)")
+def test_a_full_base_run_keeps_the_stage_budgets():
+    with open(BASE_TIMINGS) as fh:
+        rows = list(csv.DictReader(fh))
+    report = compare_with_budgets(rows, parse_stage_budgets(README.read_text()))
+    complete = [r for r in report if r["complete"] and r["budget_s"] is not None]
+    if not complete:
+        pytest.skip("the last base run skipped nodes: totals need `kedro run --full`")
+    over = [r for r in complete if not r["within"]]
+    assert not over, over
