@@ -139,6 +139,8 @@ def test_train_evaluate_predict(drive):
         predict_instances(model, frames, shared, params)["score"].to_numpy()[: len(rows)],
         rows["score"].to_numpy(),
     )
+    cut = predict_instances(model, frames, shared, {**params, "score_threshold": 0.5})
+    assert (cut["score"] >= 0.5).all() and model.roi_heads.score_thresh == 0.0
     selected = select_instances(annotations, shared, table)
     assert selected.equals(table[INSTANCE_COLUMNS])
 

@@ -153,21 +153,26 @@ def predict_instances(
     if shared.get("source", "predicted") == "ground_truth":
         return pd.DataFrame(columns=INSTANCE_COLUMNS)
     classes = list(params["classes"])
+    threshold = float(params.get("score_threshold", 0.6))
     records = [
         FrameRecord(str(r.frame_id), str(Path(shared["raw_root"]) / r.path), str(r.condition))
         for r in frame_index.itertuples(index=False)
     ]
     rows = []
-    for record, pred in predict(
-        model,
-        records,
-        batch_size=int(params.get("eval_batch_size", 2)),
-        device=_device(shared),
-        progress=bool(shared.get("progress", True)),
-    ):
-        rows.extend(
-            prediction_rows(record, pred, classes, params["name"], float(params.get("score_threshold", 0.6)))
-        )
+    # detections below the table's threshold are dropped before the mask head (the slow part)
+    model_threshold = model.roi_heads.score_thresh
+    model.roi_heads.score_thresh = max(model_threshold, threshold)
+    try:
+        for record, pred in predict(
+            model,
+            records,
+            batch_size=int(params.get("eval_batch_size", 2)),
+            device=_device(shared),
+            progress=bool(shared.get("progress", True)),
+        ):
+            rows.extend(prediction_rows(record, pred, classes, params["name"], threshold))
+    finally:
+        model.roi_heads.score_thresh = model_threshold
     return pd.DataFrame(rows, columns=INSTANCE_COLUMNS)
 
 
