@@ -86,11 +86,13 @@ def test_a_deleted_output_reruns_its_producer_and_the_in_memory_chain_before_it(
 def test_kedro_run_is_incremental_by_default_and_full_forces_a_run(project):
     env = {**os.environ, "KEDRO_DISABLE_TELEMETRY": "true"}
     kedro = [sys.executable, "-m", "kedro", "run", "--env", "test", "--pipelines", ",".join(PIPES)]
-    done = subprocess.run([*kedro, "--full"], cwd=project, env=env, capture_output=True, text=True, timeout=120)
+    done = subprocess.run([*kedro, "--full"], cwd=project, env=env, capture_output=True, text=True,
+                          timeout=120, check=False)
     assert done.returncode == 0, done.stderr[-3000:]
     assert {r["status"] for r in _timings(project)} == {"run"}
     t0 = time.perf_counter()
-    done = subprocess.run(kedro, cwd=project, env=env, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(kedro, cwd=project, env=env, capture_output=True, text=True, timeout=120,
+                          check=False)
     seconds = time.perf_counter() - t0
     assert done.returncode == 0, done.stderr[-3000:]
     assert {r["status"] for r in _timings(project)} == {"skipped"}

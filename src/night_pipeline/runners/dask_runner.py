@@ -142,7 +142,9 @@ class DaskRunner(AbstractRunner):
                                dashboard_address=None)
         return Client(cluster, **self.client_kwargs), cluster
 
-    def _run(self, pipeline: Pipeline, catalog: Any, hook_manager: Any = None, run_id: str | None = None) -> None:
+    def _run(
+        self, pipeline: Pipeline, catalog: Any, hook_manager: Any = None, run_id: str | None = None
+    ) -> None:
         from distributed import as_completed
 
         client, cluster = self._client()
