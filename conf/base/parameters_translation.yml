@@ -68,7 +68,7 @@ translation:
       n_epochs: 2
       n_epochs_decay: 2
       batch_size: 1
-      steps_per_epoch: 75       # frames drawn at random per epoch (null: all, max(night, day) per epoch)
+      steps_per_epoch: 60       # frames drawn at random per epoch (null: all, max(night, day) per epoch)
       flip: true
       inference_batch_size: 4
       num_threads: null

@@ -3,6 +3,9 @@
 # does not give are the reference implementations' defaults.
 translation:
   device: auto
+  data:
+    max_frame_pairs: 1200       # the thesis's global pix2pix training set
+    max_unpaired_frames: 10000  # the thesis's ToDayGAN training set
   methods:
     patch_pix2pix:
       image_size: 128

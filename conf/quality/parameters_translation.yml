@@ -1,22 +1,23 @@
-# Quality profile: results that mean something on CPU (the whole run < 90 min).
+# Quality profile: results that mean something on CPU (the whole run < 90 min). Measured on the shared
+# 2-core machine (1 torch thread, CPU time): patch pix2pix ngf 32 batch 4 ~0.5 s/step (1,000 patches, 8 epochs
+# ~17 min), global ngf 32 at 320x256 ~0.67 s/step (~5 min), ToDayGAN 160x128 ~0.43 s/step (~6 min).
 translation:
+  data:
+    max_frame_pairs: 150
   methods:
     patch_pix2pix:
       ngf: 32
       ndf: 32
-      n_epochs: 10
-      n_epochs_decay: 10
+      n_epochs: 4
+      n_epochs_decay: 4
       batch_size: 4
     global_pix2pix:
       ngf: 32
       ndf: 32
-      n_epochs: 6
-      n_epochs_decay: 6
+      n_epochs: 3
+      n_epochs_decay: 3
     todaygan:
-      frame_size: [320, 256]
-      ngf: 32
-      ndf: 32
       n_blocks: 6
-      n_epochs: 4
-      n_epochs_decay: 4
-      steps_per_epoch: 300
+      n_epochs: 3
+      n_epochs_decay: 3
+      steps_per_epoch: 150

@@ -27,6 +27,7 @@ translation:
       n_outputs_d: 2
       n_epochs: 1
       n_epochs_decay: 1
+      steps_per_epoch: 4
       pool_size: 4
       num_threads: 1
   data:
