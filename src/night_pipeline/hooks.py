@@ -5,8 +5,9 @@ failed one), one row per node of the pipeline that was asked for:
 
     run_id, node, pipeline, status, wall_s, cpu_s, peak_rss_mb, started
 
-- ``status``: ``run``, ``skipped`` (the incremental runner found it up to date), ``failed`` or
-  ``not_run`` (the run stopped before it);
+- ``status``: ``run``, ``skipped`` (the incremental runner found it up to date), ``failed``,
+  ``not_run`` (the run stopped before it) or ``not_recorded`` (another runner ran it where the
+  hooks of this process do not see it, e.g. ``ParallelRunner``);
 - ``wall_s``: from loading the node's first input to saving its last output;
 - ``cpu_s``: CPU time of the process and of the child processes that finished meanwhile
   (worker pools of the node);
@@ -143,6 +144,7 @@ class RunTimingsHooks:
         self.pipeline_nodes: list[str] = []
         self.stages: dict[str, str] = {}
         self.run_id = ""
+        self.unseen = "skipped"
         self.sampler: _Sampler | None = None
 
     # -- session
@@ -159,6 +161,9 @@ class RunTimingsHooks:
     def before_pipeline_run(self, run_params: dict[str, Any], pipeline: Any, catalog: Any) -> None:
         self._reset()
         self.run_id = str(run_params.get("run_id") or run_params.get("session_id") or "")
+        # nodes no hook saw were skipped by the incremental runner; with another runner (e.g.
+        # ParallelRunner, whose nodes run in other processes) they are only "not recorded"
+        self.unseen = "skipped" if "Incremental" in str(run_params.get("runner", "")) else "not_recorded"
         self.pipeline_nodes = [n.name for n in pipeline.nodes]
         try:
             from kedro.framework.project import pipelines
@@ -247,7 +252,7 @@ class RunTimingsHooks:
         for name in self.pipeline_nodes:
             row = self.rows.get(name) or {
                 "node": name,
-                "status": "not_run" if failed else "skipped",
+                "status": "not_run" if failed else self.unseen,
                 "wall_s": 0.0,
                 "cpu_s": 0.0,
                 "peak_rss_mb": 0.0,
