@@ -35,6 +35,8 @@ localization:
     betas: [0.9, 0.999]
     s_x: 0.6                           # initial learned log-variance weights of the homoscedastic loss
     s_q: 0.2
+    bn_recalibration_batches: 20       # after training: BatchNorm statistics averaged over this many
+                                       # training batches (momentum 0.01 has not converged in a short run)
   eval:
     batch_size: 32
   baselines:

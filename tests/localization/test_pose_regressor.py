@@ -55,3 +55,16 @@ def test_local_checkpoint_is_loaded(tmp_path):
         build_pose_regressor("resnet18", checkpoint=str(tmp_path / "absent.pth"))
     with pytest.raises(ValueError, match="backbone"):
         build_pose_regressor("vgg16")
+
+
+def test_output_scale_keeps_the_initial_outputs():
+    x = torch.randn(2, 1, 32, 32)
+    torch.manual_seed(3)
+    plain = build_pose_regressor("resnet18", in_channels=1, fc_units=32).eval()
+    torch.manual_seed(3)
+    scaled = build_pose_regressor(
+        "resnet18", in_channels=1, fc_units=32, output_scale=[80.0, 40.0, 1.0, 0.1, 0.1, 0.1, 0.1]
+    ).eval()
+    torch.testing.assert_close(plain(x), scaled(x))
+    with pytest.raises(ValueError, match="positive"):
+        scaled.set_output_affine(scale=[0.0] * 7)

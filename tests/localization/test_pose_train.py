@@ -56,3 +56,20 @@ def test_checkpoint_of_another_configuration_is_not_resumed(toy, tmp_path):
         model, ds, TrainConfig(epochs=1, batch_size=4, steps_per_epoch=1, lr=2e-4), tmp_path, progress=False
     )
     assert len(hist) == 1 and hist[0]["steps"] == 1  # trained, not skipped
+
+
+def test_batchnorm_recalibration(toy):
+    from night_pipeline.localization.train import recalibrate_batchnorm
+
+    ds, model = _setup(toy)
+    bn = model.head[1]
+    rng_before = torch.get_rng_state()
+    recalibrate_batchnorm(model, ds, batch_size=4, batches=3)
+    assert torch.equal(torch.get_rng_state(), rng_before)
+    assert bn.momentum == 0.01 and int(bn.num_batches_tracked) == 3 and not model.training
+    assert float(bn.running_mean.abs().sum()) > 0  # no longer the initial zeros
+    weights = {
+        k: v.clone() for k, v in model.state_dict().items() if "running" not in k and "num_batches" not in k
+    }
+    recalibrate_batchnorm(model, ds, batch_size=4, batches=3)
+    assert all(torch.equal(v, model.state_dict()[k]) for k, v in weights.items())

@@ -18,7 +18,9 @@ re-parametrisation of the last layer, not extra capacity): ``offset`` may be the
 pose, so the untrained regressor starts at the mean-pose baseline instead of the world origin, and
 ``scale`` the training poses' spread per output, so that Adam at lr 1e-4 moves positions by metres
 rather than centimetres per step — without it a 600 m route needs thousands of steps before the
-outputs even span it (defaults: offset 0, scale 1, the study's plain linear layer).
+outputs even span it (defaults: offset 0, scale 1, the study's plain linear layer). Setting a scale
+divides the last layer's He-initialised weights by it, so the untrained outputs are the same as
+without the scale: only the step size of the optimiser changes.
 """
 
 from __future__ import annotations
@@ -123,7 +125,13 @@ class PoseRegressor(nn.Module):
             if offset is not None:
                 self.output_offset.copy_(torch.as_tensor(offset, dtype=torch.float32))
             if scale is not None:
-                self.output_scale.copy_(torch.as_tensor(scale, dtype=torch.float32))
+                new = torch.as_tensor(scale, dtype=torch.float32)
+                if torch.any(new <= 0):
+                    raise ValueError(f"output scale must be positive, got {new.tolist()}")
+                # keep the initial outputs (He init in output units) what they were before scaling
+                self.out.weight.mul_((self.output_scale / new)[:, None])
+                self.out.bias.mul_(self.output_scale / new)
+                self.output_scale.copy_(new)
 
 
 def build_pose_regressor(

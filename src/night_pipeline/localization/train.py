@@ -42,6 +42,7 @@ class TrainConfig:
     s_x: float = 0.6
     s_q: float = 0.2
     seed: int = 0
+    bn_recalibration_batches: int | None = None  # see recalibrate_batchnorm; None/0: off
 
     def validate(self) -> None:
         if self.epochs < 1 or self.batch_size < 2:
@@ -222,9 +223,44 @@ def train_regressor(
                 ckpt,
             )
         done += 1
+    if config.bn_recalibration_batches:
+        recalibrate_batchnorm(
+            model, dataset, config.batch_size, int(config.bn_recalibration_batches), config.seed, dev
+        )
     model.eval().to("cpu")
     loss_fn.to("cpu")
     return model, loss_fn, history
+
+
+@torch.no_grad()
+def recalibrate_batchnorm(
+    model: nn.Module,
+    dataset: PoseFrameDataset,
+    batch_size: int,
+    batches: int,
+    seed: int = 0,
+    device: torch.device | str = "cpu",
+) -> None:
+    """Re-estimate every BatchNorm layer's running statistics as the plain average over ``batches``
+    training batches (no gradient, weights unchanged). With the study's momentum 0.01 (TF 0.99)
+    the running statistics need a few hundred steps to forget their initial (0, 1); a short run
+    would otherwise be evaluated with statistics that are not its features'. Deterministic
+    (seeded batch order, the dataset's seeded crops); the global random state is left untouched."""
+    norms = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    if not norms or batches <= 0:
+        return
+    saved = [(m, m.momentum) for m in norms]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative moving average
+    model.train()
+    state = torch.get_rng_state()
+    for idx in epoch_batches(len(dataset), batches, batch_size, seed, 1_000_000):
+        model(collate([dataset[i] for i in idx])["image"].to(device))
+    torch.set_rng_state(state)
+    for m, momentum in saved:
+        m.momentum = momentum
+    model.eval()
 
 
 @torch.no_grad()
