@@ -66,32 +66,35 @@ def _frames(n: int = 8) -> list[FrameRecord]:
     return records
 
 
-def _time_training(model, dataset, iterations: int, batch: int) -> float:
+def _time_training(model, dataset, iterations: int, batch: int) -> tuple[float, float]:
+    """Median wall seconds and median process CPU seconds of one training iteration."""
     model.train()
     model.transform._skip_resize = True
     opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=1e-4)
-    times = []
+    times, cpu = [], []
     for it in range(iterations + 1):
         images, targets = collate([dataset[(it * batch + j) % len(dataset)] for j in range(batch)])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         loss = sum(model(images, targets).values())
         opt.zero_grad()
         loss.backward()
         opt.step()
         if it:  # the first iteration warms up
             times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+            cpu.append(time.process_time() - c0)
+    return float(np.median(times)), float(np.median(cpu))
 
 
 @torch.no_grad()
-def _time_inference(model, records, frames: int) -> float:
+def _time_inference(model, records, frames: int) -> tuple[float, float]:
+    """Frames per wall second and per process CPU second."""
     model.eval()
     images = [FrameDataset(records)[i][0] for i in range(frames)]
     model([images[0]])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for image in images:
         model([image])
-    return frames / (time.perf_counter() - t0)
+    return frames / (time.perf_counter() - t0), frames / (time.process_time() - c0)
 
 
 def main() -> None:
@@ -120,9 +123,13 @@ def main() -> None:
     }
     rows = {}
     for name, model in models.items():
+        train_wall, train_cpu = _time_training(model, crops, args.iterations, train["batch_size"])
+        fps_wall, fps_cpu = _time_inference(model, records, args.frames)
         rows[name] = {
-            "train_s_per_iteration": _time_training(model, crops, args.iterations, train["batch_size"]),
-            "inference_fps": _time_inference(model, records, args.frames),
+            "train_s_per_iteration": train_wall,
+            "train_cpu_s_per_iteration": train_cpu,
+            "inference_fps": fps_wall,
+            "inference_frames_per_cpu_s": fps_cpu,
             "parameters_m": sum(p.numel() for p in model.parameters()) / 1e6,
         }
     demo_row, base_row = rows.values()
@@ -136,23 +143,30 @@ def main() -> None:
             "torch": torch.__version__,
             "machine": platform.processor() or platform.machine(),
             "cpus": os.cpu_count(),
-            "note": "shared 2-core machine: compare the ratios, not the absolute times",
+            "note": "shared 2-core machine: compare the ratios; CPU seconds are less sensitive to "
+            "other load than wall seconds (2 threads: 2 CPU s ~ 1 s on two free cores)",
         },
         "results": rows,
         "ratio": {
             "train_speedup": base_row["train_s_per_iteration"] / demo_row["train_s_per_iteration"],
             "inference_speedup": demo_row["inference_fps"] / base_row["inference_fps"],
+            "train_speedup_cpu": base_row["train_cpu_s_per_iteration"]
+            / demo_row["train_cpu_s_per_iteration"],
+            "inference_speedup_cpu": demo_row["inference_frames_per_cpu_s"]
+            / base_row["inference_frames_per_cpu_s"],
         },
     }
-    print(f"{'model':55s} {'train s/it':>10s} {'infer fps':>10s} {'params M':>9s}")
+    header = ("model", "train s/it", "cpu s/it", "infer fps", "fr/cpu-s", "params M")
+    print(f"{header[0]:52s} " + " ".join(f"{h:>9s}" for h in header[1:]))
     for name, r in rows.items():
         print(
-            f"{name:55s} {r['train_s_per_iteration']:10.2f} {r['inference_fps']:10.2f} "
-            f"{r['parameters_m']:9.1f}"
+            f"{name:52s} {r['train_s_per_iteration']:9.2f} {r['train_cpu_s_per_iteration']:9.2f} "
+            f"{r['inference_fps']:9.3f} {r['inference_frames_per_cpu_s']:9.3f} {r['parameters_m']:9.1f}"
         )
+    ratio = result["ratio"]
     print(
-        f"demo vs default: training {result['ratio']['train_speedup']:.2f}x faster, "
-        f"inference {result['ratio']['inference_speedup']:.2f}x faster"
+        f"demo vs default: training {ratio['train_speedup']:.2f}x (wall) / {ratio['train_speedup_cpu']:.2f}x "
+        f"(cpu) faster, inference {ratio['inference_speedup']:.2f}x / {ratio['inference_speedup_cpu']:.2f}x"
     )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=1))
