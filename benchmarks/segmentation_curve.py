@@ -9,8 +9,9 @@ Training minutes are *2-core equivalent*: the process's CPU seconds spent traini
 excluded) / 2 threads / 60, because the shared machine gave the run a varying fraction of its two
 cores; the wall minutes on the shared machine are recorded next to them.
 
-    nice -n 10 python benchmarks/segmentation_curve.py run 36 docs/results/segmentation_curve.json \
-        100,300,600,900,1200,1500 --wall-cap 55
+    OMP_WAIT_POLICY=PASSIVE nice -n 10 python benchmarks/segmentation_curve.py run 36 \
+        docs/results/segmentation_curve.json 100,200,300,450,600,800,1000,1200,1500 \
+        --wall-cap 45 --day-stride 4
     python benchmarks/segmentation_curve.py report docs/results/segmentation_curve.json
 """
 
@@ -68,11 +69,13 @@ class _Stop(Exception):
     pass
 
 
-def run(budget_min: float, out: str, eval_at: list[int], wall_cap_min: float) -> None:
+def run(budget_min: float, out: str, eval_at: list[int], wall_cap_min: float, day_stride: int = 1) -> None:
     torch.set_num_threads(2)
     _, split, summary, recs = load()
     train = [recs[f] for f in split.frame_id[split.split == "train"]]
     test = [recs[f] for f in split.frame_id[split.split == "test"]]
+    day = [r for r in test if r.condition == "day"]
+    test = [r for r in test if r.condition != "day"] + day[::day_stride]
     model_kw = dict(
         class_names=CLASSES,
         backbone="resnet18",
@@ -227,11 +230,18 @@ def main() -> None:
     r.add_argument("out")
     r.add_argument("eval_at")
     r.add_argument("--wall-cap", type=float, default=120.0)
+    r.add_argument("--day-stride", type=int, default=1, help="evaluate every n-th day test frame")
     p = sub.add_parser("report")
     p.add_argument("path")
     args = parser.parse_args()
     if args.cmd == "run":
-        run(args.budget_min, args.out, [int(v) for v in args.eval_at.split(",")], args.wall_cap)
+        run(
+            args.budget_min,
+            args.out,
+            [int(v) for v in args.eval_at.split(",")],
+            args.wall_cap,
+            args.day_stride,
+        )
     else:
         report(args.path)
 
