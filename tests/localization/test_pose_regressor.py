@@ -17,9 +17,9 @@ def test_head_shapes_and_initialisation():
     assert isinstance(relu, nn.ReLU) and drop.p == pytest.approx(0.12)
     assert (model.out.in_features, model.out.out_features) == (2048, 7)
     # He (fan-in) initialisation: std = sqrt(2 / fan_in), zero biases
-    assert float(fc.weight.std()) == pytest.approx(math.sqrt(2 / 512), rel=0.05)
-    assert float(model.out.weight.std()) == pytest.approx(math.sqrt(2 / 2048), rel=0.05)
-    assert float(fc.bias.abs().max()) == 0.0 and float(model.out.bias.abs().max()) == 0.0
+    assert float(fc.weight.detach().std()) == pytest.approx(math.sqrt(2 / 512), rel=0.05)
+    assert float(model.out.weight.detach().std()) == pytest.approx(math.sqrt(2 / 2048), rel=0.05)
+    assert float(fc.bias.detach().abs().max()) == 0.0 and float(model.out.bias.detach().abs().max()) == 0.0
     assert model.backbone.conv1.in_channels == 1
     model.eval()
     assert model(torch.randn(2, 1, 64, 64)).shape == (2, 7)
