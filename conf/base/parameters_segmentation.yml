@@ -44,7 +44,7 @@ segmentation:
         lr: 3.0e-4
         momentum: 0.9
         weight_decay: 1.0e-4
-        warmup_steps: 50
+        warmup_steps: 100
         schedule: constant      # constant | cosine | step
         grad_clip: 10.0
         hflip: 0.5
