@@ -45,14 +45,14 @@ pose_errors_by_masked_fraction:
   save_args: {index: false, float_format: "%.4f"}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-pose_error_figures:
+pose_error_figures@plot:
   type: matplotlib.MatplotlibDataset
   filepath: ${globals:data_root}/08_reporting/localization/figures
   save_args: {dpi: 110}
   overwrite: true
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-saliency_figures:
+saliency_figures@plot:
   type: matplotlib.MatplotlibDataset
   filepath: ${globals:data_root}/08_reporting/localization/saliency
   save_args: {dpi: 110}
@@ -75,4 +75,18 @@ night_localization:
 night_localization_errors:
   type: pandas.ParquetDataset
   filepath: ${globals:data_root}/08_reporting/localization/night_localization_errors.parquet
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+pose_error_figures@png:                 # the same files, read back as images by the report
+  type: partitions.PartitionedDataset
+  path: ${globals:data_root}/08_reporting/localization/figures
+  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filename_suffix: .png
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+saliency_figures@png:                 # the same files, read back as images by the report
+  type: partitions.PartitionedDataset
+  path: ${globals:data_root}/08_reporting/localization/saliency
+  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filename_suffix: .png
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -62,6 +62,22 @@ def _inputs():
         "patch_grid": img,
         "verified_counts": img,
         "example_matches": img,
+        "pose_table": pd.DataFrame(
+            [
+                {
+                    "backbone": "resnet18",
+                    "combination": "UT/UT",
+                    "traversal": "day_2",
+                    "median_translation_m": 20.4375,
+                }
+            ]
+        ),
+        "night_localization": pd.DataFrame(
+            [{"input": "night → patch_pix2pix", "median_translation_m": 31.0625}]
+        ),
+        "pose_error_figures": {"cdf_translation": lambda: img},
+        "saliency_figures": {"ut_frame0": img},
+        "saliency_report": {"convergence_delta": {"position": 0.00123}},
     }
 
 
@@ -76,10 +92,11 @@ def test_every_section_opens_with_what_ran_and_carries_the_numbers():
         "Patches",
         "Translation",
         "Matching",
+        "Localization",
     ):
         assert f"<h2>{title}</h2>" in page
-    assert page.count('class="ran"') == 8
-    assert page.count("(profile quality)") == 8
+    assert page.count('class="ran"') == 9
+    assert page.count("(profile quality)") == 9
     for number in (
         "1234",
         "0.9731",
@@ -93,6 +110,9 @@ def test_every_section_opens_with_what_ran_and_carries_the_numbers():
         "20.8",
         "110.8",
         "88.5",
+        "20.44",
+        "31.06",
+        "0.00123",
     ):
         assert number in page, number
     assert "the proposed method has the highest mean verified count" in page
@@ -100,7 +120,7 @@ def test_every_section_opens_with_what_ran_and_carries_the_numbers():
 
 def test_the_page_is_self_contained():
     page = build_report(**_inputs())
-    assert page.count("data:image/png;base64,") == 4
+    assert page.count("data:image/png;base64,") == 6
     assert not re.search(r"(src|href)=\"https?://", page)
     assert "<script" not in page
 

@@ -49,13 +49,13 @@ def create_pipeline(**kwargs) -> Pipeline:
             Node(
                 plot_pose_errors,
                 ["pose_errors", "pose_errors_by_masked_fraction", "params:localization"],
-                "pose_error_figures",
+                "pose_error_figures@plot",
                 name="plot_pose_errors",
             ),
             Node(
                 compute_saliency,
                 ["pose_models_ut", "pose_models_mt", "pose_frames", *DATA],
-                ["saliency_figures", "saliency_report"],
+                ["saliency_figures@plot", "saliency_report"],
                 name="compute_saliency",
             ),
         ],

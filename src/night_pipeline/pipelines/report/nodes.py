@@ -63,6 +63,11 @@ def build_report(
     patch_grid: object,
     verified_counts: object,
     example_matches: object,
+    pose_table: pd.DataFrame,
+    night_localization: pd.DataFrame,
+    pose_error_figures: dict,
+    saliency_figures: dict,
+    saliency_report: dict,
 ) -> str:
     """The report page (HTML text): what ran, on which data, with which profile, and its numbers."""
     profile, data = params["profile"], params["raw_root"]
@@ -140,6 +145,24 @@ def build_report(
             + image_tag(example_matches, "example matches")
             + "<h3>Whole frames</h3>"
             + frame_table(frame_matching_table, FRAME_COLUMNS),
+        )
+    )
+    figures = {k: (v() if callable(v) else v) for k, v in sorted(pose_error_figures.items())}
+    maps = {k: (v() if callable(v) else v) for k, v in sorted(saliency_figures.items())}
+    sections.append(
+        section(
+            "Localization",
+            f"localization ran {on}: pose regressors trained on unmasked (UT) and masked (MT) frames, "
+            f"tested on {sorted(pose_table['traversal'].unique()) if 'traversal' in pose_table else '?'}; "
+            f"night frames as they are and as each method converted them.",
+            "<h3>Pose errors (UT/UT, UT/MT, MT/UT, MT/MT and baselines)</h3>"
+            + frame_table(pose_table)
+            + "<h3>Localization at night</h3>"
+            + frame_table(night_localization)
+            + "".join(image_tag(img, name) for name, img in figures.items())
+            + "<h3>Saliency</h3>"
+            + metrics_table(saliency_report)
+            + "".join(image_tag(img, name) for name, img in maps.items()),
         )
     )
     return page(f"night_pipeline report — profile {html.escape(str(profile))}", sections)
