@@ -97,3 +97,50 @@ def test_kedro_run_is_incremental_by_default_and_full_forces_a_run(project):
     assert done.returncode == 0, done.stderr[-3000:]
     assert {r["status"] for r in _timings(project)} == {"skipped"}
     print(f"`kedro run` with nothing changed (conf/test, synthetic+ingestion): {seconds:.2f} s")
+
+
+def _insert_statement(path: Path, function: str, statement: str) -> None:
+    """Add ``statement`` as the first statement (after the docstring) of ``function`` in ``path``."""
+    import ast
+
+    lines = path.read_text().splitlines(keepends=True)
+    fn = next(n for n in ast.walk(ast.parse("".join(lines)))
+              if isinstance(n, ast.FunctionDef) and n.name == function)
+    first = fn.body[0]
+    after = first.end_lineno if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) \
+        else first.lineno - 1
+    indent = " " * fn.body[-1].col_offset
+    lines.insert(after, f"{indent}{statement}\n")
+    path.write_text("".join(lines))
+
+
+def test_editing_a_node_function_of_the_project_reruns_that_node_only(project, tmp_path):
+    """The project's package is copied and imported from the copy, which is then edited."""
+    import shutil
+
+    import night_pipeline
+
+    src = tmp_path / "src"
+    shutil.copytree(Path(night_pipeline.__file__).parent, src / "night_pipeline",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "KEDRO_DISABLE_TELEMETRY": "true",
+           "PYTHONPATH": os.pathsep.join(filter(None, [str(src), os.environ.get("PYTHONPATH")]))}
+    kedro = [sys.executable, "-m", "kedro", "run", "--env", "test", "--pipelines", ",".join(PIPES)]
+
+    def run() -> set[str]:
+        done = subprocess.run(kedro, cwd=project, env=env, capture_output=True, text=True, timeout=120,
+                              check=False)
+        assert done.returncode == 0, done.stderr[-3000:]
+        return _ran(project)
+
+    _session_run(project)  # the state of conf/test without runtime parameters
+    assert run() == set()  # same code, other place: nothing to do
+    # a node whose inputs are all persisted: it alone re-runs
+    _insert_statement(src / "night_pipeline" / "pipelines" / "synthetic" / "nodes.py",
+                      "compute_nearest_day_truth", "_edited = True  # noqa")
+    assert run() == {"compute_nearest_day_truth"}
+    assert run() == set()
+    # a domain module the ingestion nodes use: they re-run (the in-memory chain together)
+    index = src / "night_pipeline" / "ingestion" / "index.py"
+    index.write_text(index.read_text() + "\n\ndef _added_helper():\n    return 1\n")
+    assert run() == INGESTION
