@@ -136,7 +136,8 @@ def cambridge_to_contract(position, wpqr) -> tuple[np.ndarray, np.ndarray]:
     q = np.asarray(wpqr, dtype=float)
     q = q / np.linalg.norm(q)
     q = np.array([q[0], -q[1], -q[2], -q[3]])
-    return np.asarray(position, dtype=float), (q if q[0] >= 0 else -q)
+    q = (q if q[0] >= 0 else -q) + 0.0  # no negative zeros
+    return np.asarray(position, dtype=float), q
 
 
 def list_cambridge(root: Path) -> tuple[pd.DataFrame, list[dict], dict[str, str]]:
