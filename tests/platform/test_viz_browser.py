@@ -69,9 +69,12 @@ def test_the_flowchart_shows_every_task_node_of_default(served, tmp_path):
             # modular pipelines (namespaces) expanded, so each task is drawn on its own
             page.goto(f"{served}/?pid=__default__&expandAllPipelines=true", wait_until="load")
             page.wait_for_selector(".pipeline-node--task", timeout=60_000)
-            page.wait_for_function(
-                f"document.querySelectorAll('.pipeline-node--task').length >= {expected}", timeout=60_000
-            )
+            try:
+                page.wait_for_function(
+                    f"document.querySelectorAll('.pipeline-node--task').length >= {expected}", timeout=60_000
+                )
+            except playwright.TimeoutError:
+                pass  # the assertion below says how many were drawn
             page.wait_for_timeout(500)  # let the layout settle before the count and the picture
             shown = page.locator(".pipeline-node--task").count()
             shot = tmp_path / "flowchart.png"
