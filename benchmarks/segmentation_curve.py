@@ -10,9 +10,9 @@ excluded) / 2 threads / 60, because the shared machine gave the run a varying fr
 cores; the wall minutes on the shared machine are recorded next to them.
 
     OMP_WAIT_POLICY=PASSIVE nice -n 10 python benchmarks/segmentation_curve.py run 36 \
-        docs/results/segmentation_curve.json 100,200,300,450,600,800,1000,1200,1500 \
+        benchmarks/results/segmentation_curve.json 100,200,300,450,600,800,1000,1200,1500 \
         --wall-cap 45 --day-stride 4
-    python benchmarks/segmentation_curve.py report docs/results/segmentation_curve.json
+    python benchmarks/segmentation_curve.py report benchmarks/results/segmentation_curve.json
 """
 
 from __future__ import annotations
@@ -157,8 +157,8 @@ def run(budget_min: float, out: str, eval_at: list[int], wall_cap_min: float, da
         pass
 
 
-def report(path: str) -> None:
-    """Write ``<stem>.csv``, ``<stem>.md`` and ``<stem>.png`` next to the curve JSON."""
+def report(path: str, out_dir: str = "docs/results") -> None:
+    """Write ``<stem>.csv``, ``<stem>.table.md`` and ``<stem>.png`` of the curve JSON into ``out_dir``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -166,7 +166,7 @@ def report(path: str) -> None:
 
     data = json.loads(Path(path).read_text())
     rows = data["rows"]
-    base = Path(path).with_suffix("")
+    base = Path(out_dir) / Path(path).stem
     cols = [
         "iterations",
         "train_minutes_2core",
@@ -194,7 +194,8 @@ def report(path: str) -> None:
         ("night_bbox_AP50", "all classes, night (bbox)", "x-"),
     ):
         ax.plot(x, [r.get(key) if r.get(key) is not None else float("nan") for r in rows], style, label=label)
-    ax.axhline(0.5, color="grey", lw=0.8, ls="--")
+    ax.axhline(0.5, color="grey", lw=0.8, ls="--", label="conf/quality target (traffic_sign, night)")
+    ax.set_xlim(left=0)
     ax.set_xlabel("training minutes (2-core equivalent, CPU)")
     ax.set_ylabel("AP50 on the test split")
     ax.set_ylim(0, 1)
@@ -233,6 +234,7 @@ def main() -> None:
     r.add_argument("--day-stride", type=int, default=1, help="evaluate every n-th day test frame")
     p = sub.add_parser("report")
     p.add_argument("path")
+    p.add_argument("--out-dir", default="docs/results")
     args = parser.parse_args()
     if args.cmd == "run":
         run(
@@ -243,7 +245,7 @@ def main() -> None:
             args.day_stride,
         )
     else:
-        report(args.path)
+        report(args.path, args.out_dir)
 
 
 if __name__ == "__main__":
