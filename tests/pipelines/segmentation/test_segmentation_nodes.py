@@ -171,3 +171,11 @@ def test_namespaced_instances_and_paper_config():
     assert models["semantic"]["classes"] == ["traffic_sign", "street_lamp"]
     assert models["semantic"]["model"]["backbone"] == "resnet101"
     assert len(models["dynamic"]["classes"]) == 90 and models["dynamic"]["model"]["pretrained_weights"]
+
+
+def test_same_config_same_model(drive, tmp_path):
+    frames, annotations, split, shared, params = drive
+    runs = [{**shared, "checkpoint_dir": str(tmp_path / d)} for d in ("a", "b")]
+    a, b = (train_segmentation_model(frames, annotations, split, run, params) for run in runs)
+    for key, value in a.state_dict().items():
+        assert torch.equal(b.state_dict()[key], value), key

@@ -79,6 +79,7 @@ def train_segmentation_model(
     with the same configuration resumes there.
     """
     classes = list(params["classes"])
+    torch.manual_seed(int(params["train"].get("seed", 0)))  # the initial weights are part of the config
     model = build_maskrcnn(classes, **params["model"])
     train_cfg = dict(params["train"])
     crop = train_cfg.pop("crop", None)
