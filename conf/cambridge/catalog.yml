@@ -1,0 +1,11 @@
+# Cambridge Landmarks profile: the scene is read by the ingestion adapter, not from the raw
+# layout, so the raw-layout inputs are stand-ins and there is no synthetic truth.
+raw_traversals:
+  type: MemoryDataset
+  data: cambridge
+raw_metadata:
+  type: MemoryDataset
+  data: {}
+nearest_day_truth:
+  type: MemoryDataset
+  data: []

@@ -1,0 +1,3 @@
+ingestion:
+  format: cambridge
+  cambridge_root: data/01_raw/KingsCollege
