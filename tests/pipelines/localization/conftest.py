@@ -1,4 +1,4 @@
-"""A toy trajectory for the localization node tests (as tests/localization/conftest.py) and tiny params."""
+"""A toy trajectory for the localization and night-localization node tests, and tiny params."""
 
 from __future__ import annotations
 

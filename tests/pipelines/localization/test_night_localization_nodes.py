@@ -3,7 +3,7 @@ import pytest
 
 from night_pipeline.pipelines.localization.nodes import select_pose_frames, train_pose_models_ut
 from night_pipeline.pipelines.night_localization.nodes import AS_IS, DAY, evaluate_night_localization
-from night_pipeline.pipelines.night_localization.pipeline import create_pipeline, night_localization_pipeline
+from night_pipeline.pipelines.night_localization.pipeline import create_pipeline
 
 
 @pytest.fixture(scope="module")
@@ -58,9 +58,8 @@ def test_night_localization_without_conversions_and_bad_keys(toy, params, models
         )
 
 
-def test_pipeline_is_empty_until_converted_frames_exist():
-    assert len(create_pipeline().nodes) == 0
-    node = night_localization_pipeline().nodes[0]
+def test_the_pipeline_reads_the_converted_frames():
+    node = create_pipeline().nodes[0]
     assert node.name == "evaluate_night_localization"
     assert set(node.inputs) == {
         "pose_models_ut",
