@@ -3,15 +3,13 @@
 from kedro.framework.project import find_pipelines
 from kedro.pipeline import Pipeline
 
-# Stages in the order the default run takes them; later issues append theirs here.
-STAGE_ORDER = ("synthetic",)
-
 
 def register_pipelines() -> dict[str, Pipeline]:
     """Register every pipeline found under ``night_pipeline.pipelines``.
 
-    ``__default__`` runs them all, the synthetic drive first. ``from_ingestion`` is
-    everything except the generator, for a user's own data in ``01_raw``.
+    ``__default__`` runs them all; the data flow puts the synthetic drive first (ingestion reads
+    the metadata the renderer publishes once its frames exist). ``from_ingestion`` is everything
+    except the generator, for a user's own data in ``01_raw``.
     """
     pipelines = find_pipelines(raise_errors=True)
     pipelines["__default__"] = sum(pipelines.values(), Pipeline([]))
