@@ -14,9 +14,9 @@ annotation:
     dynamic: [car, person, bicycle]          # potentially moving (the masking study)
     ignore: []                               # names dropped on import (counted in the report)
   split:
-    fractions: {train: 0.7, val: 0.15, test: 0.15}
+    fractions: {train: 0.62, val: 0.05, test: 0.33}   # >= 10 held-out test signs on the 300 m drive
     method: auto                 # auto | pose | gps | blocks
-    place_length_m: 50.0         # a place is this stretch of route; all its frames share a split
+    place_length_m: 25.0         # a place is this stretch of route; all its frames share a split
     block_frames: 25             # without poses or GPS: blocks of consecutive frames
   label_transfer:
     classes: null                # null: the static classes

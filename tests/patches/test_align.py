@@ -75,3 +75,19 @@ def test_cut_pair_reports_day_pixels_from_outside_the_frame():
     far = np.array([[1.0, 0, 200.0], [0, 1, 0], [0, 0, 1]])  # night -> far right of the day frame
     _, _, inside = cut_pair(night, day, far, 100, 50, 64)
     assert 0.0 < inside < 1.0
+
+
+def test_a_frame_homography_that_is_wrong_at_the_object_falls_back_to_its_local_similarity():
+    night, day, h, box = _scene(parallax=(0.0, 0.0))
+    # a homography fitted to another plane: right position at the object, strong shear around it
+    c_day = np.linalg.inv(h) @ [164.0, 114.0, 1.0]
+    px, py = c_day[:2] / c_day[2]
+    shear = np.array([[1.0, 0.6, -0.6 * py], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # fixes (px, py)
+    skewed = h @ shear
+    aligned = align_object(night, day, skewed, box)
+    assert aligned.model == "local_similarity"
+    assert aligned.score > 0.5
+    x0, y0 = centred_window(164, 114, 64, 320, 240)
+    night_patch, day_patch, _ = cut_pair(night, day, aligned.night_to_day, x0, y0, 64)
+    region = (slice(100 - y0, 128 - y0), slice(150 - x0, 178 - x0))
+    assert np.corrcoef(night_patch[region].ravel(), day_patch[region].ravel())[0, 1] > 0.8

@@ -44,8 +44,31 @@ class Alignment:
 
     night_to_day: np.ndarray  # 3x3
     score: float  # peak normalised cross-correlation, in [-1, 1]
-    shift_px: tuple[float, float]  # residual the frame homography missed, in night pixels
+    shift_px: tuple[float, float]  # residual the starting model missed, in night pixels
     scale: float
+    model: str = "frame_homography"  # or "local_similarity"
+
+
+def _local_similarity(day_to_night: np.ndarray, cx: float, cy: float) -> np.ndarray:
+    """The frame homography reduced to a similarity at the object (day -> night).
+
+    A homography fitted to one plane of the frame (a facade, the road) extrapolates badly to
+    an object elsewhere: its shear and perspective there are wrong, its position and local scale
+    are a good start. Day and night frames of a pair are a metre or less apart, so a similarity
+    is a fair local model.
+    """
+    inv = np.linalg.inv(day_to_night)
+
+    def to_day(x, y):
+        v = inv @ [x, y, 1.0]
+        return v[:2] / v[2]
+
+    p = to_day(cx, cy)
+    jac = np.column_stack([to_day(cx + 1, cy) - p, to_day(cx, cy + 1) - p])
+    s = float(np.clip(np.sqrt(abs(np.linalg.det(jac))), 0.8, 1.25))
+    # night x -> day p + s (x - c); its inverse maps day onto night
+    night_to_day = np.array([[s, 0, p[0] - s * cx], [0, s, p[1] - s * cy], [0, 0, 1.0]])
+    return np.linalg.inv(night_to_day)
 
 
 def align_object(night: np.ndarray, day: np.ndarray, day_to_night: np.ndarray,
@@ -53,39 +76,46 @@ def align_object(night: np.ndarray, day: np.ndarray, day_to_night: np.ndarray,
                  scales: tuple[float, ...] = (0.92, 0.96, 1.0, 1.04, 1.08)) -> Alignment:
     """Refine the day->night frame homography around the object in ``box`` (night pixels,
     ``x0, y0, x1, y1`` exclusive) and return the night->day mapping of the object's region.
+
+    Two starting models are searched — the frame homography and its similarity reduction at the
+    object — and the better fit is kept.
     """
     h, w = night.shape[:2]
     x0, y0, x1, y1 = box
     tx0, ty0 = max(x0 - margin_px, 0), max(y0 - margin_px, 0)
     tx1, ty1 = min(x1 + margin_px, w), min(y1 + margin_px, h)
     cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
-    warped = cv2.warpPerspective(day, day_to_night, (w, h), flags=cv2.INTER_LINEAR)
-    valid = cv2.warpPerspective(np.ones(day.shape[:2], np.uint8), day_to_night, (w, h)) > 0
     template = _structure(night)[ty0:ty1, tx0:tx1]
     if template.size == 0 or template.std() < 1e-6:
         return Alignment(np.linalg.inv(day_to_night), -1.0, (0.0, 0.0), 1.0)
-    best = (-2.0, 0.0, 0.0, 1.0)
     sx0, sy0 = max(tx0 - search_px, 0), max(ty0 - search_px, 0)
     sx1, sy1 = min(tx1 + search_px, w), min(ty1 + search_px, h)
-    for s in scales:
-        # scale the warped day frame about the object centre, then search translations
-        a = np.array([[1 / s, 0, cx - cx / s], [0, 1 / s, cy - cy / s]], np.float64)
-        scaled = cv2.warpAffine(warped, a, (w, h), flags=cv2.INTER_LINEAR)
-        region = _structure(scaled)[sy0:sy1, sx0:sx1]
-        if region.shape[0] < template.shape[0] or region.shape[1] < template.shape[1]:
-            continue
-        ncc = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED)
-        _, peak, _, loc = cv2.minMaxLoc(ncc)
-        if peak > best[0]:
-            best = (peak, sx0 + loc[0] - tx0, sy0 + loc[1] - ty0, s)
-    score, dx, dy, s = best
-    ok_region = valid[ty0:ty1, tx0:tx1]
-    if not ok_region.all():
-        score = min(score, float(ok_region.mean()) * score)
-    # night pixel x -> position in the warped day frame: c + s (x - c) + d
-    a_full = np.array([[s, 0, (1 - s) * cx + dx], [0, s, (1 - s) * cy + dy], [0, 0, 1.0]])
-    night_to_day = np.linalg.inv(day_to_night) @ a_full
-    return Alignment(night_to_day, float(score), (float(dx), float(dy)), float(s))
+    found = []
+    for name, start in (("frame_homography", day_to_night),
+                        ("local_similarity", _local_similarity(day_to_night, cx, cy))):
+        warped = cv2.warpPerspective(day, start, (w, h), flags=cv2.INTER_LINEAR)
+        valid = cv2.warpPerspective(np.ones(day.shape[:2], np.uint8), start, (w, h)) > 0
+        best = (-2.0, 0.0, 0.0, 1.0)
+        for s in scales:
+            # scale the warped day frame about the object centre, then search translations
+            a = np.array([[1 / s, 0, cx - cx / s], [0, 1 / s, cy - cy / s]], np.float64)
+            scaled = cv2.warpAffine(warped, a, (w, h), flags=cv2.INTER_LINEAR)
+            region = _structure(scaled)[sy0:sy1, sx0:sx1]
+            if region.shape[0] < template.shape[0] or region.shape[1] < template.shape[1]:
+                continue
+            ncc = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED)
+            _, peak, _, loc = cv2.minMaxLoc(ncc)
+            if peak > best[0]:
+                best = (peak, sx0 + loc[0] - tx0, sy0 + loc[1] - ty0, s)
+        score, dx, dy, s = best
+        ok_region = valid[ty0:ty1, tx0:tx1]
+        if not ok_region.all():
+            score = min(score, float(ok_region.mean()) * score)
+        # night pixel x -> position in the warped day frame: c + s (x - c) + d
+        a_full = np.array([[s, 0, (1 - s) * cx + dx], [0, s, (1 - s) * cy + dy], [0, 0, 1.0]])
+        found.append(Alignment(np.linalg.inv(start) @ a_full, float(score), (float(dx), float(dy)),
+                               float(s), name))
+    return max(found, key=lambda a: a.score)
 
 
 def cut_pair(night: np.ndarray, day: np.ndarray, night_to_day: np.ndarray, x0: int, y0: int,
