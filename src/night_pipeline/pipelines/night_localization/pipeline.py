@@ -11,7 +11,13 @@ def create_pipeline(**kwargs) -> Pipeline:
         [
             Node(
                 evaluate_night_localization,
-                ["pose_models_ut", "converted_frames", "frame_index", "channel_statistics", "params:localization"],
+                [
+                    "pose_models_ut",
+                    "converted_frames",
+                    "frame_index",
+                    "channel_statistics",
+                    "params:localization",
+                ],
                 ["night_localization", "night_localization_errors"],
                 name="evaluate_night_localization",
             ),
