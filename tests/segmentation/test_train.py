@@ -6,39 +6,27 @@ from night_pipeline.segmentation.data import FrameDataset
 from night_pipeline.segmentation.model import build_maskrcnn
 from night_pipeline.segmentation.train import CHECKPOINT_NAME, TrainConfig, train_detector
 
-TINY = dict(
-    backbone="resnet18",
-    norm="group",
-    fpn_channels=16,
-    representation_size=32,
-    mask_head_layers=1,
-    mask_head_channels=16,
-    min_size=64,
-    max_size=64,
-    anchor_sizes=[8, 16, 32, 64, 128],
-    rpn_post_nms_top_n_train=64,
-    box_batch_size_per_image=32,
-    rpn_pre_nms_top_n_test=50,
-    rpn_post_nms_top_n_test=20,
-    box_detections_per_img=10,
-)
 CONFIG = TrainConfig(epochs=2, steps_per_epoch=1, batch_size=2, lr=1e-3, warmup_steps=1, seed=0, hflip=0.5)
 
 
-def _fresh():
+def _fresh(tiny_model: dict):
     torch.manual_seed(0)
-    return build_maskrcnn(["square", "disc"], **TINY)
+    return build_maskrcnn(["square", "disc"], **tiny_model)
 
 
-def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tmp_path):
+def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tiny_model, tmp_path):
     full, history = train_detector(
-        _fresh(), FrameDataset(tiny_frames, hflip=0.5), CONFIG, checkpoint_dir=tmp_path / "a", progress=False
+        _fresh(tiny_model),
+        FrameDataset(tiny_frames, hflip=0.5),
+        CONFIG,
+        checkpoint_dir=tmp_path / "a",
+        progress=False,
     )
     assert len(history) == 2 and all(h["loss"] > 0 for h in history)
     assert (tmp_path / "a" / CHECKPOINT_NAME).exists()
     # a run killed after epoch 1 ...
     train_detector(
-        _fresh(),
+        _fresh(tiny_model),
         FrameDataset(tiny_frames, hflip=0.5),
         CONFIG,
         checkpoint_dir=tmp_path / "b",
@@ -49,7 +37,11 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tmp_path):
     assert state["epoch"] == 0 and "optimizer" in state and "scheduler" in state and "rng" in state
     # ... continues from its checkpoint and ends in the same state
     resumed, history_b = train_detector(
-        _fresh(), FrameDataset(tiny_frames, hflip=0.5), CONFIG, checkpoint_dir=tmp_path / "b", progress=False
+        _fresh(tiny_model),
+        FrameDataset(tiny_frames, hflip=0.5),
+        CONFIG,
+        checkpoint_dir=tmp_path / "b",
+        progress=False,
     )
     assert [h["epoch"] for h in history_b] == [1, 2]
     for key, value in full.state_dict().items():
@@ -57,9 +49,9 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tmp_path):
     assert abs(history_b[-1]["loss"] - history[-1]["loss"]) < 1e-5
 
 
-def test_changed_configuration_does_not_resume(tiny_frames, tmp_path):
+def test_changed_configuration_does_not_resume(tiny_frames, tiny_model, tmp_path):
     train_detector(
-        _fresh(),
+        _fresh(tiny_model),
         FrameDataset(tiny_frames),
         CONFIG,
         checkpoint_dir=tmp_path,
@@ -68,7 +60,7 @@ def test_changed_configuration_does_not_resume(tiny_frames, tmp_path):
     )
     other = TrainConfig(**{**CONFIG.__dict__, "lr": 5e-4})
     _, history = train_detector(
-        _fresh(),
+        _fresh(tiny_model),
         FrameDataset(tiny_frames),
         other,
         checkpoint_dir=tmp_path,
@@ -78,8 +70,8 @@ def test_changed_configuration_does_not_resume(tiny_frames, tmp_path):
     assert [h["epoch"] for h in history] == [1]
 
 
-def test_nan_loss_stops_with_a_message_and_saves_nothing(tiny_frames, tmp_path):
-    model = _fresh()
+def test_nan_loss_stops_with_a_message_and_saves_nothing(tiny_frames, tiny_model, tmp_path):
+    model = _fresh(tiny_model)
     with torch.no_grad():
         model.rpn.head.cls_logits.weight.fill_(float("nan"))
     try:
