@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.masking.masks import (
     ChannelStatistics,
     decode_rle,
@@ -15,7 +16,6 @@ from night_pipeline.masking.masks import (
     mask_iou,
     masked_standardise,
 )
-from night_pipeline.synthetic.writer import encode_mask
 
 
 def _instances(*items):
@@ -23,7 +23,7 @@ def _instances(*items):
     for cls, (y0, y1, x0, x1) in items:
         m = np.zeros((40, 60), bool)
         m[y0:y1, x0:x1] = True
-        rows.append({"class": cls, "rle": encode_mask(m)["counts"]})
+        rows.append({"class": cls, "rle": encode_rle(m)["counts"]})
     return pd.DataFrame(rows)
 
 
@@ -45,7 +45,7 @@ def test_dilation_grows_the_mask_by_the_given_radius():
 def test_rle_round_trip():
     rng = np.random.default_rng(0)
     m = rng.random((33, 47)) > 0.6
-    assert (decode_rle(encode_mask(m)["counts"], 33, 47) == m).all()
+    assert (decode_rle(encode_rle(m)["counts"], 33, 47) == m).all()
 
 
 def test_masked_standardisation_zeroes_masked_pixels_and_standardises_the_rest():

@@ -12,27 +12,47 @@ from collections.abc import Iterable
 import cv2
 import numpy as np
 import pandas as pd
-from pycocotools import mask as mask_utils
+
+from night_pipeline.annotation.masks import decode_rle as coco_decode_rle
 
 # The COCO categories the study masks (its Table 1 and "all the animals").
 STUDY_DYNAMIC_CLASSES = (
-    "person", "bicycle", "car", "motorcycle", "bus", "truck", "boat", "airplane", "backpack",
-    "handbag", "suitcase", "umbrella", "tie", "bird", "cat", "dog", "horse", "sheep", "cow",
-    "elephant", "bear", "zebra", "giraffe",
+    "person",
+    "bicycle",
+    "car",
+    "motorcycle",
+    "bus",
+    "truck",
+    "boat",
+    "airplane",
+    "backpack",
+    "handbag",
+    "suitcase",
+    "umbrella",
+    "tie",
+    "bird",
+    "cat",
+    "dog",
+    "horse",
+    "sheep",
+    "cow",
+    "elephant",
+    "bear",
+    "zebra",
+    "giraffe",
 )
 # The study bins test frames by the share of masked pixels of the network's input crop.
-FRACTION_BINS = ((0.0, 0.05, "0-5%"), (0.05, 0.15, "5-15%"), (0.15, 0.35, "15-35%"),
-                 (0.35, 1.0, ">35%"))
+FRACTION_BINS = ((0.0, 0.05, "0-5%"), (0.05, 0.15, "5-15%"), (0.15, 0.35, "15-35%"), (0.35, 1.0, ">35%"))
 
 
 def decode_rle(counts: str, height: int, width: int) -> np.ndarray:
     """Binary mask (bool, ``height x width``) of a COCO compressed RLE string."""
-    rle = {"size": [int(height), int(width)], "counts": counts.encode("ascii")}
-    return mask_utils.decode(rle).astype(bool)
+    return coco_decode_rle({"size": [int(height), int(width)], "counts": counts}).astype(bool)
 
 
-def dynamic_mask(instances: pd.DataFrame, height: int, width: int, classes: Iterable[str],
-                 dilation_px: int = 0) -> tuple[np.ndarray, dict[str, int]]:
+def dynamic_mask(
+    instances: pd.DataFrame, height: int, width: int, classes: Iterable[str], dilation_px: int = 0
+) -> tuple[np.ndarray, dict[str, int]]:
     """Union of the masks of ``classes`` among one frame's instances.
 
     ``instances`` holds rows of the ``instances`` table for one frame (columns ``class`` and
@@ -85,7 +105,7 @@ class ChannelStatistics:
         if not self.count:
             raise ValueError("no frames were added: the channel statistics are undefined")
         mean = self.total / self.count
-        std = np.sqrt(np.maximum(self.total_sq / self.count - mean ** 2, 0.0))
+        std = np.sqrt(np.maximum(self.total_sq / self.count - mean**2, 0.0))
         return {"mean": mean.tolist(), "std": np.maximum(std, 1e-6).tolist(), "pixels": int(self.count)}
 
 

@@ -5,24 +5,31 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from pycocotools import mask as mask_utils
 
-OBJECT_COLUMNS = ["frame_id", "class", "source", "score", "x0", "y0", "x1", "y1", "cx", "cy", "area",
-                  "rle", "height", "width", "object_id"]
+from night_pipeline.annotation.masks import decode_rle, encode_rle
+
+OBJECT_COLUMNS = [
+    "frame_id",
+    "class",
+    "source",
+    "score",
+    "x0",
+    "y0",
+    "x1",
+    "y1",
+    "cx",
+    "cy",
+    "area",
+    "rle",
+    "height",
+    "width",
+    "object_id",
+]
 
 
 def _centroid(mask: np.ndarray) -> tuple[float, float, int]:
     ys, xs = np.nonzero(mask)
     return float(xs.mean()) + 0.5, float(ys.mean()) + 0.5, int(len(xs))
-
-
-def _rle_of(seg, h: int, w: int) -> dict:
-    if isinstance(seg, list):
-        return mask_utils.merge(mask_utils.frPyObjects(seg, h, w))
-    counts = seg["counts"]
-    if isinstance(counts, list):
-        return mask_utils.frPyObjects(seg, h, w)
-    return {"size": [h, w], "counts": counts.encode() if isinstance(counts, str) else counts}
 
 
 def objects_from_coco(coco: dict, classes: list[str]) -> pd.DataFrame:
@@ -37,18 +44,32 @@ def objects_from_coco(coco: dict, classes: list[str]) -> pd.DataFrame:
             continue
         im = images[ann["image_id"]]
         h, w = int(im["height"]), int(im["width"])
-        rle = _rle_of(ann["segmentation"], h, w)
-        mask = mask_utils.decode(rle).astype(bool)
+        seg = ann["segmentation"]  # canonical annotations are RLE
+        mask = decode_rle(seg).astype(bool)
         if not mask.any():
             continue
         cx, cy, area = _centroid(mask)
         ys, xs = np.nonzero(mask)
-        counts = rle["counts"]
-        rows.append({"frame_id": im.get("frame_id"), "class": cls, "source": "ground_truth", "score": 1.0,
-                     "x0": float(xs.min()), "y0": float(ys.min()), "x1": float(xs.max() + 1),
-                     "y1": float(ys.max() + 1), "cx": cx, "cy": cy, "area": area,
-                     "rle": counts.decode() if isinstance(counts, bytes) else counts, "height": h, "width": w,
-                     "object_id": ann.get("object_id")})
+        counts = seg["counts"] if isinstance(seg["counts"], str) else encode_rle(mask)["counts"]
+        rows.append(
+            {
+                "frame_id": im.get("frame_id"),
+                "class": cls,
+                "source": "ground_truth",
+                "score": 1.0,
+                "x0": float(xs.min()),
+                "y0": float(ys.min()),
+                "x1": float(xs.max() + 1),
+                "y1": float(ys.max() + 1),
+                "cx": cx,
+                "cy": cy,
+                "area": area,
+                "rle": counts,
+                "height": h,
+                "width": w,
+                "object_id": ann.get("object_id"),
+            }
+        )
     return pd.DataFrame(rows, columns=OBJECT_COLUMNS)
 
 
@@ -58,13 +79,23 @@ def objects_from_instances(instances: pd.DataFrame, classes: list[str], min_scor
     rows = []
     for r in keep.to_dict("records"):
         h, w = int(r["height"]), int(r["width"])
-        mask = mask_utils.decode({"size": [h, w], "counts": r["rle"].encode()}).astype(bool)
+        mask = decode_rle({"size": [h, w], "counts": r["rle"]}).astype(bool)
         if not mask.any():
             continue
         cx, cy, area = _centroid(mask)
-        rows.append({**{k: r[k] for k in ("frame_id", "class", "source", "rle")}, "score": float(r["score"]),
-                     **{k: float(r[k]) for k in ("x0", "y0", "x1", "y1")}, "cx": cx, "cy": cy, "area": area,
-                     "height": h, "width": w, "object_id": r.get("object_id")})
+        rows.append(
+            {
+                **{k: r[k] for k in ("frame_id", "class", "source", "rle")},
+                "score": float(r["score"]),
+                **{k: float(r[k]) for k in ("x0", "y0", "x1", "y1")},
+                "cx": cx,
+                "cy": cy,
+                "area": area,
+                "height": h,
+                "width": w,
+                "object_id": r.get("object_id"),
+            }
+        )
     return pd.DataFrame(rows, columns=OBJECT_COLUMNS)
 
 

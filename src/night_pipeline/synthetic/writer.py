@@ -18,9 +18,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pandas as pd
-from pycocotools import mask as mask_utils
 from tqdm.auto import tqdm
 
+from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.geometry import Intrinsics
 from night_pipeline.synthetic import textures as tx
 from night_pipeline.synthetic.drive import pose_of
@@ -37,12 +37,6 @@ _STATE: dict = {}
 def _init_worker(state: dict) -> None:
     _STATE.clear()
     _STATE.update(state)
-
-
-def encode_mask(mask: np.ndarray) -> dict:
-    """COCO compressed RLE of a binary mask, with a JSON-ready string."""
-    rle = mask_utils.encode(np.asfortranarray(mask.astype(np.uint8)))
-    return {"size": [int(v) for v in rle["size"]], "counts": rle["counts"].decode("ascii")}
 
 
 def _render_job(job: tuple) -> tuple[str, bytes, list[dict]]:
@@ -75,7 +69,7 @@ def _render_job(job: tuple) -> tuple[str, bytes, list[dict]]:
         x0, y0 = int(xs.min()), int(ys.min())
         anns.append({
             "category_id": CATEGORY_IDS[obj.category],
-            "segmentation": encode_mask(mask),
+            "segmentation": encode_rle(mask),
             "area": area,
             "bbox": [x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1],
             "iscrowd": 0,

@@ -7,12 +7,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.pipelines.masking.nodes import (
     build_dynamic_masks,
     compute_channel_statistics,
     compute_masking_metrics,
 )
-from night_pipeline.synthetic.writer import encode_mask
 
 H, W = 20, 40
 PARAMS = {"dynamic_classes": ["person", "car", "dog"], "min_score": 0.5, "dilation_px": 0,
@@ -40,12 +40,12 @@ def _instances(source="predicted"):
             ("f0", "traffic_sign", 0.9, _box_mask(0, 5, 30, 35)),
             ("f1", "person", 0.3, _box_mask(0, 20, 0, 40)),   # below min_score: ignored
             ("f1", "dog", 0.8, _box_mask(10, 12, 10, 12))]    # 4 px = 0.5 %
-    return pd.DataFrame([{"frame_id": f, "class": c, "score": s, "rle": encode_mask(m)["counts"],
+    return pd.DataFrame([{"frame_id": f, "class": c, "score": s, "rle": encode_rle(m)["counts"],
                           "height": H, "width": W, "source": source, "model": "m"} for f, c, s, m in rows])
 
 
 def _annotations():
-    car = encode_mask(_box_mask(0, 10, 0, 10))  # truth: half of the predicted car
+    car = encode_rle(_box_mask(0, 10, 0, 10))  # truth: half of the predicted car
     return {"images": [{"id": 1, "frame_id": "f0", "width": W, "height": H}],
             "categories": [{"id": 1, "name": "car"}, {"id": 2, "name": "person"},
                            {"id": 3, "name": "traffic_sign"}],

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.geometry import Intrinsics, Pose, camera_rotation, project
 from night_pipeline.pipelines.patches.nodes import (
     check_translation_sizes,
@@ -14,7 +15,6 @@ from night_pipeline.pipelines.patches.nodes import (
     extract_patch_pairs,
     locate_street_lamps,
 )
-from night_pipeline.synthetic.writer import encode_mask
 
 W, H = 320, 240
 PARAMS = {
@@ -48,7 +48,7 @@ def _coco(objects):
             "id": k + 1,
             "image_id": frames.index(f) + 1,
             "category_id": cid[c],
-            "segmentation": encode_mask(m),
+            "segmentation": encode_rle(m),
             "object_id": oid,
         }
         for k, (f, c, m, oid) in enumerate(objects)
@@ -67,7 +67,7 @@ def _instances(rows):
                 "y0": float(np.nonzero(m)[0].min()),
                 "x1": float(np.nonzero(m)[1].max() + 1),
                 "y1": float(np.nonzero(m)[0].max() + 1),
-                "rle": encode_mask(m)["counts"],
+                "rle": encode_rle(m)["counts"],
                 "height": H,
                 "width": W,
                 "source": "predicted",
@@ -177,7 +177,7 @@ def _objects_for(mask, frames, split="train", object_id="traffic_sign_001"):
                 "cx": xs.mean() + 0.5,
                 "cy": ys.mean() + 0.5,
                 "area": int(mask.sum()),
-                "rle": encode_mask(mask)["counts"],
+                "rle": encode_rle(mask)["counts"],
                 "height": H,
                 "width": W,
                 "object_id": object_id,

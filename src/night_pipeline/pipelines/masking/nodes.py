@@ -9,9 +9,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pandas as pd
-from pycocotools import mask as mask_utils
 from tqdm.auto import tqdm
 
+from night_pipeline.annotation.masks import decode_rle as decode_coco_rle
 from night_pipeline.masking.masks import (
     FRACTION_BINS,
     ChannelStatistics,
@@ -64,16 +64,7 @@ def _truth_masks(annotations: dict, classes: set[str]) -> dict[str, np.ndarray]:
         if names.get(ann["category_id"]) not in classes:
             continue
         im = images[ann["image_id"]]
-        h, w = int(im["height"]), int(im["width"])
-        seg = ann["segmentation"]
-        if isinstance(seg, list):
-            rle = mask_utils.merge(mask_utils.frPyObjects(seg, h, w))
-        else:
-            counts = seg["counts"]
-            rle = {"size": seg["size"], "counts": counts.encode() if isinstance(counts, str) else counts}
-            if isinstance(counts, list):
-                rle = mask_utils.frPyObjects(seg, h, w)
-        m = mask_utils.decode(rle).astype(bool)
+        m = decode_coco_rle(ann["segmentation"]).astype(bool)  # canonical annotations are RLE
         fid = im.get("frame_id", im.get("file_name"))
         out[fid] = out[fid] | m if fid in out else m
     return out
