@@ -41,12 +41,16 @@ def test_run(tmp_path_factory):
     return project
 
 
-def test_default_pipeline_runs_every_registered_pipeline(test_run):
-    pipelines = register_pipelines()
-    default_nodes = {n.name for n in pipelines["__default__"].nodes}
-    for name, pipe in pipelines.items():
-        assert {n.name for n in pipe.nodes} <= default_nodes, name
-    assert "synthetic" in pipelines
+def test_default_pipeline_runs_every_node_and_ends_in_the_report(test_run):
+    default_nodes = {n.name for n in register_pipelines()["__default__"].nodes}
+    timings = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "run_timings.csv")
+    assert set(timings.loc[timings["status"] == "run", "node"]) == default_nodes
+    page = (test_run / "data" / "test" / "08_reporting" / "report.html").read_text()
+    for title in ("Ingestion", "Pairing", "Annotation", "Segmentation", "Masking", "Patches", "Translation",
+                  "Matching", "Localization"):
+        assert f"<h2>{title}</h2>" in page
+    table = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "matching_table.csv")
+    assert {"night_input", "patch_pix2pix", "global_pix2pix", "todaygan"} <= set(table["method"])
 
 
 def test_synthetic_drive_is_in_the_raw_layout(test_run):
