@@ -17,8 +17,19 @@ from kedro.framework.session import KedroSession
 from kedro.framework.startup import bootstrap_project
 
 from night_pipeline.pipeline_registry import register_pipelines
+from night_pipeline.runners import IncrementalRunner
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run_default(project: Path, runner: IncrementalRunner) -> None:
+    cwd = os.getcwd()
+    os.chdir(project)  # as `kedro run` does: relative paths start at the project root
+    try:
+        with KedroSession.create(project_path=project, env="test") as session:
+            session.run(pipeline_names=["__default__"], runner=runner)
+    finally:
+        os.chdir(cwd)
 
 
 @pytest.fixture(scope="module")
@@ -31,13 +42,7 @@ def test_run(tmp_path_factory):
     (project / "conf" / "local").mkdir()
     (project / "src").mkdir()  # the package itself is imported from the installed project
     bootstrap_project(project)
-    cwd = os.getcwd()
-    os.chdir(project)  # as `kedro run` does: relative paths start at the project root
-    try:
-        with KedroSession.create(project_path=project, env="test") as session:
-            session.run(pipeline_names=["__default__"])
-    finally:
-        os.chdir(cwd)
+    _run_default(project, IncrementalRunner())  # `kedro run`'s runner; nothing recorded yet: runs all
     return project
 
 
@@ -51,6 +56,14 @@ def test_default_pipeline_runs_every_node_and_ends_in_the_report(test_run):
         assert f"<h2>{title}</h2>" in page
     table = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "matching_table.csv")
     assert {"night_input", "patch_pix2pix", "global_pix2pix", "todaygan"} <= set(table["method"])
+
+
+def test_a_second_default_run_skips_every_node(test_run):
+    """Every artefact of the default pipeline can be fingerprinted, so nothing runs twice."""
+    runner = IncrementalRunner()
+    _run_default(test_run, runner)
+    assert runner.last_plan.run == [], runner.last_plan.reasons
+    assert len(runner.last_plan.skip) == len(register_pipelines()["__default__"].nodes)
 
 
 def test_synthetic_drive_is_in_the_raw_layout(test_run):

@@ -8,3 +8,5 @@ masking:
   min_score: 0.6               # detections below it are not masked (the thesis's minimum confidence)
   dilation_px: 0               # grow masks to cover soft borders a detector misses
   statistics_stride: 1         # use every n-th frame for the per-channel mean and std
+  workers: 1                   # processes for the per-frame statistics (on Dask: the cluster's workers)
+  chunksize: 16                # frames per task

@@ -12,7 +12,7 @@ pairing:
   ratio: 0.85                    # Lowe's ratio test
   ransac_px: 4.0                 # reprojection threshold, working-image pixels
   ransac_method: usac            # usac (OpenCV USAC, fast) | ransac (classic) | magsac
-  n_features: 1500               # ORB keypoints per frame
+  n_features: 3000               # ORB keypoints per frame (night frames need many: 1,500 verified 74 %, 3,000 93 %)
   max_side: 640                  # frames are scaled down to this longer side for ORB
   clahe_clip: 3.0
   clahe_tiles: 8

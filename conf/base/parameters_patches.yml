@@ -10,3 +10,5 @@ patches:
   search_px: 24                   # largest parallax shift searched, in night pixels
   track_max_gap: 2                # frames an object may be missed and keep its identity
   min_lamp_views: 3               # detections needed to triangulate a lamp
+  workers: 2                      # processes aligning night frames' objects (on Dask: the cluster's workers)
+  chunksize: 4                    # night frames per task

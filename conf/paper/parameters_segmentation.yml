@@ -1,5 +1,5 @@
-# The seeds' configuration (for a GPU): two models under their own namespaces. Register them with
-# create_pipeline(namespaces=("semantic", "dynamic")) from night_pipeline.pipelines.segmentation.
+# The seeds' configuration (for a GPU): two models under their own namespaces, which the `paper`
+# pipeline instantiates: kedro run --env paper --pipeline paper.
 segmentation:
   source: predicted
   models:

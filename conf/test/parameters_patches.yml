@@ -5,3 +5,4 @@ patches:
   margin_px: 4
   search_px: 8
   min_lamp_views: 2
+  workers: 1

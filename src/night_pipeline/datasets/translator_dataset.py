@@ -18,6 +18,7 @@ class TranslatorsDataset(AbstractDataset[dict[str, Translator], dict[str, Transl
 
     def __init__(self, path: str, device: str = "auto", metadata: dict[str, Any] | None = None) -> None:
         self._path = Path(path)
+        self._filepath = self._path  # the incremental runner fingerprints every file below it
         self._device = device
         self.metadata = metadata
 

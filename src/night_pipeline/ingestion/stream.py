@@ -1,20 +1,20 @@
 """Decoding many frames on worker processes with bounded memory.
 
 Workers receive paths and return :class:`~night_pipeline.ingestion.decode.FrameStats` or a
-reason, never pixels; ``Pool.imap`` keeps results in input order and pulls the path iterator
-lazily, so memory holds at most ``workers * chunksize`` frames being decoded, whatever the
-number of frames.
+reason, never pixels; :func:`~night_pipeline.parallel.ordered_map` keeps results in input order
+and pulls the path iterator lazily, so memory holds a few chunks of frames being decoded, whatever
+the number of frames (on a process pool, or on the Dask cluster when a Dask worker runs the node).
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from tqdm.auto import tqdm
 
 from night_pipeline.ingestion.decode import FrameError, FrameStats, inspect_frame
+from night_pipeline.parallel import ordered_map
 
 Result = tuple[FrameStats | None, str | None, str]  # stats, reason, detail
 
@@ -32,18 +32,9 @@ def inspect_frames(paths: Iterable[str | Path], *, workers: int = 1, chunksize: 
 
     Yields ``(stats, None, "")`` for a good frame and ``(None, reason, detail)`` for a bad one.
     """
-    items = (str(p) for p in paths)
     bar = tqdm(total=total, desc=desc, unit="frame")
     try:
-        if workers <= 1:
-            for path in items:
-                yield _inspect(path)
-                bar.update()
-            return
-        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
-        with ctx.Pool(int(workers)) as pool:
-            for result in pool.imap(_inspect, items, chunksize=max(1, int(chunksize))):
-                yield result
-                bar.update()
+        yield from ordered_map(_inspect, (str(p) for p in paths), workers=int(workers),
+                               chunksize=max(1, int(chunksize)), on_result=bar.update)
     finally:
         bar.close()

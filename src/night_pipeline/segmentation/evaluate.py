@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import torch
 from torchmetrics.detection import MeanAveragePrecision
@@ -34,35 +35,40 @@ def _target(record: FrameRecord, height: int, width: int) -> dict[str, torch.Ten
     return {"boxes": t["boxes"], "labels": t["labels"], "masks": t["masks"].bool()}
 
 
-def _summarise(pairs: list[tuple[dict, dict]], class_names: list[str]) -> dict:
-    """mAP / AP50 / AP75 for bbox and segm, overall and per class (``None`` where a class is absent)."""
-    if not pairs:
-        return {"frames": 0}
-    preds = [p for p, _ in pairs]
-    targets = [t for _, t in pairs]
-    metric = _metric()
-    metric.update(preds, targets)
-    res = metric.compute()
-    out: dict = {
-        "frames": len(pairs),
-        "instances": int(sum(len(t["labels"]) for t in targets)),
-        "predictions": int(sum(len(p["labels"]) for p in preds)),
-    }
-    classes = res["classes"].tolist() if res["classes"].ndim else [int(res["classes"])]
-    for iou in IOU_TYPES:
-        out[iou] = {key: _finite(res[f"{iou}_{key}"]) for key in ("map", "map_50", "map_75")}
-        per_class = {name: dict.fromkeys(("map", "map_50", "map_75")) for name in class_names}
-        values = res[f"{iou}_map_per_class"]
-        values = values.tolist() if values.ndim else [float(values)]
-        precision = res[f"{iou}_precision"]
-        for k, (label, value) in enumerate(zip(classes, values, strict=True)):
-            per_class[class_names[int(label) - 1]] = {
-                "map": _finite(value),
-                "map_50": _finite(_ap_at(precision, 0, k)),
-                "map_75": _finite(_ap_at(precision, 5, k)),
-            }
-        out[iou]["per_class"] = per_class
-    return out
+class _Accumulator:
+    """One ``MeanAveragePrecision`` fed frame by frame (it keeps masks as RLE, so memory stays small)."""
+
+    def __init__(self) -> None:
+        self.metric = _metric()
+        self.frames = self.instances = self.predictions = 0
+
+    def add(self, pred: dict, target: dict) -> None:
+        self.metric.update([pred], [target])
+        self.frames += 1
+        self.instances += len(target["labels"])
+        self.predictions += len(pred["labels"])
+
+    def summary(self, class_names: list[str]) -> dict:
+        """mAP / AP50 / AP75 for bbox and segm, overall and per class (``None`` where a class is absent)."""
+        if not self.frames:
+            return {"frames": 0}
+        res = self.metric.compute()
+        out: dict = {"frames": self.frames, "instances": self.instances, "predictions": self.predictions}
+        classes = res["classes"].tolist() if res["classes"].ndim else [int(res["classes"])]
+        for iou in IOU_TYPES:
+            out[iou] = {key: _finite(res[f"{iou}_{key}"]) for key in ("map", "map_50", "map_75")}
+            per_class = {name: dict.fromkeys(("map", "map_50", "map_75")) for name in class_names}
+            values = res[f"{iou}_map_per_class"]
+            values = values.tolist() if values.ndim else [float(values)]
+            precision = res[f"{iou}_precision"]
+            for k, (label, value) in enumerate(zip(classes, values, strict=True)):
+                per_class[class_names[int(label) - 1]] = {
+                    "map": _finite(value),
+                    "map_50": _finite(_ap_at(precision, 0, k)),
+                    "map_75": _finite(_ap_at(precision, 5, k)),
+                }
+            out[iou]["per_class"] = per_class
+        return out
 
 
 def evaluate_predictions(records: list[FrameRecord], predictions: list[dict], class_names: list[str]) -> dict:
@@ -73,9 +79,15 @@ def evaluate_predictions(records: list[FrameRecord], predictions: list[dict], cl
     """
     if len(records) != len(predictions):
         raise ValueError(f"evaluation: {len(records)} frames but {len(predictions)} predictions")
-    pairs_by_condition: dict[str, list] = {}
-    all_pairs = []
-    for record, pred in zip(records, predictions, strict=True):
+    return evaluate_stream(zip(records, predictions, strict=True), class_names)
+
+
+def evaluate_stream(pairs: Iterable[tuple[FrameRecord, dict]], class_names: list[str]) -> dict:
+    """:func:`evaluate_predictions` over ``(record, prediction)`` pairs as inference yields them: each
+    frame's masks go into the metrics (as RLE) and are dropped, so memory does not grow with the frames."""
+    overall = _Accumulator()
+    by_condition: dict[str, _Accumulator] = {}
+    for record, pred in pairs:
         masks = pred["masks"]
         if masks.ndim == 4:
             masks = masks[:, 0]
@@ -86,12 +98,12 @@ def evaluate_predictions(records: list[FrameRecord], predictions: list[dict], cl
             "labels": pred["labels"].long(),
             "masks": masks.bool(),
         }
-        pair = (p, _target(record, height, width))
-        all_pairs.append(pair)
-        pairs_by_condition.setdefault(record.condition or "unknown", []).append(pair)
+        target = _target(record, height, width)
+        overall.add(p, target)
+        by_condition.setdefault(record.condition or "unknown", _Accumulator()).add(p, target)
     return {
-        "overall": _summarise(all_pairs, class_names),
-        "per_condition": {c: _summarise(v, class_names) for c, v in sorted(pairs_by_condition.items())},
+        "overall": overall.summary(class_names),
+        "per_condition": {c: a.summary(class_names) for c, a in sorted(by_condition.items())},
     }
 
 

@@ -179,3 +179,16 @@ def test_same_config_same_model(drive, tmp_path):
     a, b = (train_segmentation_model(frames, annotations, split, run, params) for run in runs)
     for key, value in a.state_dict().items():
         assert torch.equal(b.state_dict()[key], value), key
+
+
+def test_eval_every_keeps_every_nth_test_frame_of_each_condition():
+    from night_pipeline.pipelines.segmentation.nodes import _every_nth
+
+    frames = pd.DataFrame({"frame_id": [f"d{i:02d}" for i in range(9)] + [f"n{i:02d}" for i in range(5)],
+                           "condition": ["day"] * 9 + ["night"] * 5})
+    test = set(frames["frame_id"]) - {"d01"}
+    kept = _every_nth(frames, test, {"day": 4, "night": 1})
+    assert kept == {"d00", "d05"} | {f"n{i:02d}" for i in range(5)}
+    assert _every_nth(frames, test, None) == test
+    with pytest.raises(ValueError, match=r"eval_every.day must be an integer >= 1, got 0"):
+        _every_nth(frames, test, {"day": 0})

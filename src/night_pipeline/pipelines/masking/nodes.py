@@ -4,6 +4,7 @@ per-channel statistics the pose regressor standardises with."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import cv2
@@ -19,6 +20,7 @@ from night_pipeline.masking.masks import (
     fraction_histogram,
     mask_iou,
 )
+from night_pipeline.parallel import ordered_map
 
 
 def _frames_of(frame_index: pd.DataFrame, instances: pd.DataFrame):
@@ -26,6 +28,15 @@ def _frames_of(frame_index: pd.DataFrame, instances: pd.DataFrame):
     empty = instances.iloc[0:0]
     for row in frame_index.itertuples(index=False):
         yield row, by_frame.get(row.frame_id, empty)
+
+
+def _mask_row(job: tuple, *, classes: list[str], dilation: int) -> dict:
+    """Masked fraction and object counts of one frame."""
+    frame_id, traversal, condition, h, w, inst = job
+    mask, counts = dynamic_mask(inst, h, w, classes, dilation)
+    return {"frame_id": frame_id, "traversal": traversal, "condition": condition,
+            "masked_fraction": float(mask.mean()), "objects": int(sum(counts.values())),
+            **{f"count_{c}": counts.get(c, 0) for c in classes}}
 
 
 def build_dynamic_masks(frame_index: pd.DataFrame, instances: pd.DataFrame,
@@ -40,15 +51,18 @@ def build_dynamic_masks(frame_index: pd.DataFrame, instances: pd.DataFrame,
     min_score = float(params.get("min_score", 0.0))
     if len(instances) and "score" in instances:
         instances = instances[instances["score"] >= min_score]
-    rows, masks = [], {}
-    for frame, inst in tqdm(list(_frames_of(frame_index, instances)), desc="dynamic masks", unit="frame"):
-        h, w = int(frame.height), int(frame.width)
-        mask, counts = dynamic_mask(inst, h, w, classes, dilation)
-        rows.append({"frame_id": frame.frame_id, "traversal": frame.traversal, "condition": frame.condition,
-                     "masked_fraction": float(mask.mean()), "objects": int(sum(counts.values())),
-                     **{f"count_{c}": counts.get(c, 0) for c in classes}})
-
-        def save(inst=inst, h=h, w=w) -> np.ndarray:
+    frames = list(_frames_of(frame_index, instances))
+    bar = tqdm(total=len(frames), desc="dynamic masks", unit="frame")
+    work = partial(_mask_row, classes=classes, dilation=dilation)
+    jobs = ((f.frame_id, f.traversal, f.condition, int(f.height), int(f.width), inst) for f, inst in frames)
+    try:
+        rows = list(ordered_map(work, jobs, workers=int(params.get("workers", 1)),
+                                chunksize=int(params.get("chunksize", 16)), on_result=bar.update))
+    finally:
+        bar.close()
+    masks = {}
+    for frame, inst in frames:
+        def save(inst=inst, h=int(frame.height), w=int(frame.width)) -> np.ndarray:
             return dynamic_mask(inst, h, w, classes, dilation)[0].astype(np.uint8) * 255
 
         masks[frame.frame_id] = save

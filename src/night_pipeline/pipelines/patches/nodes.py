@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import cv2
@@ -14,6 +15,7 @@ from tqdm.auto import tqdm
 
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
 from night_pipeline.masking.masks import decode_rle
+from night_pipeline.parallel import ordered_map
 from night_pipeline.patches.align import align_object, centred_window, cut_pair
 from night_pipeline.patches.objects import match_to_truth, objects_from_coco, objects_from_instances
 from night_pipeline.patches.tracks import link_tracks, triangulate_rays
@@ -119,6 +121,45 @@ def _object_splits(objects: pd.DataFrame) -> pd.Series:
     return best.set_index("object_id")["split"]
 
 
+def _frame_patch_pairs(job: tuple, *, root: Path, size: int, min_area: int, threshold: float, margin: int,
+                       search: int) -> tuple[list[dict], dict[str, np.ndarray], Counter]:
+    """The patch pairs of one verified night frame: its rows, ``night | day`` images and drop reasons."""
+    frame_id, group, night_path, day_frame_id, day_path, day_to_night = job
+    night, day = _load(root, night_path), _load(root, day_path)
+    h, w = night.shape
+    rows, images, dropped = [], {}, Counter()
+    for k, obj in enumerate(group.itertuples(index=False)):
+        if obj.split != obj.object_split:
+            dropped["object_belongs_to_another_split"] += 1
+            continue
+        if obj.area < min_area:
+            dropped["object_too_small"] += 1
+            continue
+        box = tuple(int(round(v)) for v in (obj.x0, obj.y0, obj.x1, obj.y1))
+        aligned = align_object(night, day, day_to_night, box, margin, search)
+        if aligned.score < threshold:
+            dropped["alignment_below_threshold"] += 1
+            continue
+        x0, y0 = centred_window(obj.cx, obj.cy, size, w, h)
+        night_patch, day_patch, inside = cut_pair(night, day, aligned.night_to_day, x0, y0, size)
+        if inside < 1.0:
+            dropped["day_patch_leaves_day_frame"] += 1
+            continue
+        mask = decode_rle(obj.rle, h, w)
+        patch_id = f"{frame_id}_{k:02d}"
+        rows.append({
+            "patch_id": patch_id, "night_frame_id": frame_id, "day_frame_id": day_frame_id,
+            "class": obj.cls, "object_id": obj.object_id, "source": obj.source, "split": obj.split,
+            "cx": obj.cx, "cy": obj.cy, "x0": obj.x0, "y0": obj.y0, "x1": obj.x1, "y1": obj.y1,
+            "patch_x0": x0, "patch_y0": y0, "size": size,
+            "object_coverage": float(mask[y0 : y0 + size, x0 : x0 + size].mean()),
+            "alignment_score": aligned.score, "parallax_dx": aligned.shift_px[0],
+            "parallax_dy": aligned.shift_px[1], "scale": aligned.scale,
+        })
+        images[patch_id] = np.hstack([night_patch, day_patch])
+    return rows, images, dropped
+
+
 def extract_patch_pairs(
     semantic_objects: pd.DataFrame,
     frame_index: pd.DataFrame,
@@ -148,69 +189,26 @@ def extract_patch_pairs(
     paths = frame_index.set_index("frame_id")["path"]
     dropped: Counter = Counter()
     rows, images = [], {}
-    groups = list(objs.groupby("frame_id", sort=True))
-    for frame_id, group in tqdm(groups, desc="patch pairs", unit="frame"):
+    jobs = []
+    for frame_id, group in objs.groupby("frame_id", sort=True):
         pair = pairs.loc[frame_id] if frame_id in pairs.index else None
         if pair is None or pair["status"] != "verified":
             dropped["night_frame_not_verified"] += len(group)
             continue
-        night = _load(root, paths[frame_id])
-        day = _load(root, paths[pair["day_frame_id"]])
-        h, w = night.shape
-        day_to_night = np.asarray(pair["homography"], float).reshape(3, 3)
-        for k, obj in enumerate(group.itertuples(index=False)):
-            if obj.split != obj.object_split:
-                dropped["object_belongs_to_another_split"] += 1
-                continue
-            if obj.area < min_area:
-                dropped["object_too_small"] += 1
-                continue
-            box = tuple(int(round(v)) for v in (obj.x0, obj.y0, obj.x1, obj.y1))
-            aligned = align_object(
-                night,
-                day,
-                day_to_night,
-                box,
-                int(params.get("margin_px", 8)),
-                int(params.get("search_px", 24)),
-            )
-            if aligned.score < threshold:
-                dropped["alignment_below_threshold"] += 1
-                continue
-            x0, y0 = centred_window(obj.cx, obj.cy, size, w, h)
-            night_patch, day_patch, inside = cut_pair(night, day, aligned.night_to_day, x0, y0, size)
-            if inside < 1.0:
-                dropped["day_patch_leaves_day_frame"] += 1
-                continue
-            mask = decode_rle(obj.rle, h, w)
-            patch_id = f"{frame_id}_{k:02d}"
-            rows.append(
-                {
-                    "patch_id": patch_id,
-                    "night_frame_id": frame_id,
-                    "day_frame_id": pair["day_frame_id"],
-                    "class": obj.cls,
-                    "object_id": obj.object_id,
-                    "source": obj.source,
-                    "split": obj.split,
-                    "cx": obj.cx,
-                    "cy": obj.cy,
-                    "x0": obj.x0,
-                    "y0": obj.y0,
-                    "x1": obj.x1,
-                    "y1": obj.y1,
-                    "patch_x0": x0,
-                    "patch_y0": y0,
-                    "size": size,
-                    "object_coverage": float(mask[y0 : y0 + size, x0 : x0 + size].mean()),
-                    "alignment_score": aligned.score,
-                    "parallax_dx": aligned.shift_px[0],
-                    "parallax_dy": aligned.shift_px[1],
-                    "scale": aligned.scale,
-                }
-            )
-            pair_image = np.hstack([night_patch, day_patch])
-            images[patch_id] = lambda img=pair_image: img
+        jobs.append((frame_id, group, paths[frame_id], pair["day_frame_id"], paths[pair["day_frame_id"]],
+                     np.asarray(pair["homography"], float).reshape(3, 3)))
+    bar = tqdm(total=len(jobs), desc="patch pairs", unit="frame")
+    work = partial(_frame_patch_pairs, root=root, size=size, min_area=min_area, threshold=threshold,
+                   margin=int(params.get("margin_px", 8)), search=int(params.get("search_px", 24)))
+    try:
+        for frame_rows, frame_images, frame_dropped in ordered_map(
+                work, jobs, workers=int(params.get("workers", 1)), chunksize=int(params.get("chunksize", 4)),
+                on_result=bar.update):
+            rows += frame_rows
+            dropped.update(frame_dropped)
+            images.update({pid: (lambda img=img: img) for pid, img in frame_images.items()})
+    finally:
+        bar.close()
     index = pd.DataFrame(rows, columns=PATCH_COLUMNS)
     report = _patch_report(index, objs, dropped, params)
     return images, index, report

@@ -14,7 +14,7 @@ from torch import nn
 
 from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.segmentation.data import FrameDataset, FrameRecord
-from night_pipeline.segmentation.evaluate import evaluate_predictions
+from night_pipeline.segmentation.evaluate import evaluate_stream
 from night_pipeline.segmentation.inference import INSTANCE_COLUMNS, predict, prediction_rows
 from night_pipeline.segmentation.model import build_maskrcnn
 from night_pipeline.segmentation.train import TrainConfig, train_detector
@@ -62,6 +62,22 @@ def _records(
 
 def _split_ids(data_split: pd.DataFrame, split: str) -> set[str]:
     return set(data_split.loc[data_split["split"] == split, "frame_id"].astype(str))
+
+
+def _every_nth(frame_index: pd.DataFrame, frame_ids: set[str], every: dict | None) -> set[str]:
+    """Every n-th frame (in frame order) of each condition, ``every`` mapping condition -> n (default 1):
+    consecutive frames of one traversal are near-duplicates, so a stride costs little accuracy."""
+    if not every:
+        return frame_ids
+    for cond, n in every.items():
+        if not isinstance(n, int) or n < 1:
+            raise ValueError(
+                f"parameter segmentation.models.<model>.eval_every.{cond} must be an integer >= 1, got {n!r}")
+    rows = frame_index[frame_index["frame_id"].astype(str).isin(frame_ids)].sort_values("frame_id")
+    keep = set()
+    for cond, group in rows.groupby(rows["condition"].fillna("")):
+        keep |= set(group["frame_id"].astype(str).iloc[:: int(every.get(cond, 1))])
+    return keep
 
 
 def _input_scale(frame_index: pd.DataFrame, model_params: dict) -> float:
@@ -119,26 +135,27 @@ def evaluate_segmentation_model(
     shared: dict,
     params: dict,
 ) -> dict:
-    """mAP, AP50, AP75 (bbox, segm) overall, per class and per condition on the test split."""
+    """mAP, AP50, AP75 (bbox, segm) overall, per class and per condition on the test split (every
+    ``eval_every[condition]``-th frame of it)."""
     classes = list(params["classes"])
     split = params.get("eval_split", "test")
-    records = _records(frame_index, annotations, classes, shared["raw_root"], _split_ids(data_split, split))
-    preds = [
-        p
-        for _, p in predict(
-            model,
-            records,
-            batch_size=int(params.get("eval_batch_size", 2)),
-            device=_device(shared),
-            progress=bool(shared.get("progress", True)),
-        )
-    ]
-    metrics = evaluate_predictions(records, preds, classes) if records else {"overall": {"frames": 0}}
+    every = params.get("eval_every")
+    frame_ids = _every_nth(frame_index, _split_ids(data_split, split), every)
+    records = _records(frame_index, annotations, classes, shared["raw_root"], frame_ids)
+    predictions = predict(
+        model,
+        records,
+        batch_size=int(params.get("eval_batch_size", 2)),
+        device=_device(shared),
+        progress=bool(shared.get("progress", True)),
+    )
+    metrics = evaluate_stream(predictions, classes) if records else {"overall": {"frames": 0}}
     meta = getattr(model, "night_pipeline_metadata", {})
     history = meta.get("history", [])
     return {
         "model": params["name"],
         "split": split,
+        "eval_every": dict(every or {}),
         "classes": classes,
         "train_iterations": int(sum(h["steps"] for h in history)),
         "train_seconds": round(sum(h["seconds"] for h in history), 1),

@@ -1,0 +1,103 @@
+"""An ordered map over per-frame work, split into chunks for whatever workers are at hand.
+
+- Inside a task on a ``dask.distributed`` worker (a node run by
+  :class:`~night_pipeline.runners.DaskRunner`): the chunks are submitted to the same cluster, so
+  every worker shares one node's per-frame work. ``worker_client`` secedes the node's task while
+  it waits, so its own worker runs chunks too.
+- Otherwise, with ``workers > 1``: a pool of that many processes.
+- Otherwise: in this process.
+
+Results come back in input order whatever ran them, and at most ``window`` chunks are in flight,
+so memory stays bounded by the chunk size and not by the number of frames. ``fn`` must be
+picklable (a module-level function or a ``functools.partial`` of one).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from itertools import islice
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def _apply(fn: Callable[[T], R], chunk: list[T]) -> list[R]:
+    return [fn(item) for item in chunk]
+
+
+def _chunks(items: Iterable[T], size: int) -> Iterator[list[T]]:
+    it = iter(items)
+    while chunk := list(islice(it, size)):
+        yield chunk
+
+
+def in_dask_task() -> bool:
+    """Whether this code runs inside a task of a ``dask.distributed`` worker."""
+    try:
+        from distributed import get_worker
+    except ImportError:
+        return False
+    try:
+        get_worker()
+    except ValueError:
+        return False
+    return True
+
+
+def _pool_context() -> Any:
+    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+
+
+def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, chunksize: int = 8,
+                window: int | None = None, on_result: Callable[[], None] | None = None) -> Iterator[R]:
+    """``fn(item)`` for every item, in input order, computed in chunks of ``chunksize`` items.
+
+    Args:
+        fn: the per-item work (picklable).
+        items: consumed lazily.
+        workers: processes outside Dask (1: this process). Inside a Dask task the cluster's
+            workers are used instead.
+        chunksize: items per task.
+        window: chunks in flight at once (default: twice the workers).
+        on_result: called once per item as it is yielded (e.g. a progress bar's update).
+    """
+    if chunksize < 1:
+        raise ValueError(f"chunksize must be >= 1, got {chunksize}")
+    tick = on_result or (lambda: None)
+    if in_dask_task():
+        yield from _dask_map(fn, items, chunksize, window, tick)
+        return
+    if workers <= 1:
+        for item in items:
+            yield fn(item)
+            tick()
+        return
+    with _pool_context().Pool(int(workers)) as pool:
+        for result in pool.imap(fn, items, chunksize=chunksize):
+            yield result
+            tick()
+
+
+def _dask_map(fn: Callable[[T], R], items: Iterable[T], chunksize: int, window: int | None,
+              tick: Callable[[], None]) -> Iterator[R]:
+    from distributed import worker_client
+
+    with worker_client() as client:
+        limit = window or 2 * max(1, len(client.scheduler_info().get("workers", {})))
+        pending: deque = deque()
+        for chunk in _chunks(items, chunksize):
+            pending.append(client.submit(_apply, fn, chunk, pure=False))
+            if len(pending) >= limit:
+                yield from _drain(pending.popleft(), tick)
+        while pending:
+            yield from _drain(pending.popleft(), tick)
+
+
+def _drain(future: Any, tick: Callable[[], None]) -> Iterator[Any]:
+    for result in future.result():
+        yield result
+        tick()
+    future.release()
