@@ -1,6 +1,7 @@
 evaluation:
   raw_root: ${globals:raw_root}
   seed: 7
+  workers: 2                     # processes scoring patches and frames (on Dask: the cluster's workers)
   proposed_method: patch_pix2pix
   method_order: [night_input, histogram_matching, clahe, gamma_clahe, global_pix2pix, todaygan, patch_pix2pix]
   # ORB suited to 128-px patches: OpenCV's default 31-px border and patch would leave only the

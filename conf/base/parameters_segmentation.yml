@@ -16,7 +16,7 @@ segmentation:
       classes: [traffic_sign, street_lamp, car, person, bicycle]
       score_threshold: 0.6      # instances table keeps detections above it (the thesis's minimum confidence)
       eval_split: test
-      eval_every: {day: 4, night: 1}   # every n-th test frame per condition (neighbours are near-copies)
+      eval_every: {day: 4, night: 2}   # every n-th test frame per condition (neighbours are near-copies)
       eval_batch_size: 2
       model:
         backbone: resnet18

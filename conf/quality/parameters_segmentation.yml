@@ -5,7 +5,6 @@ segmentation:
   source: predicted
   models:
     detector:
-      eval_every: {day: 4, night: 2}
       train:
         epochs: 20              # 1,000 iterations of 4 crops: ~21 min on two free cores (1.29 s each)
         steps_per_epoch: 50

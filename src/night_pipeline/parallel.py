@@ -75,10 +75,15 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
             yield fn(item)
             tick()
         return
+    limit = window or 2 * int(workers)
     with _pool_context().Pool(int(workers)) as pool:
-        for result in pool.imap(fn, items, chunksize=chunksize):
-            yield result
-            tick()
+        pending: deque = deque()
+        for chunk in _chunks(items, chunksize):  # the items are read only as chunks are sent
+            pending.append(pool.apply_async(_apply, (fn, chunk)))
+            if len(pending) >= limit:
+                yield from _tick_each(pending.popleft().get(), tick)
+        while pending:
+            yield from _tick_each(pending.popleft().get(), tick)
 
 
 def _dask_map(fn: Callable[[T], R], items: Iterable[T], chunksize: int, window: int | None,
@@ -97,7 +102,11 @@ def _dask_map(fn: Callable[[T], R], items: Iterable[T], chunksize: int, window: 
 
 
 def _drain(future: Any, tick: Callable[[], None]) -> Iterator[Any]:
-    for result in future.result():
+    yield from _tick_each(future.result(), tick)
+    future.release()
+
+
+def _tick_each(results: list, tick: Callable[[], None]) -> Iterator[Any]:
+    for result in results:
         yield result
         tick()
-    future.release()

@@ -89,3 +89,17 @@ def test_the_ingestion_node_on_the_dask_runner_splits_its_frames_over_both_worke
     assert [r["frame_id"] for r in dask_result["rejected"]] == ["f05"]
     chunk_workers = {t["worker"] for t in stream.data if str(t["key"]).startswith("_apply")}
     assert len(chunk_workers) == 2, stream.data
+
+
+def test_a_process_pool_reads_only_the_chunks_in_flight():
+    consumed = []
+
+    def items():
+        for i in range(100):
+            consumed.append(i)
+            yield i
+
+    out = ordered_map(dask_nodes.square_with_pid, items(), workers=2, chunksize=2, window=3)
+    first = next(out)
+    assert first[0] == 0 and len(consumed) <= 3 * 2  # three chunks of two sent, the rest not read yet
+    assert [v for v, _ in [first, *out]] == [i * i for i in range(100)]

@@ -82,6 +82,11 @@ def test_every_test_patch_is_scored_for_every_method(data):
         score_patches({k: v for k, v in data[2].items() if k != "clahe/p5"}, data[0], data[1], PARAMS)
 
 
+def test_two_worker_processes_score_the_same_as_one(data):
+    pairs, patches, converted, scores = data
+    pd.testing.assert_frame_equal(score_patches(converted, pairs, patches, {**PARAMS, "workers": 2}), scores)
+
+
 def test_the_table_has_a_row_per_method_with_grouped_intervals_and_a_verdict(data):
     _, _, _, scores = data
     table, md, verdict = summarise_patch_scores(scores, PARAMS)

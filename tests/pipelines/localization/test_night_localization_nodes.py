@@ -1,4 +1,5 @@
 import numpy as np
+import pandas as pd
 import pytest
 
 from night_pipeline.pipelines.localization.nodes import select_pose_frames, train_pose_models_ut
@@ -39,6 +40,23 @@ def test_night_localization_table(toy, params, models):
     assert (table["median_translation_m_lo"] <= table["median_translation_m"]).all()
     assert set(errors["input"]) == set(table["input"]) and len(errors) == 21
     assert (errors.loc[errors["input"] == DAY, "traversal"] == "day_2").all()
+
+
+def test_converted_frames_of_another_night_traversal_are_left_out(toy, params, models):
+    converted = _converted(toy)
+    other = {k.replace("/", "/x", 1): v for k, v in converted.items()}
+    fi = toy["frame_index"]
+    night_2 = fi[fi["traversal"] == "night_1"].assign(traversal="night_2")
+    night_2["frame_id"] = "x" + night_2["frame_id"]
+    both = pd.concat([fi, night_2], ignore_index=True)
+    stats = toy["channel_statistics"]
+    table, _ = evaluate_night_localization(models, {**converted, **other}, both, stats, params)
+    assert table.set_index("input")["frames"].to_dict()["night → brighten"] == 6
+    ghost = {**converted, "brighten/ghost": next(iter(converted.values()))}
+    with pytest.raises(ValueError, match="1 frame\\(s\\) not in frame_index, e.g. \\['ghost'\\]"):
+        evaluate_night_localization(models, ghost, fi, stats, params)
+    with pytest.raises(ValueError, match="no frame of night traversal 'night_1'"):
+        evaluate_night_localization(models, other, both, toy["channel_statistics"], params)
 
 
 def test_night_localization_without_conversions_and_bad_keys(toy, params, models):

@@ -4,6 +4,7 @@ per whole frame, with intervals resampled by physical sign, and its figures."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import cv2
 import matplotlib.pyplot as plt
@@ -21,6 +22,7 @@ from night_pipeline.evaluation.matching import (
     make_orb,
 )
 from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
+from night_pipeline.parallel import ordered_map
 
 NIGHT_INPUT = "night_input"
 COUNTS = ["thesis_matches", "aligned_matches", "ransac_inliers", "keypoints_query"]
@@ -68,15 +70,10 @@ def score_patches(
     test = patches[patches["split"] == "test"].reset_index(drop=True)
     if test.empty:
         raise ValueError("patches holds no test patch: nothing to evaluate (see patches_report.json)")
-    orb = make_orb(params["orb"])
-    default_orb = make_orb(OPENCV_DEFAULT_ORB)
     methods = _by_method(converted_patches)
     rng = np.random.default_rng(int(params["seed"]))
-    rows = []
-    for row in tqdm(list(test.itertuples(index=False)), desc="scoring patches", unit="patch"):
-        pair = _load(patch_pairs[row.patch_id])
-        size = pair.shape[0]
-        night, day = pair[:, :size], pair[:, size:]
+    jobs = []
+    for row in test.itertuples(index=False):
         # the chance floor: the day patch of another test sign (of any sign when the test set has one)
         others = test.loc[test["object_id"] != row.object_id, "patch_id"].to_numpy()
         if not len(others):
@@ -84,26 +81,46 @@ def score_patches(
         if not len(others):
             raise ValueError("the chance floor needs patches of at least two distinct signs")
         chance_id = others[rng.integers(len(others))]
-        chance_img = _load(patch_pairs[chance_id])[:, size:]
-        chance_day = {"tuned": detect(chance_img, orb)}
-        day_features = {"tuned": detect(day, orb), "default": detect(day, default_orb)}
-        queries = {NIGHT_INPUT: night}
         for method, items in methods.items():
             if row.patch_id not in items:
                 raise KeyError(f"converted_patches has no patch {row.patch_id!r} for method {method!r}")
-            queries[method] = _load(items[row.patch_id])
-        for method, query in queries.items():
-            rows.append(
-                {
-                    "patch_id": row.patch_id,
-                    "object_id": row.object_id,
-                    "method": method,
-                    "chance_patch_id": chance_id,
-                    **_scores(query, day_features, chance_day, orb, default_orb, params),
-                    **image_quality(query, day),
-                }
-            )
+        jobs.append((row.patch_id, row.object_id, chance_id))
+
+    def inputs():  # loaded lazily here (partitions are callables of this process), scored anywhere
+        for patch_id, object_id, chance_id in jobs:
+            queries = {m: _load(items[patch_id]) for m, items in methods.items()}
+            pair, chance = _load(patch_pairs[patch_id]), _load(patch_pairs[chance_id])
+            yield patch_id, object_id, chance_id, pair, chance, queries
+
+    bar = tqdm(total=len(jobs), desc="scoring patches", unit="patch")
+    try:
+        per_patch = ordered_map(partial(_score_patch, params=params), inputs(),
+                                workers=int(params.get("workers", 1)), chunksize=4, on_result=bar.update)
+        rows = [r for patch_rows in per_patch for r in patch_rows]
+    finally:
+        bar.close()
     return pd.DataFrame(rows)
+
+
+def _score_patch(job: tuple, params: dict) -> list[dict]:
+    """The rows of one test patch: the night input and every method against its day patch."""
+    patch_id, object_id, chance_id, pair, chance_pair, queries = job
+    orb, default_orb = make_orb(params["orb"]), make_orb(OPENCV_DEFAULT_ORB)
+    size = pair.shape[0]
+    night, day = pair[:, :size], pair[:, size:]
+    chance_day = {"tuned": detect(chance_pair[:, size:], orb)}
+    day_features = {"tuned": detect(day, orb), "default": detect(day, default_orb)}
+    return [
+        {
+            "patch_id": patch_id,
+            "object_id": object_id,
+            "method": method,
+            "chance_patch_id": chance_id,
+            **_scores(query, day_features, chance_day, orb, default_orb, params),
+            **image_quality(query, day),
+        }
+        for method, query in {NIGHT_INPUT: night, **queries}.items()
+    ]
 
 
 def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
@@ -239,36 +256,53 @@ def score_frames(
     root = pathlib.Path(params["raw_root"])
     paths = frame_index.set_index("frame_id")["path"]
     pairs = frame_pairs.set_index("night_frame_id")
-    orb = make_orb(params["frame_orb"])
     methods = _by_method(converted_frames)
     frame_ids = sorted(set.intersection(*[set(v) for v in methods.values()])) if methods else []
-    rows = []
-    for fid in tqdm(frame_ids, desc="scoring frames", unit="frame"):
-        pair = pairs.loc[fid]
-        night = cv2.imread(str(root / paths[fid]), cv2.IMREAD_GRAYSCALE)
-        day = cv2.imread(str(root / paths[pair["day_frame_id"]]), cv2.IMREAD_GRAYSCALE)
-        h = np.asarray(pair["homography"], float).reshape(3, 3)
-        aligned_day = cv2.warpPerspective(day, h, night.shape[::-1])
-        valid = cv2.warpPerspective(np.ones_like(day), h, night.shape[::-1]) > 0
-        ys, xs = np.nonzero(valid)
-        crop = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
-        for method, query in {NIGHT_INPUT: night, **{m: _load(v[fid]) for m, v in methods.items()}}.items():
-            q = np.where(valid, query, 0).astype(np.uint8)
-            c = count_matches(
-                q, aligned_day, orb, float(params["frame_tolerance_px"]), float(params["ransac_threshold_px"])
-            )
-            rows.append(
-                {
-                    "frame_id": fid,
-                    "method": method,
-                    "keypoints_query": c.keypoints_query,
-                    "thesis_matches": c.thesis_matches,
-                    "aligned_matches": c.aligned_matches,
-                    "ransac_inliers": c.ransac_inliers,
-                    **image_quality(q[crop], aligned_day[crop]),
-                }
-            )
+    jobs = (
+        (fid, str(root / paths[fid]), str(root / paths[pairs.loc[fid, "day_frame_id"]]),
+         np.asarray(pairs.loc[fid, "homography"], float).reshape(3, 3),
+         {m: _load(v[fid]) for m, v in methods.items()})
+        for fid in frame_ids
+    )
+    bar = tqdm(total=len(frame_ids), desc="scoring frames", unit="frame")
+    try:
+        per_frame = ordered_map(partial(_score_frame, params=params), jobs,
+                                workers=int(params.get("workers", 1)), chunksize=2, on_result=bar.update)
+        rows = [r for frame_rows in per_frame for r in frame_rows]
+    finally:
+        bar.close()
     return pd.DataFrame(rows)
+
+
+def _score_frame(job: tuple, params: dict) -> list[dict]:
+    """The rows of one night test frame: the frame and every method's version of it against the
+    day frame warped onto it (outside the warped day frame, both are blanked)."""
+    fid, night_path, day_path, h, converted = job
+    orb = make_orb(params["frame_orb"])
+    night = cv2.imread(night_path, cv2.IMREAD_GRAYSCALE)
+    day = cv2.imread(day_path, cv2.IMREAD_GRAYSCALE)
+    aligned_day = cv2.warpPerspective(day, h, night.shape[::-1])
+    valid = cv2.warpPerspective(np.ones_like(day), h, night.shape[::-1]) > 0
+    ys, xs = np.nonzero(valid)
+    crop = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+    rows = []
+    for method, query in {NIGHT_INPUT: night, **converted}.items():
+        q = np.where(valid, query, 0).astype(np.uint8)
+        c = count_matches(
+            q, aligned_day, orb, float(params["frame_tolerance_px"]), float(params["ransac_threshold_px"])
+        )
+        rows.append(
+            {
+                "frame_id": fid,
+                "method": method,
+                "keypoints_query": c.keypoints_query,
+                "thesis_matches": c.thesis_matches,
+                "aligned_matches": c.aligned_matches,
+                "ransac_inliers": c.ransac_inliers,
+                **image_quality(q[crop], aligned_day[crop]),
+            }
+        )
+    return rows
 
 
 def summarise_frame_scores(frame_scores: pd.DataFrame, params: dict) -> pd.DataFrame:

@@ -66,13 +66,16 @@ def evaluate_night_localization(
     converted_ids = (
         set().union(*(set(d) for d in by_method.values())) if by_method else set(night["frame_id"])
     )
-    unknown = sorted(converted_ids - set(night["frame_id"]))
+    unknown = sorted(converted_ids - set(frame_index["frame_id"]))
     if unknown:
         raise ValueError(
-            f"converted_frames holds {len(unknown)} frame(s) not in night traversal {night_trav!r}, "
-            f"e.g. {unknown[:5]}"
+            f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}"
         )
+    # other night traversals' converted frames (e.g. conf/quality's night_2) are not tested here
     night = night[night["frame_id"].isin(converted_ids)].reset_index(drop=True)
+    if not len(night):
+        raise ValueError(f"converted_frames holds no frame of night traversal {night_trav!r} "
+                         "(localization.night.night_traversal)")
     tree = cKDTree(pose_targets(day)[:, :3])
     _, nearest = tree.query(pose_targets(night)[:, :3])
     day_ref = day.iloc[np.unique(nearest)].reset_index(drop=True)
