@@ -68,42 +68,43 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
         raise ValueError(f"chunksize must be >= 1, got {chunksize}")
     tick = on_result or (lambda: None)
     if in_dask_task():
-        yield from _dask_map(fn, items, chunksize, window, tick)
+        from distributed import worker_client
+
+        with worker_client() as client:
+            limit = window or 2 * max(1, len(client.scheduler_info().get("workers", {})))
+            yield from _windowed(lambda chunk: _dask_result(client.submit(_apply, fn, chunk, pure=False)),
+                                 items, chunksize, limit, tick)
         return
     if workers <= 1:
         for item in items:
             yield fn(item)
             tick()
         return
-    limit = window or 2 * int(workers)
     with _pool_context().Pool(int(workers)) as pool:
-        pending: deque = deque()
-        for chunk in _chunks(items, chunksize):  # the items are read only as chunks are sent
-            pending.append(pool.apply_async(_apply, (fn, chunk)))
-            if len(pending) >= limit:
-                yield from _tick_each(pending.popleft().get(), tick)
-        while pending:
-            yield from _tick_each(pending.popleft().get(), tick)
+        yield from _windowed(lambda chunk: pool.apply_async(_apply, (fn, chunk)).get, items, chunksize,
+                             window or 2 * int(workers), tick)
 
 
-def _dask_map(fn: Callable[[T], R], items: Iterable[T], chunksize: int, window: int | None,
-              tick: Callable[[], None]) -> Iterator[R]:
-    from distributed import worker_client
+def _dask_result(future: Any) -> Callable[[], list]:
+    def result() -> list:
+        out = future.result()
+        future.release()
+        return out
 
-    with worker_client() as client:
-        limit = window or 2 * max(1, len(client.scheduler_info().get("workers", {})))
-        pending: deque = deque()
-        for chunk in _chunks(items, chunksize):
-            pending.append(client.submit(_apply, fn, chunk, pure=False))
-            if len(pending) >= limit:
-                yield from _drain(pending.popleft(), tick)
-        while pending:
-            yield from _drain(pending.popleft(), tick)
+    return result
 
 
-def _drain(future: Any, tick: Callable[[], None]) -> Iterator[Any]:
-    yield from _tick_each(future.result(), tick)
-    future.release()
+def _windowed(submit: Callable[[list], Callable[[], list]], items: Iterable, chunksize: int, limit: int,
+              tick: Callable[[], None]) -> Iterator[Any]:
+    """Send chunks with ``submit`` (which returns a getter of the chunk's results), keeping at most
+    ``limit`` in flight; yield the results in input order. Items are read only as chunks are sent."""
+    pending: deque = deque()
+    for chunk in _chunks(items, chunksize):
+        pending.append(submit(chunk))
+        if len(pending) >= limit:
+            yield from _tick_each(pending.popleft()(), tick)
+    while pending:
+        yield from _tick_each(pending.popleft()(), tick)
 
 
 def _tick_each(results: list, tick: Callable[[], None]) -> Iterator[Any]:

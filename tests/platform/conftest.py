@@ -167,3 +167,27 @@ def copy_project(dest: Path) -> Path:
 def project_copier():
     """``copy_project`` as a fixture (test modules cannot import conftest)."""
     return copy_project
+
+
+def load_project_catalog(dest: Path, env: str):
+    """The catalog (parameters included) of a copy of the project in ``dest`` for ``env``."""
+    import os
+
+    from kedro.framework.session import KedroSession
+    from kedro.framework.startup import bootstrap_project
+
+    project = copy_project(dest)
+    bootstrap_project(project)
+    cwd = os.getcwd()
+    os.chdir(project)
+    try:
+        with KedroSession.create(project_path=project, env=env) as session:
+            return session.load_context().catalog
+    finally:
+        os.chdir(cwd)
+
+
+@pytest.fixture(scope="session")
+def project_catalog():
+    """``load_project_catalog`` as a fixture."""
+    return load_project_catalog

@@ -64,24 +64,11 @@ def test_a_persisted_pipeline_passes_the_check(tmp_path):
     check_persisted(_pipeline(), _catalog(tmp_path))
 
 
-def test_the_projects_default_pipeline_names_its_in_memory_datasets(tmp_path, project_copier):
-    import os
-
-    from kedro.framework.session import KedroSession
-    from kedro.framework.startup import bootstrap_project
-
+def test_the_projects_default_pipeline_names_its_in_memory_datasets(tmp_path, project_catalog):
     from night_pipeline.pipeline_registry import register_pipelines
     from night_pipeline.runners.dask_runner import non_persisted_intermediates
 
-    project = project_copier(tmp_path / "p")
-    bootstrap_project(project)
-    cwd = os.getcwd()
-    os.chdir(project)
-    try:
-        with KedroSession.create(project_path=project, env="test") as session:
-            catalog = session.load_context().catalog
-    finally:
-        os.chdir(cwd)
+    catalog = project_catalog(tmp_path / "p", "test")
     default = register_pipelines()["__default__"]
     missing = non_persisted_intermediates(default, catalog)
     assert {"synthetic_world", "ingestion_listing", "ingestion_inspection"} <= set(missing)

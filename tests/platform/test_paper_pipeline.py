@@ -3,8 +3,6 @@ parameter it reads present in ``conf/paper``."""
 
 from __future__ import annotations
 
-import os
-
 from kedro.framework.project import configure_project
 
 from night_pipeline.pipeline_registry import PAPER_MODELS, register_pipelines
@@ -26,19 +24,8 @@ def test_the_paper_pipeline_trains_both_models_and_feeds_one_instances_table():
     assert others <= names and len(names) == len(others) + 3 * len(PAPER_MODELS)
 
 
-def test_every_parameter_the_paper_pipeline_reads_is_in_conf_paper(tmp_path, project_copier):
-    from kedro.framework.session import KedroSession
-    from kedro.framework.startup import bootstrap_project
-
-    project = project_copier(tmp_path / "p")
-    bootstrap_project(project)
-    cwd = os.getcwd()
-    os.chdir(project)
-    try:
-        with KedroSession.create(project_path=project, env="paper") as session:
-            catalog = session.load_context().catalog
-    finally:
-        os.chdir(cwd)
+def test_every_parameter_the_paper_pipeline_reads_is_in_conf_paper(tmp_path, project_catalog):
+    catalog = project_catalog(tmp_path / "p", "paper")
     wanted = {i for n in register_pipelines()["paper"].nodes for i in n.inputs if i.startswith("params:")}
     missing = sorted(p for p in wanted if p not in catalog)
     assert not missing, missing
