@@ -4,11 +4,17 @@ Generates ``--frames`` grayscale BMP frames of ``--width`` x ``--height`` (defau
 2448x2048, the thesis camera; about 5 GB) in a temporary folder under /tmp, then measures,
 each in its own process (so peak memory is per run):
 
-* ``bare loop``: read, sha256, decode, mean luminance and Laplacian variance, frame by frame,
-  no pipeline code at all (the baseline);
-* the ``ingestion`` nodes (listing, streaming inspection, validation, index) with 1 worker and
-  with 2 workers;
+* ``bare loop``: read, sha256, decode, mean luminance and Laplacian variance with the same
+  OpenCV calls, frame by frame, no pipeline code at all (the baseline), on one core;
+* the ``ingestion`` nodes (listing, streaming inspection, validation, index) with 1 worker on one
+  core, and with 2 workers on every core;
+* for information, the bare loop on every core with OpenCV's own threads (what 2 workers must beat
+  to be worth having);
 * the pipeline with 2 workers on the first ``--small`` frames, for the memory growth.
+
+"One worker" is one core running one OpenCV thread (CPU affinity and ``cv2.setNumThreads(1)``
+for the bare loop and the 1-worker pipeline alike; the pipeline's pool processes run one thread
+each by themselves). Rounds rotate the order of the runs, so no run is always first.
 
 Frames were just written, so every run reads them from the page cache alike. Prints a table
 and writes benchmarks/results/ingestion_throughput.json; the frames are deleted afterwards.
@@ -62,25 +68,27 @@ def generate(root: Path, n: int, width: int, height: int) -> None:
                   "source": ["benchmark"]}).to_csv(root / "traversals.csv", index=False)
 
 
-def bare_loop(root: Path, start: int, n: int) -> int:
+def bare_loop(root: Path, n: int) -> int:
     """The baseline: the same per-frame work with no pipeline around it."""
-    meta = pd.read_csv(root / "t0" / "metadata.csv").iloc[start:start + n]
+    meta = pd.read_csv(root / "t0" / "metadata.csv").iloc[:n]
     done = 0
     for rel in meta["file"]:
         data = (root / rel).read_bytes()
         digest = hashlib.sha256(data).hexdigest()
         img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-        gray = (cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img).astype(np.float32) / 255.0
-        _ = (img.shape, float(gray.mean()), float(cv2.Laplacian(gray, cv2.CV_32F).var()), digest)
+        gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
+        mean = cv2.mean(gray)[0] / 255.0
+        sharpness = (cv2.meanStdDev(cv2.Laplacian(gray, cv2.CV_32F))[1][0, 0] / 255.0) ** 2
+        _ = (img.shape, mean, sharpness, digest)
         done += 1
     return done
 
 
-def pipeline(root: Path, start: int, n: int, workers: int) -> int:
-    """The ingestion pipeline's nodes on ``n`` frames from ``start``."""
+def pipeline(root: Path, n: int, workers: int) -> int:
+    """The ingestion pipeline's nodes on the first ``n`` frames."""
     from night_pipeline.pipelines.ingestion.nodes import build_frame_index, inspect_listed_frames, list_frames
 
-    meta = pd.read_csv(root / "t0" / "metadata.csv").iloc[start:start + n]
+    meta = pd.read_csv(root / "t0" / "metadata.csv").iloc[:n]
     params = {"format": "raw_layout", "raw_root": str(root), "workers": workers, "chunksize": 4,
               "max_bad_fraction": 1.0, "night_luminance_threshold": 0.25}
     listing = list_frames(pd.read_csv(root / "traversals.csv"), {"t0": lambda: meta}, params)
@@ -89,10 +97,10 @@ def pipeline(root: Path, start: int, n: int, workers: int) -> int:
     return len(index)
 
 
-def measure(mode: str, root: Path, n: int, workers: int, start: int = 0) -> dict:
+def measure(mode: str, root: Path, n: int, workers: int, one_core: bool = False) -> dict:
     """Run one measurement in a fresh interpreter; returns its timing and peak memory."""
     cmd = [sys.executable, __file__, "--measure", mode, "--root", str(root), "--n", str(n),
-           "--start", str(start), "--workers", str(workers)]
+           "--workers", str(workers)] + (["--one-core"] if one_core else [])
     env = {**os.environ, "TQDM_DISABLE": "1"}
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -103,11 +111,14 @@ def _cpu() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def _child(mode: str, root: Path, start: int, n: int, workers: int) -> None:
+def _child(mode: str, root: Path, n: int, workers: int, one_core: bool) -> None:
+    if one_core:
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+        cv2.setNumThreads(1)
     if mode == "pipeline":
         import night_pipeline.pipelines.ingestion.nodes  # noqa: F401  (imports are not timed)
     cpu0, t0 = _cpu(), time.perf_counter()
-    done = bare_loop(root, start, n) if mode == "bare" else pipeline(root, start, n, workers)
+    done = bare_loop(root, n) if mode == "bare" else pipeline(root, n, workers)
     seconds, cpu = time.perf_counter() - t0, _cpu() - cpu0
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
@@ -125,12 +136,12 @@ def main() -> None:
     ap.add_argument("--measure", choices=["bare", "pipeline"])
     ap.add_argument("--root", type=Path)
     ap.add_argument("--n", type=int)
-    ap.add_argument("--start", type=int, default=0)
-    ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds of the throughput runs")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds of the throughput runs")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--one-core", action="store_true", help="(child) one core, one OpenCV thread")
     args = ap.parse_args()
     if args.measure:
-        _child(args.measure, args.root, args.start, args.n, args.workers)
+        _child(args.measure, args.root, args.n, args.workers, args.one_core)
         return
     root = Path(tempfile.mkdtemp(prefix="ingest_bench_", dir="/tmp"))
     try:
@@ -138,15 +149,17 @@ def main() -> None:
         generate(root, args.frames, args.width, args.height)
         print(f"generated {args.frames} frames of {args.width}x{args.height} BMP "
               f"in {time.perf_counter() - t:.0f} s", flush=True)
-        # throughput: the three contenders interleaved in rounds over slices of the frames, so a
-        # change of load on the shared machine hits them alike
-        modes = {"bare_loop": ("bare", 1), "pipeline_1_worker": ("pipeline", 1),
-                 "pipeline_2_workers": ("pipeline", 2)}
-        per = max(1, args.frames // args.rounds)
+        # throughput: every contender on all the frames once per round, in an order rotated each
+        # round, so a change of load on the shared machine hits them alike
+        modes = {"bare_loop": ("bare", 1, True), "pipeline_1_worker": ("pipeline", 1, True),
+                 "pipeline_2_workers": ("pipeline", 2, False),
+                 "bare_loop_opencv_threads": ("bare", 1, False)}
         totals = {name: {"frames": 0, "seconds": 0.0, "cpu_s": 0.0} for name in modes}
+        names = list(modes)
         for r in range(args.rounds):
-            for name, (mode, workers) in modes.items():
-                m = measure(mode, root, per, workers, start=r * per)
+            for name in names[r % len(names):] + names[:r % len(names)]:
+                mode, workers, one_core = modes[name]
+                m = measure(mode, root, args.frames, workers, one_core=one_core)
                 for k in totals[name]:
                     totals[name][k] += m[k]
             print(f"round {r + 1}/{args.rounds} done", flush=True)
@@ -167,6 +180,8 @@ def main() -> None:
         "throughput": totals, "memory_runs": memory,
         "ratio_1_worker_to_bare": totals["pipeline_1_worker"]["fps"] / base["fps"],
         "ratio_2_workers_to_bare": totals["pipeline_2_workers"]["fps"] / base["fps"],
+        "ratio_2_workers_to_bare_opencv_threads":
+            totals["pipeline_2_workers"]["fps"] / totals["bare_loop_opencv_threads"]["fps"],
         "cpu_efficiency_1_worker": base["cpu_s_per_frame"] / totals["pipeline_1_worker"]["cpu_s_per_frame"],
         "cpu_efficiency_2_workers": base["cpu_s_per_frame"] / totals["pipeline_2_workers"]["cpu_s_per_frame"],
         "memory_ratio_total_big_to_small": big["peak_rss_mb_total"] / small["peak_rss_mb_total"],
@@ -184,7 +199,8 @@ def main() -> None:
         worker_mb = r.get("peak_rss_mb_worker", float("nan"))
         print(f"{name:34s} {r['frames']:7d} {r['seconds']:8.1f} {r['fps']:9.2f} "
               f"{main_mb:10.0f} / {worker_mb:8.0f}")
-    for key in ("ratio_1_worker_to_bare", "ratio_2_workers_to_bare", "cpu_efficiency_1_worker",
+    for key in ("ratio_1_worker_to_bare", "ratio_2_workers_to_bare", "ratio_2_workers_to_bare_opencv_threads",
+                "cpu_efficiency_1_worker",
                 "cpu_efficiency_2_workers", "memory_ratio_total_big_to_small"):
         print(f"{key:34s} {result[key]:.2f}  (target {result['targets'].get(key, '-')})")
     RESULT.parent.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,9 @@
   :class:`~night_pipeline.runners.DaskRunner`): the chunks are submitted to the same cluster, so
   every worker shares one node's per-frame work. ``worker_client`` secedes the node's task while
   it waits, so its own worker runs chunks too.
-- Otherwise, with ``workers > 1``: a pool of that many processes.
+- Otherwise, with ``workers > 1``: a pool of that many processes, each with one OpenCV thread,
+  since the processes are the parallelism: ``workers`` threaded processes on as many cores would
+  oversubscribe them.
 - Otherwise: in this process.
 
 Results come back in input order whatever ran them, and at most ``window`` chunks are in flight,
@@ -80,9 +82,18 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
             yield fn(item)
             tick()
         return
-    with _pool_context().Pool(int(workers)) as pool:
-        yield from _windowed(lambda chunk: pool.apply_async(_apply, (fn, chunk)).get, items, chunksize,
-                             window or 2 * int(workers), tick)
+    import cv2
+
+    threads = cv2.getNumThreads()
+    # set before forking: the children inherit it (setting it inside a forked child whose parent's
+    # OpenCV threads have run can hang); this process only collects results meanwhile
+    cv2.setNumThreads(1)
+    try:
+        with _pool_context().Pool(int(workers)) as pool:
+            yield from _windowed(lambda chunk: pool.apply_async(_apply, (fn, chunk)).get, items, chunksize,
+                                 window or 2 * int(workers), tick)
+    finally:
+        cv2.setNumThreads(threads)
 
 
 def _dask_result(future: Any) -> Callable[[], list]:

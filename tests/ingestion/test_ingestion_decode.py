@@ -55,6 +55,17 @@ def test_sharpness_is_higher_for_a_sharper_image(tmp_path):
     assert sharp > 5 * soft
 
 
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_statistics_are_those_of_the_unit_range_image_whatever_the_depth(dtype):
+    img = _pattern(40, 56, dtype)
+    unit = img.astype(np.float64) / np.iinfo(dtype).max
+    lap = cv2.filter2D(unit, -1, np.array([[0, 1, 0], [1, -4, 1], [0, 1, 0]], np.float64),
+                       borderType=cv2.BORDER_REFLECT_101)
+    stats = decode.measure(img, "h")
+    assert stats.mean_luminance == pytest.approx(unit.mean(), rel=1e-6)
+    assert stats.sharpness == pytest.approx(lap.var(), rel=1e-5)
+
+
 def test_hash_is_of_the_file_bytes(tmp_path):
     import hashlib
 

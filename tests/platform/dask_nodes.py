@@ -23,3 +23,9 @@ def ordered_map_in_a_task(n: int, chunksize: int) -> list[tuple[int, int]]:
     from night_pipeline.parallel import ordered_map
 
     return list(ordered_map(square_with_pid, range(n), chunksize=chunksize))
+
+
+def opencv_threads(_: int) -> int:
+    import cv2
+
+    return cv2.getNumThreads()

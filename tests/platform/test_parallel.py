@@ -49,6 +49,13 @@ def test_results_keep_input_order_and_every_item_ticks(workers):
     assert not in_dask_task()
 
 
+def test_pool_processes_run_opencv_on_one_thread_each():
+    # two processes with a thread per core each would oversubscribe the cores the pool already uses
+    before = cv2.getNumThreads()
+    assert set(ordered_map(dask_nodes.opencv_threads, range(4), workers=2, chunksize=1)) == {1}
+    assert cv2.getNumThreads() == before  # this process gets its threads back
+
+
 def test_a_bad_chunksize_is_refused():
     with pytest.raises(ValueError, match="chunksize must be >= 1, got 0"):
         list(ordered_map(abs, [1], chunksize=0))

@@ -84,29 +84,32 @@ def check_complete(data: bytes) -> None:
             raise FrameError(TRUNCATED, f"BMP of {len(data)} bytes, header declares {declared}")
 
 
-def to_gray_float(img: np.ndarray) -> np.ndarray:
-    """Grayscale float32 image in 0..1 from an OpenCV image of any depth and channel count."""
+def to_gray(img: np.ndarray) -> np.ndarray:
+    """The single-channel image of an OpenCV image of any channel count, at its own depth."""
     if img.ndim == 3:
         if img.shape[2] == 4:
-            img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY)
-        elif img.shape[2] == 3:
-            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-        else:
-            img = img[..., 0]
-    scale = float(np.iinfo(img.dtype).max) if np.issubdtype(img.dtype, np.integer) else 1.0
-    return img.astype(np.float32) * np.float32(1.0 / scale)
+            return cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY)
+        if img.shape[2] == 3:
+            return cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+        return np.ascontiguousarray(img[..., 0])
+    return img
 
 
 def measure(img: np.ndarray, content_hash: str) -> FrameStats:
     """Size, depth, mean luminance (0..1) and sharpness (variance of the Laplacian of the
-    0..1 grayscale image, so it does not depend on bit depth) of a decoded image."""
-    gray = to_gray_float(img)
-    lap = cv2.Laplacian(gray, cv2.CV_32F)
-    bit_depth = int(img.dtype.itemsize * 8)
+    0..1 grayscale image, so it does not depend on bit depth) of a decoded image.
+
+    Both are computed on the image at its own depth and rescaled (the Laplacian is linear):
+    a 0..1 float copy of a 2448x2048 frame would be 20 MB more to allocate and fault in per frame.
+    """
+    gray = to_gray(img)
+    scale = float(np.iinfo(gray.dtype).max) if np.issubdtype(gray.dtype, np.integer) else 1.0
+    mean = cv2.mean(gray)[0] / scale
+    lap_std = cv2.meanStdDev(cv2.Laplacian(gray, cv2.CV_32F))[1][0, 0] / scale
     return FrameStats(width=int(img.shape[1]), height=int(img.shape[0]),
-                      channels=int(img.shape[2]) if img.ndim == 3 else 1, bit_depth=bit_depth,
-                      mean_luminance=float(gray.mean()), sharpness=float(lap.var()),
-                      content_hash=content_hash)
+                      channels=int(img.shape[2]) if img.ndim == 3 else 1,
+                      bit_depth=int(img.dtype.itemsize * 8),
+                      mean_luminance=float(mean), sharpness=float(lap_std**2), content_hash=content_hash)
 
 
 def decode_bytes(data: bytes) -> np.ndarray:
