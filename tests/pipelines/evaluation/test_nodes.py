@@ -58,10 +58,11 @@ def data():
         pid = f"p{k}"
         pair = np.hstack([night, day])
         pairs[pid] = lambda a=pair: a
-        rows.append({"patch_id": pid, "object_id": f"sign_{k // 2}", "split": "test"})
+        # sign_2 stands for a detection that matches no labelled sign
+        rows.append({"patch_id": pid, "object_id": f"sign_{k // 2}", "split": "test", "true_object": k < 4})
         converted[f"patch_pix2pix/{pid}"] = lambda d=day: d  # a perfect conversion
         converted[f"clahe/{pid}"] = lambda n=night: cv2.createCLAHE(2.0, (8, 8)).apply(n)
-    rows.append({"patch_id": "t0", "object_id": "sign_9", "split": "train"})
+    rows.append({"patch_id": "t0", "object_id": "sign_9", "split": "train", "true_object": True})
     patches = pd.DataFrame(rows)
     scores = score_patches(converted, pairs, patches, PARAMS)
     return pairs, patches, converted, scores
@@ -99,6 +100,18 @@ def test_the_table_has_a_row_per_method_with_grouped_intervals_and_a_verdict(dat
     assert night["proposed_minus_this_mean_difference"] > 0
     assert verdict["proposed_beats_every_other_method"] and verdict["interval_clear_of_chance_floor"]
     assert "| patch_pix2pix (proposed) |" in md and "110.8" in md
+
+
+def test_the_table_reports_the_patches_of_true_signs_apart(data):
+    _, _, _, scores = data
+    assert scores.groupby("method")["true_object"].sum().eq(4).all()
+    table, md, _ = summarise_patch_scores(scores, PARAMS)
+    row = table.set_index("method").loc["clahe"]
+    clahe = scores[scores["method"] == "clahe"]
+    assert row["true_object_patches"] == 4
+    expected = clahe.loc[clahe["true_object"], "aligned_matches"].mean()
+    assert row["true_object_aligned_matches"] == pytest.approx(expected)
+    assert f"{row['true_object_aligned_matches']:.1f} [" in md and "(4) |" in md
 
 
 def test_a_baseline_that_wins_is_said_plainly(data):

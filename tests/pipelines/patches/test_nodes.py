@@ -230,6 +230,17 @@ def test_pairs_are_aligned_per_object_and_written_side_by_side(tmp_path):
     assert row.object_coverage == pytest.approx(24 * 24 / 64**2)
 
 
+def test_a_patch_says_whether_it_shows_a_true_object(tmp_path):
+    h, mask = _pair_scene(tmp_path)
+    params = {**PARAMS, "raw_root": str(tmp_path)}
+    objs = _objects_for(mask, ["n0"])
+    _, labelled, _ = extract_patch_pairs(objs, _frame_index(), _pairs(h, ["n0"]), params)
+    # a detection no true sign was matched to keeps its track as identity, and is no true object
+    unmatched = objs.assign(truth_object_id=None, track_id="track_7", object_id="track_7")
+    _, detected, _ = extract_patch_pairs(unmatched, _frame_index(), _pairs(h, ["n0"]), params)
+    assert labelled["true_object"].tolist() == [True] and detected["true_object"].tolist() == [False]
+
+
 def test_unverified_frames_misaligned_objects_and_split_crossing_objects_are_dropped(tmp_path):
     h, mask = _pair_scene(tmp_path)
     params = {**PARAMS, "raw_root": str(tmp_path)}

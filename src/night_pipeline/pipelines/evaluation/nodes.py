@@ -99,7 +99,11 @@ def score_patches(
         rows = [r for patch_rows in per_patch for r in patch_rows]
     finally:
         bar.close()
-    return pd.DataFrame(rows)
+    scores = pd.DataFrame(rows)
+    # detections that match no true sign are scored too (the deployment case); the flag lets the
+    # table report the true signs apart
+    scores["true_object"] = scores["patch_id"].map(test.set_index("patch_id")["true_object"]).astype(bool)
+    return scores
 
 
 def _score_patch(job: tuple, params: dict) -> list[dict]:
@@ -153,6 +157,12 @@ def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
         for m in metrics:
             mean, lo, hi = grouped_bootstrap_ci(s[m].to_numpy(), s[group_col].to_numpy(), n_boot, seed=seed)
             row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
+        true = s[s["true_object"]]
+        row["true_object_patches"] = int(len(true))
+        mean, lo, hi = (grouped_bootstrap_ci(true["aligned_matches"].to_numpy(), true[group_col].to_numpy(),
+                                             n_boot, seed=seed) if len(true) else (np.nan,) * 3)
+        row.update({"true_object_aligned_matches": mean, "true_object_aligned_matches_ci_low": lo,
+                    "true_object_aligned_matches_ci_high": hi})
         row["thesis_reported_matches"] = reported.get(method)
         if base is not None and method != proposed:
             other = s.set_index("patch_id").loc[base.index]
@@ -174,11 +184,13 @@ def _markdown(table: pd.DataFrame, title: str, proposed: str) -> str:
         "Means over test patches with 95 % bootstrap intervals resampled by physical sign. "
         "`verified` = matches within the tolerance of the same position (pairs are pixel-aligned); "
         "`thesis-style` = our reconstruction of the thesis's count (cross-checked brute-force ORB "
-        "matches); `chance` = the same counts against the day patch of another sign.",
+        "matches); `chance` = the same counts against the day patch of another sign; `true signs` = "
+        "verified, over the patches of detections matched to a labelled sign (n of them).",
         "",
-        "| method | n | verified | RANSAC inliers | thesis-style | thesis reported | chance verified "
-        "| chance thesis-style | keypoints | SSIM | PSNR (dB) | proposed − this (verified), p |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| method | n | verified | verified, true signs (n) | RANSAC inliers | thesis-style "
+        "| thesis reported | chance verified | chance thesis-style | keypoints | SSIM | PSNR (dB) "
+        "| proposed − this (verified), p |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for _, r in table.iterrows():
         cmp = ""
@@ -190,9 +202,11 @@ def _markdown(table: pd.DataFrame, title: str, proposed: str) -> str:
                 f"{r['proposed_minus_this_ci_high']:+.1f}], p={r['proposed_minus_this_wilcoxon_p']:.3g}"
             )
         reported = "" if pd.isna(r["thesis_reported_matches"]) else f"{r['thesis_reported_matches']:.1f}"
+        true = ci(r, "true_object_aligned_matches") if r["true_object_patches"] else "–"
         lines.append(
             f"| {r['method']}{' (proposed)' if r['method'] == proposed else ''} | {r['patches']} | "
-            f"{ci(r, 'aligned_matches')} | {ci(r, 'ransac_inliers')} | {ci(r, 'thesis_matches')} | "
+            f"{ci(r, 'aligned_matches')} | {true} ({r['true_object_patches']}) | "
+            f"{ci(r, 'ransac_inliers')} | {ci(r, 'thesis_matches')} | "
             f"{reported} | {ci(r, 'chance_aligned_matches')} | {ci(r, 'chance_thesis_matches')} | "
             f"{r['keypoints_query']:.1f} | {ci(r, 'ssim', '{:.3f}')} | {r['psnr']:.1f} | {cmp} |"
         )

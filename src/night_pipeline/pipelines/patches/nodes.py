@@ -28,6 +28,7 @@ PATCH_COLUMNS = [
     "class",
     "object_id",
     "source",
+    "true_object",
     "split",
     "cx",
     "cy",
@@ -149,7 +150,8 @@ def _frame_patch_pairs(job: tuple, *, root: Path, size: int, min_area: int, thre
         patch_id = f"{frame_id}_{k:02d}"
         rows.append({
             "patch_id": patch_id, "night_frame_id": frame_id, "day_frame_id": day_frame_id,
-            "class": obj.cls, "object_id": obj.object_id, "source": obj.source, "split": obj.split,
+            "class": obj.cls, "object_id": obj.object_id, "source": obj.source,
+            "true_object": bool(pd.notna(obj.truth_object_id)), "split": obj.split,
             "cx": obj.cx, "cy": obj.cy, "x0": obj.x0, "y0": obj.y0, "x1": obj.x1, "y1": obj.y1,
             "patch_x0": x0, "patch_y0": y0, "size": size,
             "object_coverage": float(mask[y0 : y0 + size, x0 : x0 + size].mean()),
