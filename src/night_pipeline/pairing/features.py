@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from night_pipeline.ingestion.decode import to_gray
+
 
 @dataclass(frozen=True)
 class Features:
@@ -27,9 +29,7 @@ class Features:
 
 def to_gray8(img: np.ndarray) -> np.ndarray:
     """8-bit grayscale of an image of any depth and channel count."""
-    if img.ndim == 3:
-        code = cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY
-        img = cv2.cvtColor(img, code) if img.shape[2] in (3, 4) else img[..., 0]
+    img = to_gray(img)
     if img.dtype != np.uint8:
         top = float(np.iinfo(img.dtype).max) if np.issubdtype(img.dtype, np.integer) else 1.0
         img = np.clip(img.astype(np.float32) * (255.0 / top), 0, 255).astype(np.uint8)

@@ -44,9 +44,10 @@ def _by_method(converted: dict) -> dict[str, dict[str, Callable]]:
 def _scores(query, day, chance_day, orb, default_orb, params) -> dict:
     """``day`` and ``chance_day`` are dicts of features per detector name ("tuned", "default")."""
     tol, thr = float(params["tolerance_px"]), float(params["ransac_threshold_px"])
-    c = count_feature_matches(detect(query, orb), day["tuned"], tol, thr)
+    tuned = detect(query, orb)
+    c = count_feature_matches(tuned, day["tuned"], tol, thr)
     d = count_feature_matches(detect(query, default_orb), day["default"], tol, thr)
-    f = count_feature_matches(detect(query, orb), chance_day["tuned"], tol, thr)
+    f = count_feature_matches(tuned, chance_day["tuned"], tol, thr)
     return {
         "keypoints_query": c.keypoints_query,
         "keypoints_day": c.keypoints_reference,
@@ -84,13 +85,13 @@ def score_patches(
         for method, items in methods.items():
             if row.patch_id not in items:
                 raise KeyError(f"converted_patches has no patch {row.patch_id!r} for method {method!r}")
-        jobs.append((row.patch_id, row.object_id, chance_id))
+        jobs.append((row.patch_id, row.object_id, bool(row.true_object), chance_id))
 
     def inputs():  # loaded lazily here (partitions are callables of this process), scored anywhere
-        for patch_id, object_id, chance_id in jobs:
+        for patch_id, object_id, true_object, chance_id in jobs:
             queries = {m: _load(items[patch_id]) for m, items in methods.items()}
             pair, chance = _load(patch_pairs[patch_id]), _load(patch_pairs[chance_id])
-            yield patch_id, object_id, chance_id, pair, chance, queries
+            yield patch_id, object_id, true_object, chance_id, pair, chance, queries
 
     bar = tqdm(total=len(jobs), desc="scoring patches", unit="patch")
     try:
@@ -99,16 +100,12 @@ def score_patches(
         rows = [r for patch_rows in per_patch for r in patch_rows]
     finally:
         bar.close()
-    scores = pd.DataFrame(rows)
-    # detections that match no true sign are scored too (the deployment case); the flag lets the
-    # table report the true signs apart
-    scores["true_object"] = scores["patch_id"].map(test.set_index("patch_id")["true_object"]).astype(bool)
-    return scores
+    return pd.DataFrame(rows)
 
 
 def _score_patch(job: tuple, params: dict) -> list[dict]:
     """The rows of one test patch: the night input and every method against its day patch."""
-    patch_id, object_id, chance_id, pair, chance_pair, queries = job
+    patch_id, object_id, true_object, chance_id, pair, chance_pair, queries = job
     orb, default_orb = make_orb(params["orb"]), make_orb(OPENCV_DEFAULT_ORB)
     size = pair.shape[0]
     night, day = pair[:, :size], pair[:, size:]
@@ -118,6 +115,9 @@ def _score_patch(job: tuple, params: dict) -> list[dict]:
         {
             "patch_id": patch_id,
             "object_id": object_id,
+            # detections matching no true sign are scored too (the deployment case); the flag lets
+            # the table report the true signs apart
+            "true_object": true_object,
             "method": method,
             "chance_patch_id": chance_id,
             **_scores(query, day_features, chance_day, orb, default_orb, params),
