@@ -6,6 +6,10 @@ parallax shifts it by a few pixels. ``align_object`` refines the alignment per o
 small scale-and-translation search of the night object's appearance in the warped day frame
 (normalised cross-correlation of contrast-normalised gradients, which survive the night's
 non-linear tone change), and returns the composed night->day mapping and its score.
+
+Given the whole patch window as its box, it aligns what the patch mostly shows: a traffic sign is
+often a few per cent of a 128-px patch, and a pair aligned on the sign alone leaves the facades and
+road around it off by the sign's parallax, where ORB finds most of its keypoints.
 """
 
 from __future__ import annotations

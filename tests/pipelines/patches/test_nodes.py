@@ -23,6 +23,7 @@ PARAMS = {
     "patch_size": 64,
     "min_score": 0.5,
     "min_object_area_px": 20,
+    "align_on": "object",
     "min_alignment_score": 0.5,
     "margin_px": 8,
     "search_px": 16,
@@ -228,6 +229,30 @@ def test_pairs_are_aligned_per_object_and_written_side_by_side(tmp_path):
     )
     assert np.corrcoef(face[0].ravel(), face[1].ravel())[0, 1] > 0.8
     assert row.object_coverage == pytest.approx(24 * 24 / 64**2)
+
+
+def test_aligning_on_the_window_aligns_the_background_a_sign_with_parallax_stands_on(tmp_path):
+    h, mask = _pair_scene(tmp_path)
+    objs = _objects_for(mask, ["n0"])
+    args = (objs, _frame_index(), _pairs(h, ["n0"]))
+    # a 128-px window around a 24-px sign: mostly background, as around a real sign
+    params = {**PARAMS, "raw_root": str(tmp_path), "patch_size": 128}
+    on = {a: extract_patch_pairs(*args, {**params, "align_on": a}) for a in ("object", "patch")}
+
+    def background_correlation(images, index):
+        pair = images[index.iloc[0].patch_id]().astype(float)
+        y0, x0 = 100 - index.iloc[0].patch_y0, 150 - index.iloc[0].patch_x0
+        keep = np.ones((128, 128), bool)
+        keep[max(y0 - 6, 0) : y0 + 30, max(x0 - 6, 0) : x0 + 30] = False  # the sign and its parallax
+        return np.corrcoef(pair[:, :128][keep], pair[:, 128:][keep])[0, 1]
+
+    patch_row = on["patch"][1].iloc[0]
+    # the frame homography already fits the background: the window needs no correction
+    assert (patch_row.parallax_dx, patch_row.parallax_dy) == pytest.approx((0.0, 0.0), abs=1.0)
+    assert background_correlation(*on["patch"][:2]) > 0.9
+    assert background_correlation(*on["patch"][:2]) > background_correlation(*on["object"][:2]) + 0.2
+    with pytest.raises(ValueError, match="patches.align_on"):
+        extract_patch_pairs(*args, {**params, "align_on": "sign"})
 
 
 def test_a_patch_says_whether_it_shows_a_true_object(tmp_path):

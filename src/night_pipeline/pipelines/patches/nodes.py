@@ -122,8 +122,8 @@ def _object_splits(objects: pd.DataFrame) -> pd.Series:
     return best.set_index("object_id")["split"]
 
 
-def _frame_patch_pairs(job: tuple, *, root: Path, size: int, min_area: int, threshold: float, margin: int,
-                       search: int) -> tuple[list[dict], dict[str, np.ndarray], Counter]:
+def _frame_patch_pairs(job: tuple, *, root: Path, size: int, min_area: int, threshold: float, align_on: str,
+                       margin: int, search: int) -> tuple[list[dict], dict[str, np.ndarray], Counter]:
     """The patch pairs of one verified night frame: its rows, ``night | day`` images and drop reasons."""
     frame_id, group, night_path, day_frame_id, day_path, day_to_night = job
     night, day = _load(root, night_path), _load(root, day_path)
@@ -136,12 +136,15 @@ def _frame_patch_pairs(job: tuple, *, root: Path, size: int, min_area: int, thre
         if obj.area < min_area:
             dropped["object_too_small"] += 1
             continue
-        box = tuple(int(round(v)) for v in (obj.x0, obj.y0, obj.x1, obj.y1))
-        aligned = align_object(night, day, day_to_night, box, margin, search)
+        x0, y0 = centred_window(obj.cx, obj.cy, size, w, h)
+        if align_on == "patch":  # the whole window, where the pair's keypoints are
+            aligned = align_object(night, day, day_to_night, (x0, y0, x0 + size, y0 + size), 0, search)
+        else:  # the object's box and a margin: the sign itself, whatever its background does
+            box = tuple(int(round(v)) for v in (obj.x0, obj.y0, obj.x1, obj.y1))
+            aligned = align_object(night, day, day_to_night, box, margin, search)
         if aligned.score < threshold:
             dropped["alignment_below_threshold"] += 1
             continue
-        x0, y0 = centred_window(obj.cx, obj.cy, size, w, h)
         night_patch, day_patch, inside = cut_pair(night, day, aligned.night_to_day, x0, y0, size)
         if inside < 1.0:
             dropped["day_patch_leaves_day_frame"] += 1
@@ -170,7 +173,8 @@ def extract_patch_pairs(
     size_check: dict | None = None,
 ) -> tuple[dict[str, Callable[[], np.ndarray]], pd.DataFrame, dict]:
     """Square patches around every patch-class object in a verified night frame, each with the
-    pixel-aligned day patch of the same place (frame homography refined per object).
+    pixel-aligned day patch of the same place (the frame homography refined on the patch window,
+    or on the object's box with ``align_on: object``).
     ``size_check`` only orders this node after :func:`check_translation_sizes`.
 
     Returns the pairs as ``night | day`` images side by side (the aligned A|B form pix2pix
@@ -180,6 +184,9 @@ def extract_patch_pairs(
     size = int(params["patch_size"])
     min_area = int(params.get("min_object_area_px", 30))
     threshold = float(params["min_alignment_score"])
+    align_on = params.get("align_on", "patch")
+    if align_on not in ("patch", "object"):
+        raise ValueError(f"patches.align_on must be 'patch' or 'object', got {align_on!r}")
     so = semantic_objects.rename(columns={"class": "cls"})
     # training patches from labelled frames, test patches from the instance source on test frames
     usable = ((so["role"] == "labelled") & (so["split"] != "test")) | (
@@ -201,7 +208,8 @@ def extract_patch_pairs(
                      np.asarray(pair["homography"], float).reshape(3, 3)))
     bar = tqdm(total=len(jobs), desc="patch pairs", unit="frame")
     work = partial(_frame_patch_pairs, root=root, size=size, min_area=min_area, threshold=threshold,
-                   margin=int(params.get("margin_px", 8)), search=int(params.get("search_px", 24)))
+                   align_on=align_on, margin=int(params.get("margin_px", 8)),
+                   search=int(params.get("search_px", 24)))
     try:
         for frame_rows, frame_images, frame_dropped in ordered_map(
                 work, jobs, workers=int(params.get("workers", 1)), chunksize=int(params.get("chunksize", 4)),
