@@ -54,8 +54,11 @@ def test_default_pipeline_runs_every_node_and_ends_in_the_report(test_run):
     for title in ("Ingestion", "Pairing", "Annotation", "Segmentation", "Masking", "Patches", "Translation",
                   "Matching", "Localization"):
         assert f"<h2>{title}</h2>" in page
+    patches = pd.read_parquet(test_run / "data" / "test" / "05_model_input" / "patches.parquet")
+    assert {"train", "test"} <= set(patches["split"]), "the GAN trains and is scored on aligned pairs"
     table = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "matching_table.csv")
     assert {"night_input", "patch_pix2pix", "global_pix2pix", "todaygan"} <= set(table["method"])
+    assert (table["patches"] > 0).all()
 
 
 def test_a_second_default_run_skips_every_node(test_run):
