@@ -7,9 +7,10 @@ small scale-and-translation search of the night object's appearance in the warpe
 (normalised cross-correlation of contrast-normalised gradients, which survive the night's
 non-linear tone change), and returns the composed night->day mapping and its score.
 
-Given the whole patch window as its box, it aligns what the patch mostly shows: a traffic sign is
-often a few per cent of a 128-px patch, and a pair aligned on the sign alone leaves the facades and
-road around it off by the sign's parallax, where ORB finds most of its keypoints.
+Given the whole patch window as its box, it aligns what the patch mostly shows: a traffic sign
+covers under 1 % of a 128-px patch on the synthetic drive (median 0.6 % on conf/quality), and a
+pair aligned on the sign alone leaves the facades and road around it, where ORB finds most of its
+keypoints, off by the sign's parallax.
 """
 
 from __future__ import annotations
