@@ -255,6 +255,21 @@ def test_aligning_on_the_window_aligns_the_background_a_sign_with_parallax_stand
         extract_patch_pairs(*args, {**params, "align_on": "sign"})
 
 
+def test_16_bit_frames_are_read_on_their_dtype_range_like_pairing_reads_them(tmp_path):
+    h, mask = _pair_scene(tmp_path)
+    params = {**PARAMS, "raw_root": str(tmp_path)}
+    args = (_objects_for(mask, ["n0"]), _frame_index(), _pairs(h, ["n0"]))
+    images8, index8, _ = extract_patch_pairs(*args, params)
+    for name in ("n0.png", "d0.png"):  # the same frames as a 16-bit camera writes them
+        img = cv2.imread(str(tmp_path / name), cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(str(tmp_path / name), img.astype(np.uint16) * 257)
+    images16, index16, _ = extract_patch_pairs(*args, params)
+    pair8, pair16 = images8[index8.iloc[0].patch_id](), images16[index16.iloc[0].patch_id]()
+    assert pair16.dtype == np.uint8
+    # the dark night half stays dark: stretched to its own maximum it would be ~4x brighter
+    assert np.abs(pair16.astype(int) - pair8.astype(int)).max() <= 1
+
+
 def test_a_patch_says_whether_it_shows_a_true_object(tmp_path):
     h, mask = _pair_scene(tmp_path)
     params = {**PARAMS, "raw_root": str(tmp_path)}
