@@ -6,9 +6,9 @@ Usage (from the repository root, on the data folder of a run up to ``extract_pat
     python docs/results/quality/patch_pix2pix_study.py DATA_ROOT [--subset all|every_2nd|half_signs]
         [--set ngf=32 ndf=32 n_epochs=3 n_epochs_decay=3 ...]
 
-The generator is the project's ``PatchPix2Pix`` with conf/base's translation parameters, then
-conf/quality's, then ``--set``; the counts use conf/base's evaluation ORB settings and tolerances,
-so the night input's count equals the matching table's on the same test patches.
+The generator is the project's ``PatchPix2Pix`` with conf/quality's translation parameters, then
+``--set``; the counts use conf/quality's evaluation ORB settings and tolerances, so the night
+input's count equals the matching table's on the same test patches.
 """
 
 from __future__ import annotations
@@ -22,23 +22,22 @@ import cv2
 import numpy as np
 import pandas as pd
 import yaml
+from kedro.config import OmegaConfigLoader
 
-from night_pipeline.evaluation.matching import count_feature_matches, detect, make_orb
+from night_pipeline.evaluation.matching import Features, count_feature_matches, detect, make_orb
+from night_pipeline.settings import CONFIG_LOADER_ARGS
 from night_pipeline.translation.registry import build_translator
 
 CONF = Path(__file__).resolve().parents[3] / "conf"
 
 
-def _params(overrides: list[str]) -> tuple[dict, dict]:
-    base = yaml.safe_load((CONF / "base/parameters_translation.yml").read_text())["translation"]
-    quality = yaml.safe_load((CONF / "quality/parameters_translation.yml").read_text())["translation"]
-    for method, values in quality["methods"].items():
-        base["methods"][method].update(values)
+def _params(overrides: list[str]) -> dict:
+    """conf/quality's parameters as ``kedro run --env quality`` reads them, with ``--set`` on top."""
+    params = OmegaConfigLoader(str(CONF), env="quality", **CONFIG_LOADER_ARGS)["parameters"]
     for item in overrides:
         key, _, value = item.partition("=")
-        base["methods"]["patch_pix2pix"][key] = yaml.safe_load(value)
-    evaluation = yaml.safe_load((CONF / "base/parameters_evaluation.yml").read_text())["evaluation"]
-    return base, evaluation
+        params["translation"]["methods"]["patch_pix2pix"][key] = yaml.safe_load(value)
+    return params
 
 
 def _select(patches: pd.DataFrame, split: str, subset: str) -> pd.DataFrame:
@@ -68,32 +67,34 @@ def main() -> None:
     parser.add_argument("--subset", default="all")
     parser.add_argument("--set", nargs="*", default=[], help="patch_pix2pix parameters, key=value")
     args = parser.parse_args()
-    params, evaluation = _params(args.set)
-    pix2pix = params["methods"]["patch_pix2pix"]
+    params = _params(args.set)
+    translation, evaluation = params["translation"], params["evaluation"]
+    pix2pix = translation["methods"]["patch_pix2pix"]
     patches = pd.read_parquet(args.data_root / "05_model_input/patches.parquet")
-    train, test = _select(patches, "train", args.subset), _select(patches, "test", "all")
+    train, test = _select(patches, "train", args.subset), patches[patches["split"] == "test"]
     train_night, train_day = _halves(args.data_root, train["patch_id"].tolist())
     test_night, test_day = _halves(args.data_root, test["patch_id"].tolist())
 
     orb = make_orb(evaluation["orb"])
     tol, ransac = float(evaluation["tolerance_px"]), float(evaluation["ransac_threshold_px"])
 
-    def verified(queries: list[np.ndarray], days: list[np.ndarray]) -> float:
-        return float(
-            np.mean(
-                [
-                    count_feature_matches(detect(q, orb), detect(d, orb), tol, ransac).aligned_matches
-                    for q, d in zip(queries, days, strict=True)
-                ]
-            )
-        )
+    seen = slice(0, 150)  # training pairs the generator has seen, to show over-fitting
+    # the day patches' features, detected once for every query they are scored against
+    test_day_features = [detect(d, orb) for d in test_day]
+    seen_day_features = [detect(d, orb) for d in train_day[seen]]
 
-    model = build_translator("patch_pix2pix", params["methods"]["patch_pix2pix"], seed=int(params["seed"]))
+    def verified(queries: list[np.ndarray], days: list[Features]) -> float:
+        counts = [
+            count_feature_matches(detect(q, orb), d, tol, ransac).aligned_matches
+            for q, d in zip(queries, days, strict=True)
+        ]
+        return float(np.mean(counts))
+
+    model = build_translator("patch_pix2pix", pix2pix, seed=int(translation["seed"]))
     start = time.perf_counter()
     model.fit(train_night, train_day, progress=False)
     fit_s = time.perf_counter() - start
-    clahe = build_translator("clahe", params["methods"]["clahe"])
-    seen = slice(0, 150)  # training pairs the generator has seen, to show over-fitting
+    clahe = build_translator("clahe", translation["methods"]["clahe"])
     result = {
         "subset": args.subset,
         "set": args.set,
@@ -103,11 +104,11 @@ def main() -> None:
         "iterations": int(np.ceil(len(train) / pix2pix["batch_size"]))
         * (pix2pix["n_epochs"] + pix2pix["n_epochs_decay"]),
         "fit_s": round(fit_s),
-        "test_proposed": round(verified(model.convert(test_night), test_day), 2),
-        "test_night": round(verified(test_night, test_day), 2),
-        "test_clahe": round(verified(clahe.convert(test_night), test_day), 2),
-        "train_proposed": round(verified(model.convert(train_night[seen]), train_day[seen]), 2),
-        "train_night": round(verified(train_night[seen], train_day[seen]), 2),
+        "test_proposed": round(verified(model.convert(test_night), test_day_features), 2),
+        "test_night": round(verified(test_night, test_day_features), 2),
+        "test_clahe": round(verified(clahe.convert(test_night), test_day_features), 2),
+        "train_proposed": round(verified(model.convert(train_night[seen]), seen_day_features), 2),
+        "train_night": round(verified(train_night[seen], seen_day_features), 2),
     }
     print(json.dumps(result))
 

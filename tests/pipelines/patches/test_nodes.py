@@ -266,7 +266,7 @@ def test_16_bit_frames_are_read_on_their_dtype_range_like_pairing_reads_them(tmp
     images16, index16, _ = extract_patch_pairs(*args, params)
     pair8, pair16 = images8[index8.iloc[0].patch_id](), images16[index16.iloc[0].patch_id]()
     assert pair16.dtype == np.uint8
-    # the dark night half stays dark: stretched to its own maximum it would be ~4x brighter
+    # the night half keeps its levels: stretched to its own maximum (the sign's 220) it would be 16 % brighter
     assert np.abs(pair16.astype(int) - pair8.astype(int)).max() <= 1
 
 
