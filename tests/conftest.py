@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import os
 from pathlib import Path
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -12,7 +13,8 @@ import pandas as pd
 import pytest
 from kedro.config import OmegaConfigLoader
 
-from night_pipeline.geometry import camera_rotation, rotation_to_quaternion
+from night_pipeline.geometry import Intrinsics, camera_rotation, rotation_to_quaternion
+from night_pipeline.mapping.sfm_map import SfMMap, build_map
 from night_pipeline.settings import CONFIG_LOADER_ARGS
 
 os.environ.setdefault("KEDRO_DISABLE_TELEMETRY", "true")
@@ -95,3 +97,84 @@ def _toy_frames(
 def toy_frames():
     """A toy trajectory for the localization tests (frames on disk whose content follows the place)."""
     return _toy_frames
+
+
+# --- a constructed scene with exact geometry, for the map and its localizer --------------------
+# A textured facade (the plane y = WALL_Y) seen by cameras driving along x and looking north,
+# rendered by the plane's homography.
+
+WALL_Y = 10.0            # metres: the depth of every scene point from a camera at y = 0
+TEXEL_M = 0.02           # texture resolution
+WALL_ORIGIN = (-12.0, 6.0)   # (x, z) of the texture's top-left texel
+INTRINSICS = Intrinsics.from_fov(320, 240, 60.0)
+FAST_SIFT = {"base": "sift", "max_keypoints": 1500}
+
+
+def wall_texture(seed: int, shape=(600, 1400)) -> np.ndarray:
+    """Rectangles and discs of random grey on noise: corners and blobs for SIFT and ORB."""
+    rng = np.random.default_rng(seed)
+    tex = cv2.GaussianBlur((rng.random(shape) * 255).astype(np.float32), (0, 0), 3)
+    tex = cv2.normalize(tex, None, 60, 190, cv2.NORM_MINMAX)
+    for _ in range(900):
+        x, y = int(rng.integers(0, shape[1])), int(rng.integers(0, shape[0]))
+        w, h = (int(v) for v in rng.integers(6, 40, size=2))
+        grey = float(rng.integers(0, 256))
+        if rng.random() < 0.5:
+            cv2.rectangle(tex, (x, y), (x + w, y + h), grey, -1)
+        else:
+            cv2.circle(tex, (x, y), w // 2, grey, -1)
+    return tex.astype(np.uint8)
+
+
+def pose_at(x: float, y: float = 0.0, z: float = 1.5, heading_deg: float = 90.0) -> tuple[np.ndarray, np.ndarray]:
+    return np.array([x, y, z], float), camera_rotation(np.radians(heading_deg))
+
+
+def render(texture: np.ndarray, centre: np.ndarray, rotation_wc: np.ndarray,
+           intrinsics: Intrinsics = INTRINSICS) -> np.ndarray:
+    """The facade seen from a camera: texel (i, j) is the world point (x0 + i s, WALL_Y, z0 - j s)."""
+    R_cw = rotation_wc.T
+    K = intrinsics.matrix
+    origin = np.array([WALL_ORIGIN[0], WALL_Y, WALL_ORIGIN[1]])
+    H = K @ np.stack([R_cw @ [TEXEL_M, 0, 0], R_cw @ [0, 0, -TEXEL_M], R_cw @ (origin - centre)], axis=1)
+    to_opencv = np.array([[1, 0, -0.5], [0, 1, -0.5], [0, 0, 1.0]])  # COLMAP pixel origin -> OpenCV's
+    return cv2.warpPerspective(texture, to_opencv @ H, (intrinsics.width, intrinsics.height),
+                               flags=cv2.INTER_LINEAR, borderValue=0)
+
+
+def frame_table(root, texture, xs, traversal: str, condition: str = "day") -> pd.DataFrame:
+    rows = []
+    for i, x in enumerate(xs):
+        c, r = pose_at(float(x))
+        fid = f"{traversal}_{i:05d}"
+        rel = f"{traversal}/cam0/{fid}.png"
+        (root / traversal / "cam0").mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(root / rel), render(texture, c, r))
+        q = rotation_to_quaternion(r)
+        rows.append({"frame_id": fid, "traversal": traversal, "condition": condition, "camera": "cam0",
+                     "path": rel, "width": INTRINSICS.width, "height": INTRINSICS.height,
+                     "x": c[0], "y": c[1], "z": c[2], "qw": q[0], "qx": q[1], "qy": q[2], "qz": q[3]})
+    return pd.DataFrame(rows)
+
+
+@pytest.fixture(scope="session")
+def wall() -> SimpleNamespace:
+    """The wall scene's constants and functions, for tests that render their own views."""
+    return SimpleNamespace(WALL_Y=WALL_Y, INTRINSICS=INTRINSICS, FAST_SIFT=FAST_SIFT, texture=wall_texture,
+                           pose_at=pose_at, render=render, frame_table=frame_table)
+
+
+@pytest.fixture(scope="session")
+def wall_scene(tmp_path_factory):
+    root = tmp_path_factory.mktemp("wall_scene")
+    texture = wall_texture(0)
+    frames = frame_table(root, texture, np.arange(0.0, 8.5, 1.0), "day_1")
+    return {"root": root, "texture": texture, "frames": frames}
+
+
+@pytest.fixture(scope="session")
+def wall_map(wall_scene, tmp_path_factory) -> tuple[SfMMap, dict]:
+    out = tmp_path_factory.mktemp("wall_map") / "map"
+    stats = build_map(wall_scene["frames"], wall_scene["root"], INTRINSICS, out, features=FAST_SIFT,
+                      min_points=100, progress=False, name="day_1")
+    return SfMMap(out), stats

@@ -46,3 +46,26 @@ def paired_comparison(
         "groups": int(len(per_group)),
         "wilcoxon_p": p,
     }
+
+
+def grouped_bootstrap_interval(
+    values: np.ndarray, groups: np.ndarray, statistic=np.median, n_boot: int = 2000, level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float, float]:
+    """``statistic`` of ``values`` (any, e.g. the median) and its percentile bootstrap interval,
+    resampling whole ``groups``: each resample pools the values of the groups drawn."""
+    values = np.asarray(values, float)
+    groups = np.asarray(groups)
+    if len(values) == 0:
+        return float("nan"), float("nan"), float("nan")
+    labels, inverse = np.unique(groups, return_inverse=True)
+    members = [values[inverse == g] for g in range(len(labels))]
+    rng = np.random.default_rng(seed)
+    stats_ = np.empty(int(n_boot))
+    for b in range(int(n_boot)):
+        picks = rng.integers(0, len(labels), size=len(labels))
+        stats_[b] = statistic(np.concatenate([members[p] for p in picks]))
+    alpha = (1 - level) / 2
+    # no interpolation: failures are infinite errors, and inf - inf is undefined
+    lo, hi = np.quantile(stats_, [alpha, 1 - alpha], method="inverted_cdf")
+    return float(statistic(values)), float(lo), float(hi)

@@ -1,0 +1,33 @@
+# The 3-D day map (mapping) and the localization against it (map_localization).
+sfm_map:
+  type: night_pipeline.datasets.sfm_map_dataset.SfMMapDataset
+  path: ${globals:data_root}/06_models/day_map
+  metadata: {kedro-viz: {layer: 06_models}}
+
+map_report:
+  type: json.JSONDataset
+  filepath: ${globals:data_root}/08_reporting/map_report.json
+  save_args: {indent: 1}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+map_localization_errors:
+  type: pandas.ParquetDataset
+  filepath: ${globals:data_root}/07_model_output/map_localization_errors.parquet
+  metadata: {kedro-viz: {layer: 07_model_output}}
+
+map_localization:
+  type: pandas.CSVDataset
+  filepath: ${globals:data_root}/08_reporting/map_localization.csv
+  save_args: {index: false, float_format: "%.4f"}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+map_localization_figure@plot:
+  type: matplotlib.MatplotlibDataset
+  filepath: ${globals:data_root}/08_reporting/map_localization_cdf.png
+  save_args: {dpi: 110}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+map_localization_figure@png:          # the same file, read back as an image by the report
+  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+  filepath: ${globals:data_root}/08_reporting/map_localization_cdf.png
+  metadata: {kedro-viz: {layer: 08_reporting}}

@@ -1,0 +1,27 @@
+# Day and night test frames localized against the day map (hloc's localize_sfm, on pycolmap).
+map_localization:
+  run:
+    raw_root: ${globals:raw_root}
+    queries:
+      features: sift               # the map's descriptor family
+      day_traversals: [day_2]      # the day control: the method must work by day
+      stride: 2                    # every n-th query frame per traversal
+      methods: null                # translation methods (null: every method in converted_frames)
+      baselines:                   # feature-level baselines that convert nothing: name -> features
+        sift_dark: sift_dark       #   SIFT with a quarter of the contrast threshold
+      composites:                  # CLAHE frame with the proposed method's converted sign patches pasted in
+        night → clahe + patch_pix2pix signs: {frame: clahe, patches: patch_pix2pix}
+    localize:
+      k: 5                         # map frames retrieved per query
+      retrievals: [global, oracle] # global descriptor over the whole map (no GPS); oracle: nearest by true position
+      match: {ratio: 0.8, mutual: true}
+      pose: {max_error_px: 12.0, min_matches: 12, min_inliers: 12}
+      workers: 2
+      progress: true
+  evaluation:
+    thresholds: [[0.25, 2.0], [0.5, 5.0], [5.0, 10.0]]   # (m, deg) of Aachen Day-Night / RobotCar Seasons
+    comparison_threshold: [0.5, 5.0]
+    references: [night as is, night → clahe]              # paired comparisons, fixed in advance
+    n_boot: 1000
+    confidence: 0.95
+    seed: 0

@@ -1,0 +1,18 @@
+# The 3-D map of the reference day traversal (hloc's triangulation with known poses, on pycolmap).
+mapping:
+  raw_root: ${globals:raw_root}  # where the frame index's paths are
+  traversal: day_1               # the reference traversal the map is built from
+  stride: 1                      # every n-th frame of it
+  build:
+    features: sift               # a name in night_pipeline.mapping.features.CONFS, or a dict
+    matcher: {ratio: 0.8, mutual: true}
+    pairs:                       # map pairs from the known poses
+      max_distance_m: 4.0
+      max_angle_deg: 30.0
+      max_pairs_per_frame: 4
+      min_distance_m: 0.5        # closer frames give too small a triangulation angle
+    max_epipolar_px: 4.0         # matches farther from the known epipolar line are dropped
+    triangulation: {min_angle_deg: 1.5, max_reprojection_px: 4.0}
+    min_points: 500              # fewer 3-D points stop the run
+    workers: 2                   # processes for features and matching
+    progress: true

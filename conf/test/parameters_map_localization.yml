@@ -1,0 +1,10 @@
+map_localization:
+  run:
+    queries:
+      stride: 1
+    localize:
+      pose: {max_error_px: 8.0, min_matches: 8, min_inliers: 8}
+      workers: 1
+      progress: false
+  evaluation:
+    n_boot: 50

@@ -1,0 +1,109 @@
+"""Errors of localized queries, and the comparison table of inputs.
+
+A query without a pose has infinite errors: it counts against every threshold and pulls the
+median up, as a failure should. Intervals resample *places* (``place_id`` of the data split),
+since neighbouring frames of one place succeed or fail together.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from night_pipeline.evaluation.statistics import grouped_bootstrap_interval, paired_comparison
+from night_pipeline.localization.errors import pose_errors, share_within, threshold_label
+from night_pipeline.mapping.localize import FAILURE_REASONS
+
+POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+KEYS = ["traversal", "retrieval", "input"]
+
+
+def pose_error_columns(predicted: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
+    """``translation_error_m`` and ``rotation_error_deg`` of ``predicted`` rows (``pred_*`` pose
+    columns) against the true pose of the same row of ``truth``; ``inf`` where there is no pose."""
+    pred = predicted[[f"pred_{c}" for c in POSE]].to_numpy(float)
+    true = truth[POSE].to_numpy(float)
+    t = np.full(len(pred), np.inf)
+    r = np.full(len(pred), np.inf)
+    ok = np.isfinite(pred).all(1)
+    if ok.any():
+        t[ok], r[ok] = pose_errors(pred[ok], true[ok])
+    return pd.DataFrame({"translation_error_m": t, "rotation_error_deg": r}, index=predicted.index)
+
+
+def summarise_localization(per_frame: pd.DataFrame, *, thresholds: Sequence[Sequence[float]],
+                           references: Sequence[str] = (), comparison_threshold: Sequence[float] = (0.5, 5.0),
+                           n_boot: int = 1000, confidence: float = 0.95, seed: int = 0) -> pd.DataFrame:
+    """One row per (traversal, retrieval, input): frames, failures by reason, median errors with
+    intervals resampled by place, the share within each threshold (with its interval for
+    ``comparison_threshold``), and for every input a paired comparison on the same frames against
+    each of ``references`` (inputs named in advance): the difference in the share within
+    ``comparison_threshold``, its place-resampled interval and a Wilcoxon test over places."""
+    m, d = (float(v) for v in comparison_threshold)
+    label = threshold_label(m, d)
+    df = per_frame.assign(_ok=((per_frame["translation_error_m"] <= m)
+                               & (per_frame["rotation_error_deg"] <= d)).astype(float))
+    rows = []
+    for (trav, retrieval, name), g in df.groupby(KEYS, sort=True):
+        row = {"traversal": trav, "retrieval": retrieval, "input": name, "frames": int(len(g)),
+               "places": int(g["place_id"].nunique()), "failures": int((g["status"] != "localized").sum())}
+        reasons = g.loc[g["status"] != "localized", "reason"].value_counts()
+        for reason in FAILURE_REASONS:
+            row[f"failures_{reason}"] = int(reasons.get(reason, 0))
+        for col, short in (("translation_error_m", "translation_m"), ("rotation_error_deg", "rotation_deg")):
+            med, lo, hi = grouped_bootstrap_interval(g[col], g["place_id"], np.median, n_boot, confidence, seed)
+            row[f"median_{short}"], row[f"median_{short}_lo"], row[f"median_{short}_hi"] = med, lo, hi
+        row.update(share_within(g["translation_error_m"], g["rotation_error_deg"], thresholds))
+        share, lo, hi = grouped_bootstrap_interval(g["_ok"], g["place_id"], np.mean, n_boot, confidence, seed)
+        row[f"{label}_lo"], row[f"{label}_hi"] = lo, hi
+        for ref in references:
+            other = df[(df["traversal"] == trav) & (df["retrieval"] == retrieval) & (df["input"] == ref)]
+            if not len(other):
+                continue
+            both = g.merge(other[["frame_id", "_ok"]], on="frame_id", suffixes=("", "_ref"))
+            cmp = paired_comparison(both["_ok"], both["_ok_ref"], both["place_id"], n_boot=n_boot, seed=seed)
+            key = "vs_" + re.sub(r"[^0-9a-z]+", "_", ref.lower()).strip("_")
+            row[f"{key}_difference"] = cmp["mean_difference"]
+            row[f"{key}_lo"], row[f"{key}_hi"] = cmp["ci_low"], cmp["ci_high"]
+            row[f"{key}_wilcoxon_p"] = cmp["wilcoxon_p"]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def cumulative_error_figure(per_frame: pd.DataFrame, *, retrieval: str = "global",
+                            max_error_m: float = 20.0) -> plt.Figure:
+    """Share of frames localized within a translation error, one curve per input, one panel per
+    traversal (frames without a pose never reach any threshold)."""
+    df = per_frame[per_frame["retrieval"] == retrieval]
+    travs = sorted(df["traversal"].unique()) or [""]
+    fig, axes = plt.subplots(1, len(travs), figsize=(5.2 * len(travs), 3.8), squeeze=False)
+    grid = np.logspace(-2, np.log10(max_error_m), 200)
+    for ax, trav in zip(axes[0], travs, strict=True):
+        for name, g in df[df["traversal"] == trav].groupby("input", sort=True):
+            err = np.sort(g["translation_error_m"].to_numpy(float))
+            ax.plot(grid, np.searchsorted(err, grid, side="right") / max(1, len(err)), label=name)
+        ax.set_xscale("log")
+        ax.set_xlabel("translation error (m)")
+        ax.set_ylabel("share of frames within")
+        ax.set_ylim(0, 1.02)
+        ax.set_title(f"{trav} ({retrieval} retrieval)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def per_frame_errors(records: pd.DataFrame, frames: pd.DataFrame) -> pd.DataFrame:
+    """Localization records (one per query and retrieval) joined to their frames (traversal,
+    condition, place, true pose), with ``pred_*`` pose columns and the errors."""
+    cols = ["frame_id", "traversal", "condition", "place_id", *POSE]
+    table = records.rename(columns={c: f"pred_{c}" for c in POSE}).merge(
+        frames[cols], on="frame_id", how="left", validate="many_to_one")
+    errors = pose_error_columns(table, table)
+    table = table.drop(columns=POSE).join(errors)
+    lead = ["frame_id", "traversal", "condition", "place_id", "input", "retrieval", "status", "reason"]
+    return table[lead + [c for c in table.columns if c not in lead]]

@@ -1,0 +1,154 @@
+"""Localization of one query against the map, as hloc's ``localize_sfm.py``: the query's features
+matched to those of the retrieved map frames, the matched map keypoints lifted to their 3-D
+points, and the pose from ``pycolmap.estimate_and_refine_absolute_pose`` (LO-RANSAC + refinement).
+
+A query without a pose is a :class:`QueryResult` with ``status == "failed"`` and its reason,
+never an exception.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from functools import partial
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from night_pipeline.geometry import rotation_to_quaternion
+from night_pipeline.ingestion.decode import load_image
+from night_pipeline.mapping.features import LocalFeatures, extract, to_colmap
+from night_pipeline.mapping.matching import match_descriptors
+from night_pipeline.mapping.sfm_map import SfMMap, check_size
+from night_pipeline.mapping.triangulation import colmap_camera
+from night_pipeline.pairing.retrieval import global_descriptor, top_k
+from night_pipeline.parallel import ordered_map
+
+TOO_FEW_MATCHES = "too_few_2d3d_matches"
+NO_POSE = "ransac_found_no_pose"
+TOO_FEW_INLIERS = "too_few_inliers"
+FAILURE_REASONS = (TOO_FEW_MATCHES, NO_POSE, TOO_FEW_INLIERS)
+
+
+@dataclass
+class QueryResult:
+    """Pose (camera centre ``x, y, z`` and ``R_wc`` quaternion, NaN when failed) and diagnostics."""
+
+    status: str
+    reason: str = ""
+    matches_2d3d: int = 0
+    inliers: int = 0
+    pose: list = field(default_factory=lambda: [float("nan")] * 7)
+
+    def record(self) -> dict:
+        d = asdict(self)
+        pose = d.pop("pose")
+        return {**d, **dict(zip(["x", "y", "z", "qw", "qx", "qy", "qz"], pose, strict=True))}
+
+
+def retrieve(sfm: SfMMap, descriptor: np.ndarray, k: int) -> list[str]:
+    """The ``k`` map frames whose global descriptors are most similar to ``descriptor``."""
+    idx, _ = top_k(descriptor, sfm.retrieval_descriptors, int(k))
+    return sfm.frames["frame_id"].iloc[idx].astype(str).tolist()
+
+
+def retrieve_nearest(sfm: SfMMap, centre: np.ndarray, k: int) -> list[str]:
+    """Oracle retrieval: the ``k`` map frames nearest the query's true camera centre."""
+    d = np.linalg.norm(sfm.frames[["x", "y", "z"]].to_numpy(float) - np.asarray(centre, float), axis=1)
+    return sfm.frames["frame_id"].iloc[np.argsort(d, kind="stable")[: int(k)]].astype(str).tolist()
+
+
+def matches_2d3d(query: LocalFeatures, sfm: SfMMap, map_frames: list[str], *, ratio: float = 0.8,
+                 mutual: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """2-D query points (COLMAP pixel coordinates) and the 3-D map points they match, through every
+    map frame in ``map_frames``; a query keypoint matched to one 3-D point twice counts once."""
+    pairs: set[tuple[int, int]] = set()
+    for fid in map_frames:
+        ids = sfm.points3D_of(fid)
+        m = match_descriptors(query.descriptors, sfm.features(fid).descriptors, ratio=ratio, mutual=mutual)
+        m = m[ids[m[:, 1]] >= 0]
+        pairs.update(zip(m[:, 0].tolist(), ids[m[:, 1]].tolist(), strict=True))
+    if not pairs:
+        return np.empty((0, 2)), np.empty((0, 3))
+    q_idx, p_ids = (np.array(v) for v in zip(*sorted(pairs), strict=True))
+    return to_colmap(query.points[q_idx]), sfm.xyz(p_ids)
+
+
+def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, *, max_error_px: float = 12.0,
+                  min_matches: int = 12, min_inliers: int = 12) -> QueryResult:
+    """Absolute pose of the map's camera from 2-D–3-D correspondences (pycolmap LO-RANSAC)."""
+    import pycolmap
+
+    n = len(points2d)
+    if n < max(4, min_matches):
+        return QueryResult("failed", TOO_FEW_MATCHES, matches_2d3d=n)
+    options = pycolmap.AbsolutePoseEstimationOptions()
+    options.ransac.max_error = float(max_error_px)
+    options.ransac.random_seed = 0
+    ret = pycolmap.estimate_and_refine_absolute_pose(
+        np.ascontiguousarray(points2d, np.float64), np.ascontiguousarray(points3d, np.float64),
+        colmap_camera(sfm.intrinsics), options)
+    if ret is None:
+        return QueryResult("failed", NO_POSE, matches_2d3d=n)
+    inliers = int(ret["num_inliers"])
+    if inliers < min_inliers:
+        return QueryResult("failed", TOO_FEW_INLIERS, matches_2d3d=n, inliers=inliers)
+    world_from_cam = ret["cam_from_world"].inverse()
+    R_wc = world_from_cam.rotation.matrix()
+    pose = [*np.asarray(world_from_cam.translation, float).tolist(), *rotation_to_quaternion(R_wc).tolist()]
+    return QueryResult("localized", matches_2d3d=n, inliers=inliers, pose=pose)
+
+
+def localize(query: LocalFeatures, sfm: SfMMap, map_frames: list[str], *, ratio: float = 0.8,
+             mutual: bool = True, **pose_options) -> QueryResult:
+    """The pose of one query from its features and its retrieved map frames."""
+    p2d, p3d = matches_2d3d(query, sfm, map_frames, ratio=ratio, mutual=mutual)
+    return estimate_pose(p2d, p3d, sfm, **pose_options)
+
+
+@dataclass(frozen=True)
+class Query:
+    """One image to localize: a frame as it is (``path``) or as converted (``image``), with the
+    feature configuration to use and its true camera centre (for oracle retrieval only)."""
+
+    frame_id: str
+    input: str
+    features: dict
+    centre: tuple[float, float, float]
+    path: str | None = None
+    image: np.ndarray | None = None
+
+
+def localize_query(query: Query, *, sfm: SfMMap, k: int = 5, retrievals: Sequence[str] = ("global", "oracle"),
+                   retrieval: dict | None = None, match: dict | None = None,
+                   pose: dict | None = None) -> list[dict]:
+    """Localize one query with each retrieval (``global``: the map frames of most similar global
+    descriptor, computed on the input as given; ``oracle``: the map frames nearest its true
+    position). One record per retrieval."""
+    image = query.image if query.image is not None else load_image(query.path)
+    check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
+    feats = extract(image, query.features)
+    out = []
+    for how in retrievals:
+        if how == "global":
+            frames = retrieve(sfm, global_descriptor(image, **(retrieval or {})), k)
+        elif how == "oracle":
+            frames = retrieve_nearest(sfm, np.asarray(query.centre), k)
+        else:
+            raise ValueError(f"map_localization: unknown retrieval {how!r} (global | oracle)")
+        res = localize(feats, sfm, frames, **(match or {}), **(pose or {}))
+        out.append({"frame_id": query.frame_id, "input": query.input, "retrieval": how,
+                    "keypoints": len(feats), "retrieved": " ".join(frames), **res.record()})
+    return out
+
+
+def localize_queries(queries: Iterable[Query], sfm: SfMMap, *, workers: int = 1, chunksize: int = 4,
+                     progress: bool = True, total: int | None = None, **options) -> pd.DataFrame:
+    """Every query localized (:func:`localize_query` with ``options``) on ``workers`` processes, in
+    order; one row per query and retrieval."""
+    with tqdm(total=total, desc="map localization", unit="query", disable=not progress) as bar:
+        records = [rec for recs in ordered_map(partial(localize_query, sfm=sfm, **options), queries,
+                                               workers=workers, chunksize=chunksize, on_result=bar.update)
+                   for rec in recs]
+    return pd.DataFrame(records)

@@ -1,0 +1,217 @@
+"""The day map on disk, and its building from frames of known pose (hloc's map steps in one call).
+
+A map is a folder::
+
+    model/            the COLMAP reconstruction (binary), images named by frame_id
+    features/         one .npz of local features per map frame (keypoints in OpenCV coordinates)
+    frames.parquet    frame_id, features file, pose (x, y, z, qw, qx, qy, qz)
+    retrieval.npy     the global descriptor of every map frame, in frames.parquet's order
+    map.json          configuration and statistics
+
+:class:`SfMMap` reads it lazily and pickles as its path, so worker processes open it themselves
+and the features stay on disk until a query needs them.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from functools import cached_property, partial
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
+from night_pipeline.ingestion.decode import load_image
+from night_pipeline.mapping.features import LocalFeatures, extract, load_features, resolve_conf, save_features, \
+    to_colmap
+from night_pipeline.mapping.matching import epipolar_errors, fundamental_from_poses, match_descriptors
+from night_pipeline.mapping.pairs import pairs_from_poses
+from night_pipeline.mapping.triangulation import map_statistics, reference_reconstruction, triangulate
+from night_pipeline.pairing.retrieval import global_descriptor
+from night_pipeline.parallel import ordered_map
+
+POSE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+
+
+def poses_of(frames: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Camera centres ``(N, 3)`` and rotations ``R_wc`` ``(N, 3, 3)`` of a frame table."""
+    missing = [c for c in POSE_COLUMNS if c not in frames.columns]
+    if missing:
+        raise ValueError(f"mapping: the frame table lacks pose column(s) {missing}")
+    values = frames[POSE_COLUMNS].to_numpy(float)
+    bad = ~np.isfinite(values).all(1)
+    if bad.any():
+        raise ValueError(f"mapping: {int(bad.sum())} frame(s) without a pose, e.g. "
+                         f"{frames['frame_id'].iloc[np.flatnonzero(bad)[:5]].tolist()}")
+    return values[:, :3], np.stack([quaternion_to_rotation(q) for q in values[:, 3:]])
+
+
+def map_camera(frames: pd.DataFrame, cameras: dict, name: str) -> Intrinsics:
+    """The one pinhole camera of ``frames`` (column ``camera``) from the raw layout's ``cameras.json``."""
+    used = sorted(frames["camera"].astype(str).unique()) if "camera" in frames.columns else []
+    if len(used) != 1:
+        raise ValueError(f"mapping: {name} has frames of cameras {used}; a map needs exactly one camera")
+    if used[0] not in cameras:
+        raise ValueError(f"mapping: camera {used[0]!r} of {name} is missing from cameras.json "
+                         f"(it has {sorted(cameras)})")
+    c = cameras[used[0]]
+    if str(c.get("model", "PINHOLE")).upper() != "PINHOLE":
+        raise ValueError(f"mapping: camera {used[0]!r} is {c.get('model')!r}; the map takes PINHOLE cameras")
+    try:
+        return Intrinsics(int(c["width"]), int(c["height"]), float(c["fx"]), float(c["fy"]), float(c["cx"]),
+                          float(c["cy"]))
+    except KeyError as exc:
+        raise ValueError(f"mapping: camera {used[0]!r} in cameras.json lacks {exc.args[0]!r}") from exc
+
+
+def check_size(image: np.ndarray, intrinsics: Intrinsics, what: str) -> None:
+    """Stop when an image's size is not the map camera's."""
+    h, w = image.shape[:2]
+    if (w, h) != (intrinsics.width, intrinsics.height):
+        raise ValueError(f"mapping: {what} is {w}x{h} px, the map's camera is "
+                         f"{intrinsics.width}x{intrinsics.height} px")
+
+
+class SfMMap:
+    """A map folder (see the module's docstring), read lazily."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+    def __reduce__(self):
+        return (SfMMap, (str(self.path),))
+
+    @cached_property
+    def info(self) -> dict:
+        return json.loads((self.path / "map.json").read_text())
+
+    @cached_property
+    def frames(self) -> pd.DataFrame:
+        return pd.read_parquet(self.path / "frames.parquet")
+
+    @cached_property
+    def reconstruction(self):
+        import pycolmap
+
+        return pycolmap.Reconstruction(str(self.path / "model"))
+
+    @cached_property
+    def intrinsics(self) -> Intrinsics:
+        c = self.info["camera"]
+        return Intrinsics(int(c["width"]), int(c["height"]), c["fx"], c["fy"], c["cx"], c["cy"])
+
+    @cached_property
+    def retrieval_descriptors(self) -> np.ndarray:
+        return np.load(self.path / "retrieval.npy")
+
+    @cached_property
+    def _image_ids(self) -> dict[str, int]:
+        return {image.name: image_id for image_id, image in self.reconstruction.images.items()}
+
+    def features(self, frame_id: str) -> LocalFeatures:
+        row = self.frames.index[self.frames["frame_id"] == frame_id]
+        return load_features(self.path / "features" / self.frames.at[row[0], "features_file"])
+
+    def points3D_of(self, frame_id: str) -> np.ndarray:
+        """The 3-D point id of each keypoint of a map frame (-1: none)."""
+        image = self.reconstruction.images[self._image_ids[frame_id]]
+        return np.array([p.point3D_id if p.has_point3D() else -1 for p in image.points2D], np.int64)
+
+    def xyz(self, point_ids: np.ndarray) -> np.ndarray:
+        points = self.reconstruction.points3D
+        return np.array([points[int(i)].xyz for i in point_ids], np.float64).reshape(-1, 3)
+
+
+def _extract_map_frame(job: tuple[str, str, str], *, root: Path, out: Path, conf: dict,
+                       intrinsics: Intrinsics, retrieval: dict) -> tuple[int, np.ndarray]:
+    frame_id, rel, file = job
+    image = load_image(root / rel)
+    check_size(image, intrinsics, f"map frame {frame_id} ({root / rel})")
+    feats = extract(image, conf)
+    save_features(out / "features" / file, feats)
+    return len(feats), global_descriptor(image, **retrieval)
+
+
+def _match_map_pair(job: tuple[str, str, np.ndarray], *, out: Path, matcher: dict,
+                    max_epipolar_px: float) -> np.ndarray:
+    file0, file1, F = job
+    f0, f1 = load_features(out / "features" / file0), load_features(out / "features" / file1)
+    m = match_descriptors(f0.descriptors, f1.descriptors, **matcher)
+    if not len(m):
+        return m
+    err = epipolar_errors(F, to_colmap(f0.points[m[:, 0]]), to_colmap(f1.points[m[:, 1]]))
+    return m[err <= max_epipolar_px]
+
+
+def build_map(frames: pd.DataFrame, root: str | Path, intrinsics: Intrinsics, out: str | Path, *,
+              features: str | dict = "sift", matcher: dict | None = None, pairs: dict | None = None,
+              max_epipolar_px: float = 4.0, triangulation: dict | None = None, retrieval: dict | None = None,
+              min_points: int = 100, workers: int = 1, chunksize: int = 4,
+              progress: bool = True, name: str = "map") -> dict:
+    """Build the map of ``frames`` (``frame_id``, ``path`` relative to ``root``, pose columns) into
+    the folder ``out``: features, pairs from the poses, matches verified against the known epipolar
+    geometry, points triangulated by pycolmap. Returns the statistics written to ``map.json``.
+
+    Raises ``ValueError`` when the map has fewer than ``min_points`` 3-D points (``name`` names it).
+    """
+    started = time.perf_counter()
+    out, root = Path(out), Path(root)
+    conf = resolve_conf(features)
+    matcher = {"ratio": 0.8, "mutual": True, **(matcher or {})}
+    pairs = {"max_distance_m": 4.0, "max_angle_deg": 30.0, "max_pairs_per_frame": 4, **(pairs or {})}
+    retrieval = dict(retrieval or {})
+    frames = frames.sort_values("frame_id").reset_index(drop=True)
+    if len(frames) < 2:
+        raise ValueError(f"mapping: {name} has {len(frames)} frame(s); a map needs at least 2")
+    centres, rotations = poses_of(frames)
+    files = [f"{i:06d}.npz" for i in range(len(frames))]
+    (out / "features").mkdir(parents=True, exist_ok=True)
+    with tqdm(total=len(frames), desc=f"{name}: features", unit="frame", disable=not progress) as bar:
+        extracted = list(ordered_map(
+            partial(_extract_map_frame, root=root, out=out, conf=conf, intrinsics=intrinsics,
+                    retrieval=retrieval),
+            zip(frames["frame_id"], frames["path"], files, strict=True), workers=workers,
+            chunksize=chunksize, on_result=bar.update))
+    n_keypoints = np.array([n for n, _ in extracted])
+    np.save(out / "retrieval.npy", np.stack([d for _, d in extracted]).astype(np.float32))
+
+    pair_idx = pairs_from_poses(centres, rotations, **pairs)
+    K = intrinsics.matrix
+    extr = [np.c_[r.T, -r.T @ c] for c, r in zip(centres, rotations, strict=True)]
+    jobs = ((files[i], files[j], fundamental_from_poses(K, K, extr[i], extr[j])) for i, j in pair_idx)
+    with tqdm(total=len(pair_idx), desc=f"{name}: matches", unit="pair", disable=not progress) as bar:
+        verified = list(ordered_map(partial(_match_map_pair, out=out, matcher=matcher,
+                                            max_epipolar_px=float(max_epipolar_px)),
+                                    jobs, workers=workers, chunksize=chunksize * 4, on_result=bar.update))
+    names = frames["frame_id"].astype(str).tolist()
+    keypoints = {n: to_colmap(load_features(out / "features" / f).points) for n, f in zip(names, files, strict=True)}
+    matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
+    reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
+    rec = triangulate(reference, keypoints, matches, num_threads=max(1, int(workers)), **(triangulation or {}))
+    stats = map_statistics(rec)
+    if stats["points3D"] < min_points:
+        raise ValueError(f"mapping: the map of {name} has {stats['points3D']} 3-D points, fewer than "
+                         f"min_points={min_points} ({len(matches)} of {len(pair_idx)} pairs kept matches); "
+                         "check the traversal's poses, frames and mapping.pairs")
+    (out / "model").mkdir(exist_ok=True)
+    rec.write(str(out / "model"))
+    table = frames[["frame_id", *POSE_COLUMNS]].copy()
+    table.insert(1, "features_file", files)
+    table["keypoints"] = n_keypoints
+    table.to_parquet(out / "frames.parquet", index=False)
+    stats.update({
+        "name": name,
+        "frames": int(len(frames)),
+        "pairs": int(len(pair_idx)),
+        "pairs_with_verified_matches": int(len(matches)),
+        "verified_matches": int(sum(len(m) for m in matches.values())),
+        "mean_keypoints": float(n_keypoints.mean()),
+    })
+    info = {"camera": intrinsics.to_dict(), "features": conf, "matcher": matcher, "pairs": pairs,
+            "retrieval": retrieval, "statistics": stats}
+    # the folder holds no timing, so the same inputs give the same map files
+    (out / "map.json").write_text(json.dumps(info, indent=1, sort_keys=True))
+    return {**stats, "seconds": round(time.perf_counter() - started, 2)}

@@ -1,0 +1,94 @@
+"""Known answers for localization against the map, and for its evaluation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from night_pipeline.geometry import quaternion_to_rotation, rotation_angle_deg
+from night_pipeline.mapping import localize as loc
+from night_pipeline.mapping.evaluate import per_frame_errors, summarise_localization
+from night_pipeline.mapping.features import extract
+
+
+def test_a_query_at_a_known_pose_is_localized_within_5_cm_and_half_a_degree(wall_map, wall):
+    sfm, _ = wall_map
+    centre, rotation = wall.pose_at(3.3, y=0.4, heading_deg=93.0)
+    query = extract(wall.render(wall.texture(0), centre, rotation), wall.FAST_SIFT)
+    for frames in (loc.retrieve_nearest(sfm, centre, 3), loc.retrieve(sfm, _descriptor(wall, centre, rotation), 3)):
+        res = loc.localize(query, sfm, frames)
+        assert res.status == "localized" and res.inliers > 100
+        assert np.linalg.norm(np.array(res.pose[:3]) - centre) < 0.05
+        assert rotation_angle_deg(quaternion_to_rotation(np.array(res.pose[3:])), rotation) < 0.5
+
+
+def _descriptor(wall, centre, rotation):
+    from night_pipeline.pairing.retrieval import global_descriptor
+
+    return global_descriptor(wall.render(wall.texture(0), centre, rotation))
+
+
+def test_retrieval_ranks_the_map_frames_of_the_same_place_first(wall_map, wall):
+    sfm, _ = wall_map
+    centre, rotation = wall.pose_at(5.0)
+    assert loc.retrieve(sfm, _descriptor(wall, centre, rotation), 1) == ["day_1_00005"]
+    assert loc.retrieve_nearest(sfm, np.array([6.9, 0.0, 1.5]), 2) == ["day_1_00007", "day_1_00006"]
+
+
+def test_a_query_without_overlap_fails_with_its_reason(wall_map, wall):
+    sfm, _ = wall_map
+    centre, rotation = wall.pose_at(3.0)
+    other = extract(wall.render(wall.texture(7), centre, rotation), wall.FAST_SIFT)
+    res = loc.localize(other, sfm, loc.retrieve_nearest(sfm, centre, 3))
+    assert res.status == "failed" and res.reason in {loc.TOO_FEW_MATCHES, loc.TOO_FEW_INLIERS}
+    assert np.isnan(res.pose).all()
+    empty = loc.localize(extract(np.zeros((240, 320), np.uint8), wall.FAST_SIFT), sfm, ["day_1_00003"])
+    assert (empty.status, empty.reason, empty.matches_2d3d) == ("failed", loc.TOO_FEW_MATCHES, 0)
+
+
+def test_localize_query_reports_one_row_per_retrieval_and_checks_the_size(wall_map, wall):
+    sfm, _ = wall_map
+    centre, rotation = wall.pose_at(2.0)
+    image = wall.render(wall.texture(0), centre, rotation)
+    q = loc.Query("q1", "day as is", {"detector": "sift", "max_keypoints": 1500, "contrast_threshold": 0.04},
+                  tuple(centre), image=image)
+    rows = loc.localize_query(q, sfm=sfm, k=3)
+    assert [r["retrieval"] for r in rows] == ["global", "oracle"]
+    assert all(r["status"] == "localized" and abs(r["x"] - 2.0) < 0.05 for r in rows)
+    small = loc.Query("q2", "night → x", q.features, tuple(centre), image=image[:120, :160])
+    with pytest.raises(ValueError, match=r"query 'night → x' of q2 is 160x120 px, the map's camera is 320x240"):
+        loc.localize_query(small, sfm=sfm)
+
+
+def _records():
+    # four frames in two places; "a" is exact on three and fails on one, "b" is 1 m off everywhere
+    frames = pd.DataFrame({"frame_id": list("pqrs"), "traversal": "night_1", "condition": "night",
+                           "place_id": ["P1", "P1", "P2", "P2"], "x": 0.0, "y": [0.0, 1, 2, 3], "z": 0.0,
+                           "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0})
+    rows = []
+    for _, f in frames.iterrows():
+        for name in ("a", "b"):
+            failed = name == "a" and f["frame_id"] == "s"
+            pose = [np.nan] * 7 if failed else [f["x"] + (name == "b"), f["y"], 0.0, 1.0, 0.0, 0.0, 0.0]
+            rows.append({"frame_id": f["frame_id"], "input": name, "retrieval": "global",
+                         "status": "failed" if failed else "localized",
+                         "reason": loc.TOO_FEW_MATCHES if failed else "",
+                         **dict(zip(["x", "y", "z", "qw", "qx", "qy", "qz"], pose, strict=True))})
+    return pd.DataFrame(rows), frames
+
+
+def test_failures_count_as_infinite_errors_and_the_table_compares_on_the_same_frames():
+    records, frames = _records()
+    per_frame = per_frame_errors(records, frames)
+    a = per_frame[per_frame["input"] == "a"].set_index("frame_id")
+    assert a.loc["p", "translation_error_m"] == 0 and np.isinf(a.loc["s", "translation_error_m"])
+    table = summarise_localization(per_frame, thresholds=[[0.25, 2.0], [5.0, 10.0]], references=["b"],
+                                   comparison_threshold=[0.25, 2.0], n_boot=200).set_index("input")
+    assert table.loc["a", "failures"] == 1 and table.loc["a", "failures_too_few_2d3d_matches"] == 1
+    assert table.loc["a", "within_0.25m_2deg"] == 0.75 and table.loc["b", "within_0.25m_2deg"] == 0.0
+    assert table.loc["b", "within_5m_10deg"] == 1.0 and table.loc["a", "within_5m_10deg"] == 0.75
+    assert table.loc["a", "median_translation_m"] == 0.0 and table.loc["b", "median_translation_m"] == 1.0
+    assert table.loc["a", "vs_b_difference"] == pytest.approx(0.75)
+    assert table.loc["b", "vs_b_difference"] == 0.0
+    assert table.loc["a", "places"] == 2 and table.loc["a", "vs_b_lo"] <= 0.75 <= table.loc["a", "vs_b_hi"]
