@@ -126,7 +126,7 @@ def wall_texture(seed: int, shape=(600, 1400)) -> np.ndarray:
     return tex.astype(np.uint8)
 
 
-def pose_at(x: float, y: float = 0.0, z: float = 1.5, heading_deg: float = 90.0) -> tuple[np.ndarray, np.ndarray]:
+def pose_at(x: float, y: float = 0.0, z: float = 1.5, heading_deg: float = 90.0) -> tuple[np.ndarray, ...]:
     return np.array([x, y, z], float), camera_rotation(np.radians(heading_deg))
 
 

@@ -52,13 +52,30 @@ def test_default_pipeline_runs_every_node_and_ends_in_the_report(test_run):
     assert set(timings.loc[timings["status"] == "run", "node"]) == default_nodes
     page = (test_run / "data" / "test" / "08_reporting" / "report.html").read_text()
     for title in ("Ingestion", "Pairing", "Annotation", "Segmentation", "Masking", "Patches", "Translation",
-                  "Matching", "Localization"):
+                  "Matching", "Localization", "Map localization"):
         assert f"<h2>{title}</h2>" in page
     patches = pd.read_parquet(test_run / "data" / "test" / "05_model_input" / "patches.parquet")
     assert {"train", "test"} <= set(patches["split"]), "the GAN trains and is scored on aligned pairs"
     table = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "matching_table.csv")
     assert {"night_input", "patch_pix2pix", "global_pix2pix", "todaygan"} <= set(table["method"])
     assert (table["patches"] > 0).all()
+
+
+def test_the_day_map_localizes_the_day_control_and_compares_every_night_input(test_run):
+    """The synthetic truth makes the map's answer checkable: day_2 revisits day_1's places."""
+    reporting = test_run / "data" / "test" / "08_reporting"
+    report = json.loads((reporting / "map_report.json").read_text())
+    assert report["traversal"] == "day_1" and report["registered_frames"] > 20 and report["points3D"] >= 50
+    table = pd.read_csv(reporting / "map_localization.csv").set_index(["traversal", "retrieval", "input"])
+    for retrieval in ("global", "oracle"):
+        assert table.loc[("day_2", retrieval, "day as is"), "within_0.5m_5deg"] >= 0.7
+    night = table.loc["night_1"].reset_index()
+    converted = pd.read_csv(reporting / "matching_table.csv")["method"]
+    expected = {"night as is", "night as is, sift_dark", "night → clahe + patch_pix2pix signs"} | {
+        f"night → {m}" for m in converted if m != "night_input"}
+    assert expected <= set(night["input"])
+    assert night.groupby("input")["frames"].nunique().eq(1).all() and night["frames"].nunique() == 1, \
+        "every night input is scored on the same frames"
 
 
 def test_a_second_default_run_skips_every_node(test_run):

@@ -5,7 +5,7 @@ map_localization:
     queries:
       features: sift               # the map's descriptor family
       day_traversals: [day_2]      # the day control: the method must work by day
-      stride: 2                    # every n-th query frame per traversal
+      stride: 3                    # every 3rd query frame per traversal (the demo stays under 4 minutes)
       methods: null                # translation methods (null: every method in converted_frames)
       baselines:                   # feature-level baselines that convert nothing: name -> features
         sift_dark: sift_dark       #   SIFT with a quarter of the contrast threshold

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from night_pipeline.geometry import camera_rotation
 from night_pipeline.mapping.matching import epipolar_errors, fundamental_from_poses, match_descriptors
 from night_pipeline.mapping.pairs import pairs_from_poses
@@ -16,10 +17,12 @@ def test_pairs_keep_near_cameras_looking_the_same_way():
     pairs = pairs_from_poses(centres, rotations, max_distance_m=2.5, max_angle_deg=30)
     # camera 3 is too far, camera 4 looks 90 degrees away
     assert pairs == [(0, 1), (0, 2), (1, 2)]
-    assert pairs_from_poses(centres, rotations, max_distance_m=2.5, max_angle_deg=30,
-                            max_pairs_per_frame=1) == [(0, 1), (1, 2)]
-    assert pairs_from_poses(centres, rotations, max_distance_m=2.5, max_angle_deg=30,
-                            min_distance_m=1.5) == [(0, 2)]
+    assert pairs_from_poses(
+        centres, rotations, max_distance_m=2.5, max_angle_deg=30, max_pairs_per_frame=1
+    ) == [(0, 1), (1, 2)]
+    assert pairs_from_poses(centres, rotations, max_distance_m=2.5, max_angle_deg=30, min_distance_m=1.5) == [
+        (0, 2)
+    ]
 
 
 def test_mutual_ratio_matching_finds_a_permutation_and_drops_ambiguous_descriptors():
@@ -72,20 +75,37 @@ def test_triangulated_points_lie_on_the_facade(wall_map, wall):
 
 def test_a_map_with_too_few_points_names_the_traversal_and_the_count(wall_scene, wall, tmp_path):
     with pytest.raises(ValueError, match=r"map of day_1 has \d+ 3-D points, fewer than min_points=100000"):
-        build_map(wall_scene["frames"], wall_scene["root"], wall.INTRINSICS, tmp_path / "m",
-                  features={"base": "sift", "max_keypoints": 200}, min_points=100_000, progress=False,
-                  name="day_1")
+        build_map(
+            wall_scene["frames"],
+            wall_scene["root"],
+            wall.INTRINSICS,
+            tmp_path / "m",
+            features={"base": "sift", "max_keypoints": 200},
+            min_points=100_000,
+            progress=False,
+            name="day_1",
+        )
 
 
 def test_map_frames_of_another_size_are_named(wall_scene, wall, tmp_path):
     small = type(wall.INTRINSICS)(160, 120, 150.0, 150.0, 80.0, 60.0)
-    with pytest.raises(ValueError, match=r"map frame day_1_00000 .* is 320x240 px, the map's camera is 160x120"):
+    with pytest.raises(
+        ValueError, match=r"map frame day_1_00000 .* is 320x240 px, the map's camera is 160x120"
+    ):
         build_map(wall_scene["frames"], wall_scene["root"], small, tmp_path / "m", progress=False)
 
 
 def test_the_same_frames_give_the_same_map_files(wall_scene, wall_map, wall, tmp_path):
     sfm, _ = wall_map
-    build_map(wall_scene["frames"], wall_scene["root"], wall.INTRINSICS, tmp_path / "again",
-              features={"base": "sift", "max_keypoints": 1500}, min_points=100, progress=False, name="day_1")
+    build_map(
+        wall_scene["frames"],
+        wall_scene["root"],
+        wall.INTRINSICS,
+        tmp_path / "again",
+        features={"base": "sift", "max_keypoints": 1500},
+        min_points=100,
+        progress=False,
+        name="day_1",
+    )
     for rel in ("map.json", "retrieval.npy", "model/points3D.bin", "model/images.bin", "features/000004.npz"):
         assert (tmp_path / "again" / rel).read_bytes() == (sfm.path / rel).read_bytes(), rel

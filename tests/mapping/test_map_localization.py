@@ -16,7 +16,10 @@ def test_a_query_at_a_known_pose_is_localized_within_5_cm_and_half_a_degree(wall
     sfm, _ = wall_map
     centre, rotation = wall.pose_at(3.3, y=0.4, heading_deg=93.0)
     query = extract(wall.render(wall.texture(0), centre, rotation), wall.FAST_SIFT)
-    for frames in (loc.retrieve_nearest(sfm, centre, 3), loc.retrieve(sfm, _descriptor(wall, centre, rotation), 3)):
+    for frames in (
+        loc.retrieve_nearest(sfm, centre, 3),
+        loc.retrieve(sfm, _descriptor(wall, centre, rotation), 3),
+    ):
         res = loc.localize(query, sfm, frames)
         assert res.status == "localized" and res.inliers > 100
         assert np.linalg.norm(np.array(res.pose[:3]) - centre) < 0.05
@@ -51,30 +54,55 @@ def test_localize_query_reports_one_row_per_retrieval_and_checks_the_size(wall_m
     sfm, _ = wall_map
     centre, rotation = wall.pose_at(2.0)
     image = wall.render(wall.texture(0), centre, rotation)
-    q = loc.Query("q1", "day as is", {"detector": "sift", "max_keypoints": 1500, "contrast_threshold": 0.04},
-                  tuple(centre), image=image)
+    q = loc.Query(
+        "q1",
+        "day as is",
+        {"detector": "sift", "max_keypoints": 1500, "contrast_threshold": 0.04},
+        tuple(centre),
+        image=image,
+    )
     rows = loc.localize_query(q, sfm=sfm, k=3)
     assert [r["retrieval"] for r in rows] == ["global", "oracle"]
     assert all(r["status"] == "localized" and abs(r["x"] - 2.0) < 0.05 for r in rows)
     small = loc.Query("q2", "night → x", q.features, tuple(centre), image=image[:120, :160])
-    with pytest.raises(ValueError, match=r"query 'night → x' of q2 is 160x120 px, the map's camera is 320x240"):
+    with pytest.raises(
+        ValueError, match=r"query 'night → x' of q2 is 160x120 px, the map's camera is 320x240"
+    ):
         loc.localize_query(small, sfm=sfm)
 
 
 def _records():
     # four frames in two places; "a" is exact on three and fails on one, "b" is 1 m off everywhere
-    frames = pd.DataFrame({"frame_id": list("pqrs"), "traversal": "night_1", "condition": "night",
-                           "place_id": ["P1", "P1", "P2", "P2"], "x": 0.0, "y": [0.0, 1, 2, 3], "z": 0.0,
-                           "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0})
+    frames = pd.DataFrame(
+        {
+            "frame_id": list("pqrs"),
+            "traversal": "night_1",
+            "condition": "night",
+            "place_id": ["P1", "P1", "P2", "P2"],
+            "x": 0.0,
+            "y": [0.0, 1, 2, 3],
+            "z": 0.0,
+            "qw": 1.0,
+            "qx": 0.0,
+            "qy": 0.0,
+            "qz": 0.0,
+        }
+    )
     rows = []
     for _, f in frames.iterrows():
         for name in ("a", "b"):
             failed = name == "a" and f["frame_id"] == "s"
             pose = [np.nan] * 7 if failed else [f["x"] + (name == "b"), f["y"], 0.0, 1.0, 0.0, 0.0, 0.0]
-            rows.append({"frame_id": f["frame_id"], "input": name, "retrieval": "global",
-                         "status": "failed" if failed else "localized",
-                         "reason": loc.TOO_FEW_MATCHES if failed else "",
-                         **dict(zip(["x", "y", "z", "qw", "qx", "qy", "qz"], pose, strict=True))})
+            rows.append(
+                {
+                    "frame_id": f["frame_id"],
+                    "input": name,
+                    "retrieval": "global",
+                    "status": "failed" if failed else "localized",
+                    "reason": loc.TOO_FEW_MATCHES if failed else "",
+                    **dict(zip(["x", "y", "z", "qw", "qx", "qy", "qz"], pose, strict=True)),
+                }
+            )
     return pd.DataFrame(rows), frames
 
 
@@ -83,8 +111,13 @@ def test_failures_count_as_infinite_errors_and_the_table_compares_on_the_same_fr
     per_frame = per_frame_errors(records, frames)
     a = per_frame[per_frame["input"] == "a"].set_index("frame_id")
     assert a.loc["p", "translation_error_m"] == 0 and np.isinf(a.loc["s", "translation_error_m"])
-    table = summarise_localization(per_frame, thresholds=[[0.25, 2.0], [5.0, 10.0]], references=["b"],
-                                   comparison_threshold=[0.25, 2.0], n_boot=200).set_index("input")
+    table = summarise_localization(
+        per_frame,
+        thresholds=[[0.25, 2.0], [5.0, 10.0]],
+        references=["b"],
+        comparison_threshold=[0.25, 2.0],
+        n_boot=200,
+    ).set_index("input")
     assert table.loc["a", "failures"] == 1 and table.loc["a", "failures_too_few_2d3d_matches"] == 1
     assert table.loc["a", "within_0.25m_2deg"] == 0.75 and table.loc["b", "within_0.25m_2deg"] == 0.0
     assert table.loc["b", "within_5m_10deg"] == 1.0 and table.loc["a", "within_5m_10deg"] == 0.75

@@ -1,6 +1,6 @@
 """``SfMMapDataset``: the day map folder (``night_pipeline.mapping.sfm_map``) in the catalog.
 
-Saving copies the built folder beside its final place and swaps it in, so a killed run never
+Saving moves the built folder beside its final place and swaps it in, so a killed run never
 leaves a half-written map under the dataset's path; loading opens it lazily."""
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ MARKER = "map.json"
 
 
 class SfMMapDataset(AbstractDataset[SfMMap, SfMMap]):
-    """A map folder: ``model/`` (COLMAP), ``features/``, ``frames.parquet``, ``retrieval.npy``, ``map.json``."""
+    """A map folder: ``model/`` (COLMAP), ``features/``, ``frames.parquet``, ``retrieval.npy``,
+    ``map.json``."""
 
     def __init__(self, path: str, metadata: dict[str, Any] | None = None) -> None:
         self._path = Path(path)
@@ -43,7 +44,7 @@ class SfMMapDataset(AbstractDataset[SfMMap, SfMMap]):
         old = self._path.parent / f".{self._path.name}.old"
         shutil.rmtree(tmp, ignore_errors=True)
         shutil.rmtree(old, ignore_errors=True)
-        shutil.copytree(src, tmp)
+        shutil.move(str(src), str(tmp))  # a rename on one file system; else copy, then remove
         if self._path.exists():
             self._path.rename(old)
         tmp.rename(self._path)

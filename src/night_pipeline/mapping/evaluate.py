@@ -35,9 +35,16 @@ def pose_error_columns(predicted: pd.DataFrame, truth: pd.DataFrame) -> pd.DataF
     return pd.DataFrame({"translation_error_m": t, "rotation_error_deg": r}, index=predicted.index)
 
 
-def summarise_localization(per_frame: pd.DataFrame, *, thresholds: Sequence[Sequence[float]],
-                           references: Sequence[str] = (), comparison_threshold: Sequence[float] = (0.5, 5.0),
-                           n_boot: int = 1000, confidence: float = 0.95, seed: int = 0) -> pd.DataFrame:
+def summarise_localization(
+    per_frame: pd.DataFrame,
+    *,
+    thresholds: Sequence[Sequence[float]],
+    references: Sequence[str] = (),
+    comparison_threshold: Sequence[float] = (0.5, 5.0),
+    n_boot: int = 1000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> pd.DataFrame:
     """One row per (traversal, retrieval, input): frames, failures by reason, median errors with
     intervals resampled by place, the share within each threshold (with its interval for
     ``comparison_threshold``), and for every input a paired comparison on the same frames against
@@ -45,17 +52,26 @@ def summarise_localization(per_frame: pd.DataFrame, *, thresholds: Sequence[Sequ
     ``comparison_threshold``, its place-resampled interval and a Wilcoxon test over places."""
     m, d = (float(v) for v in comparison_threshold)
     label = threshold_label(m, d)
-    df = per_frame.assign(_ok=((per_frame["translation_error_m"] <= m)
-                               & (per_frame["rotation_error_deg"] <= d)).astype(float))
+    df = per_frame.assign(
+        _ok=((per_frame["translation_error_m"] <= m) & (per_frame["rotation_error_deg"] <= d)).astype(float)
+    )
     rows = []
     for (trav, retrieval, name), g in df.groupby(KEYS, sort=True):
-        row = {"traversal": trav, "retrieval": retrieval, "input": name, "frames": int(len(g)),
-               "places": int(g["place_id"].nunique()), "failures": int((g["status"] != "localized").sum())}
+        row = {
+            "traversal": trav,
+            "retrieval": retrieval,
+            "input": name,
+            "frames": int(len(g)),
+            "places": int(g["place_id"].nunique()),
+            "failures": int((g["status"] != "localized").sum()),
+        }
         reasons = g.loc[g["status"] != "localized", "reason"].value_counts()
         for reason in FAILURE_REASONS:
             row[f"failures_{reason}"] = int(reasons.get(reason, 0))
         for col, short in (("translation_error_m", "translation_m"), ("rotation_error_deg", "rotation_deg")):
-            med, lo, hi = grouped_bootstrap_interval(g[col], g["place_id"], np.median, n_boot, confidence, seed)
+            med, lo, hi = grouped_bootstrap_interval(
+                g[col], g["place_id"], np.median, n_boot, confidence, seed
+            )
             row[f"median_{short}"], row[f"median_{short}_lo"], row[f"median_{short}_hi"] = med, lo, hi
         row.update(share_within(g["translation_error_m"], g["rotation_error_deg"], thresholds))
         share, lo, hi = grouped_bootstrap_interval(g["_ok"], g["place_id"], np.mean, n_boot, confidence, seed)
@@ -74,8 +90,9 @@ def summarise_localization(per_frame: pd.DataFrame, *, thresholds: Sequence[Sequ
     return pd.DataFrame(rows)
 
 
-def cumulative_error_figure(per_frame: pd.DataFrame, *, retrieval: str = "global",
-                            max_error_m: float = 20.0) -> plt.Figure:
+def cumulative_error_figure(
+    per_frame: pd.DataFrame, *, retrieval: str = "global", max_error_m: float = 20.0
+) -> plt.Figure:
     """Share of frames localized within a translation error, one curve per input, one panel per
     traversal (frames without a pose never reach any threshold)."""
     df = per_frame[per_frame["retrieval"] == retrieval]
@@ -102,7 +119,8 @@ def per_frame_errors(records: pd.DataFrame, frames: pd.DataFrame) -> pd.DataFram
     condition, place, true pose), with ``pred_*`` pose columns and the errors."""
     cols = ["frame_id", "traversal", "condition", "place_id", *POSE]
     table = records.rename(columns={c: f"pred_{c}" for c in POSE}).merge(
-        frames[cols], on="frame_id", how="left", validate="many_to_one")
+        frames[cols], on="frame_id", how="left", validate="many_to_one"
+    )
     errors = pose_error_columns(table, table)
     table = table.drop(columns=POSE).join(errors)
     lead = ["frame_id", "traversal", "condition", "place_id", "input", "retrieval", "status", "reason"]

@@ -23,8 +23,12 @@ from night_pipeline.pairing.features import to_gray8
 
 CONFS: dict[str, dict] = {
     "sift": {"detector": "sift", "max_keypoints": 4000, "contrast_threshold": 0.04, "edge_threshold": 10},
-    "sift_dark": {"detector": "sift", "max_keypoints": 4000, "contrast_threshold": 0.01,
-                  "edge_threshold": 10},
+    "sift_dark": {
+        "detector": "sift",
+        "max_keypoints": 4000,
+        "contrast_threshold": 0.01,
+        "edge_threshold": 10,
+    },
     "orb": {"detector": "orb", "max_keypoints": 4000, "fast_threshold": 10},
 }
 
@@ -60,9 +64,11 @@ def resolve_conf(conf: str | dict) -> dict:
 
 def _detector(conf: dict):
     if conf["detector"] == "sift":
-        return cv2.SIFT_create(nfeatures=int(conf["max_keypoints"]),
-                               contrastThreshold=float(conf["contrast_threshold"]),
-                               edgeThreshold=float(conf.get("edge_threshold", 10)))
+        return cv2.SIFT_create(
+            nfeatures=int(conf["max_keypoints"]),
+            contrastThreshold=float(conf["contrast_threshold"]),
+            edgeThreshold=float(conf.get("edge_threshold", 10)),
+        )
     return cv2.ORB_create(nfeatures=int(conf["max_keypoints"]), fastThreshold=int(conf["fast_threshold"]))
 
 

@@ -59,24 +59,44 @@ def retrieve_nearest(sfm: SfMMap, centre: np.ndarray, k: int) -> list[str]:
     return sfm.frames["frame_id"].iloc[np.argsort(d, kind="stable")[: int(k)]].astype(str).tolist()
 
 
-def matches_2d3d(query: LocalFeatures, sfm: SfMMap, map_frames: list[str], *, ratio: float = 0.8,
-                 mutual: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def matches_2d3d(
+    query: LocalFeatures,
+    sfm: SfMMap,
+    map_frames: list[str],
+    *,
+    ratio: float = 0.8,
+    mutual: bool = True,
+    cache: dict | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """2-D query points (COLMAP pixel coordinates) and the 3-D map points they match, through every
-    map frame in ``map_frames``; a query keypoint matched to one 3-D point twice counts once."""
+    map frame in ``map_frames``; a query keypoint matched to one 3-D point twice counts once.
+    ``cache`` (a dict kept for one query) saves matching a map frame twice, e.g. for two retrievals."""
     pairs: set[tuple[int, int]] = set()
+    cache = {} if cache is None else cache
     for fid in map_frames:
-        ids = sfm.points3D_of(fid)
-        m = match_descriptors(query.descriptors, sfm.features(fid).descriptors, ratio=ratio, mutual=mutual)
-        m = m[ids[m[:, 1]] >= 0]
-        pairs.update(zip(m[:, 0].tolist(), ids[m[:, 1]].tolist(), strict=True))
+        if fid not in cache:
+            ids = sfm.points3D_of(fid)
+            m = match_descriptors(
+                query.descriptors, sfm.features(fid).descriptors, ratio=ratio, mutual=mutual
+            )
+            m = m[ids[m[:, 1]] >= 0]
+            cache[fid] = list(zip(m[:, 0].tolist(), ids[m[:, 1]].tolist(), strict=True))
+        pairs.update(cache[fid])
     if not pairs:
         return np.empty((0, 2)), np.empty((0, 3))
     q_idx, p_ids = (np.array(v) for v in zip(*sorted(pairs), strict=True))
     return to_colmap(query.points[q_idx]), sfm.xyz(p_ids)
 
 
-def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, *, max_error_px: float = 12.0,
-                  min_matches: int = 12, min_inliers: int = 12) -> QueryResult:
+def estimate_pose(
+    points2d: np.ndarray,
+    points3d: np.ndarray,
+    sfm: SfMMap,
+    *,
+    max_error_px: float = 12.0,
+    min_matches: int = 12,
+    min_inliers: int = 12,
+) -> QueryResult:
     """Absolute pose of the map's camera from 2-D–3-D correspondences (pycolmap LO-RANSAC)."""
     import pycolmap
 
@@ -87,8 +107,11 @@ def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, *, ma
     options.ransac.max_error = float(max_error_px)
     options.ransac.random_seed = 0
     ret = pycolmap.estimate_and_refine_absolute_pose(
-        np.ascontiguousarray(points2d, np.float64), np.ascontiguousarray(points3d, np.float64),
-        colmap_camera(sfm.intrinsics), options)
+        np.ascontiguousarray(points2d, np.float64),
+        np.ascontiguousarray(points3d, np.float64),
+        colmap_camera(sfm.intrinsics),
+        options,
+    )
     if ret is None:
         return QueryResult("failed", NO_POSE, matches_2d3d=n)
     inliers = int(ret["num_inliers"])
@@ -100,10 +123,18 @@ def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, *, ma
     return QueryResult("localized", matches_2d3d=n, inliers=inliers, pose=pose)
 
 
-def localize(query: LocalFeatures, sfm: SfMMap, map_frames: list[str], *, ratio: float = 0.8,
-             mutual: bool = True, **pose_options) -> QueryResult:
+def localize(
+    query: LocalFeatures,
+    sfm: SfMMap,
+    map_frames: list[str],
+    *,
+    ratio: float = 0.8,
+    mutual: bool = True,
+    cache: dict | None = None,
+    **pose_options,
+) -> QueryResult:
     """The pose of one query from its features and its retrieved map frames."""
-    p2d, p3d = matches_2d3d(query, sfm, map_frames, ratio=ratio, mutual=mutual)
+    p2d, p3d = matches_2d3d(query, sfm, map_frames, ratio=ratio, mutual=mutual, cache=cache)
     return estimate_pose(p2d, p3d, sfm, **pose_options)
 
 
@@ -120,16 +151,23 @@ class Query:
     image: np.ndarray | None = None
 
 
-def localize_query(query: Query, *, sfm: SfMMap, k: int = 5, retrievals: Sequence[str] = ("global", "oracle"),
-                   retrieval: dict | None = None, match: dict | None = None,
-                   pose: dict | None = None) -> list[dict]:
+def localize_query(
+    query: Query,
+    *,
+    sfm: SfMMap,
+    k: int = 5,
+    retrievals: Sequence[str] = ("global", "oracle"),
+    retrieval: dict | None = None,
+    match: dict | None = None,
+    pose: dict | None = None,
+) -> list[dict]:
     """Localize one query with each retrieval (``global``: the map frames of most similar global
     descriptor, computed on the input as given; ``oracle``: the map frames nearest its true
     position). One record per retrieval."""
     image = query.image if query.image is not None else load_image(query.path)
     check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
     feats = extract(image, query.features)
-    out = []
+    out, cache = [], {}
     for how in retrievals:
         if how == "global":
             frames = retrieve(sfm, global_descriptor(image, **(retrieval or {})), k)
@@ -137,18 +175,42 @@ def localize_query(query: Query, *, sfm: SfMMap, k: int = 5, retrievals: Sequenc
             frames = retrieve_nearest(sfm, np.asarray(query.centre), k)
         else:
             raise ValueError(f"map_localization: unknown retrieval {how!r} (global | oracle)")
-        res = localize(feats, sfm, frames, **(match or {}), **(pose or {}))
-        out.append({"frame_id": query.frame_id, "input": query.input, "retrieval": how,
-                    "keypoints": len(feats), "retrieved": " ".join(frames), **res.record()})
+        res = localize(feats, sfm, frames, cache=cache, **(match or {}), **(pose or {}))
+        out.append(
+            {
+                "frame_id": query.frame_id,
+                "input": query.input,
+                "retrieval": how,
+                "keypoints": len(feats),
+                "retrieved": " ".join(frames),
+                **res.record(),
+            }
+        )
     return out
 
 
-def localize_queries(queries: Iterable[Query], sfm: SfMMap, *, workers: int = 1, chunksize: int = 4,
-                     progress: bool = True, total: int | None = None, **options) -> pd.DataFrame:
+def localize_queries(
+    queries: Iterable[Query],
+    sfm: SfMMap,
+    *,
+    workers: int = 1,
+    chunksize: int = 4,
+    progress: bool = True,
+    total: int | None = None,
+    **options,
+) -> pd.DataFrame:
     """Every query localized (:func:`localize_query` with ``options``) on ``workers`` processes, in
     order; one row per query and retrieval."""
     with tqdm(total=total, desc="map localization", unit="query", disable=not progress) as bar:
-        records = [rec for recs in ordered_map(partial(localize_query, sfm=sfm, **options), queries,
-                                               workers=workers, chunksize=chunksize, on_result=bar.update)
-                   for rec in recs]
+        records = [
+            rec
+            for recs in ordered_map(
+                partial(localize_query, sfm=sfm, **options),
+                queries,
+                workers=workers,
+                chunksize=chunksize,
+                on_result=bar.update,
+            )
+            for rec in recs
+        ]
     return pd.DataFrame(records)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 CONFS: dict[str, dict] = {
-    "mnn_ratio": {"ratio": 0.8, "mutual": True},   # SIFT's usual test
+    "mnn_ratio": {"ratio": 0.8, "mutual": True},  # SIFT's usual test
     "mnn": {"ratio": 1.0, "mutual": True},
 }
 
@@ -23,8 +23,9 @@ def distance_matrix(desc0: np.ndarray, desc1: np.ndarray) -> np.ndarray:
     return np.maximum(sq, 0.0, out=sq)
 
 
-def match_descriptors(desc0: np.ndarray, desc1: np.ndarray, *, ratio: float = 0.8,
-                      mutual: bool = True) -> np.ndarray:
+def match_descriptors(
+    desc0: np.ndarray, desc1: np.ndarray, *, ratio: float = 0.8, mutual: bool = True
+) -> np.ndarray:
     """``(M, 2)`` indices ``(i0, i1)`` of matches: the nearest neighbour of ``i0`` in ``desc1``,
     kept when it is closer than ``ratio`` times the second nearest and, with ``mutual``, when
     ``i0`` is also the nearest neighbour of ``i1``."""
@@ -46,8 +47,9 @@ def match_descriptors(desc0: np.ndarray, desc1: np.ndarray, *, ratio: float = 0.
     return np.stack([rows[keep], best[keep]], axis=1).astype(np.int64)
 
 
-def fundamental_from_poses(K0: np.ndarray, K1: np.ndarray, cam0_from_world: np.ndarray,
-                           cam1_from_world: np.ndarray) -> np.ndarray:
+def fundamental_from_poses(
+    K0: np.ndarray, K1: np.ndarray, cam0_from_world: np.ndarray, cam1_from_world: np.ndarray
+) -> np.ndarray:
     """The fundamental matrix mapping pixels of image 0 to epipolar lines of image 1, from 3x4
     ``[R | t]`` world-to-camera poses."""
     R0, t0 = cam0_from_world[:, :3], cam0_from_world[:, 3]
@@ -62,8 +64,8 @@ def epipolar_errors(F: np.ndarray, pts0: np.ndarray, pts1: np.ndarray) -> np.nda
     """Symmetric point-to-epipolar-line distance (pixels) of each correspondence."""
     h0 = np.c_[pts0, np.ones(len(pts0))]
     h1 = np.c_[pts1, np.ones(len(pts1))]
-    l1 = h0 @ F.T          # lines in image 1
-    l0 = h1 @ F            # lines in image 0
+    l1 = h0 @ F.T  # lines in image 1
+    l0 = h1 @ F  # lines in image 0
     num = np.abs((h1 * l1).sum(1))
     d1 = num / np.maximum(np.hypot(l1[:, 0], l1[:, 1]), 1e-12)
     d0 = num / np.maximum(np.hypot(l0[:, 0], l0[:, 1]), 1e-12)

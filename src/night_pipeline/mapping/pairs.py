@@ -13,26 +13,34 @@ def viewing_angles_deg(rotations: np.ndarray, i: int, others: np.ndarray) -> np.
     return np.degrees(np.arccos(cos))
 
 
-def pairs_from_poses(centres: np.ndarray, rotations: np.ndarray, *, max_distance_m: float,
-                     max_angle_deg: float, max_pairs_per_frame: int | None = None,
-                     min_distance_m: float = 0.0) -> list[tuple[int, int]]:
+def pairs_from_poses(
+    centres: np.ndarray,
+    rotations: np.ndarray,
+    *,
+    max_distance_m: float,
+    max_angle_deg: float,
+    max_pairs_per_frame: int | None = None,
+    min_distance_m: float = 0.0,
+) -> list[tuple[int, int]]:
     """Pairs ``(i, j)``, ``i < j``, of cameras whose centres lie between ``min_distance_m`` and
     ``max_distance_m`` apart and whose optical axes differ by at most ``max_angle_deg``; each frame
     keeps its ``max_pairs_per_frame`` nearest partners (None: all)."""
     if max_distance_m <= 0 or max_angle_deg <= 0:
-        raise ValueError(f"mapping.pairs: max_distance_m ({max_distance_m}) and max_angle_deg "
-                         f"({max_angle_deg}) must be positive")
+        raise ValueError(
+            f"mapping.pairs: max_distance_m ({max_distance_m}) and max_angle_deg "
+            f"({max_angle_deg}) must be positive"
+        )
     centres = np.asarray(centres, float)
     rotations = np.asarray(rotations, float)
     tree = cKDTree(centres)
     out: set[tuple[int, int]] = set()
-    for i, near in enumerate(tree.query_ball_point(centres, r=float(max_distance_m))):
-        near = np.array([j for j in near if j != i], int)
-        if not len(near):
+    for i, found in enumerate(tree.query_ball_point(centres, r=float(max_distance_m))):
+        others = np.array([j for j in found if j != i], int)
+        if not len(others):
             continue
-        dist = np.linalg.norm(centres[near] - centres[i], axis=1)
-        keep = (dist >= min_distance_m) & (viewing_angles_deg(rotations, i, near) <= max_angle_deg)
-        near, dist = near[keep], dist[keep]
+        dist = np.linalg.norm(centres[others] - centres[i], axis=1)
+        keep = (dist >= min_distance_m) & (viewing_angles_deg(rotations, i, others) <= max_angle_deg)
+        near, dist = others[keep], dist[keep]
         order = np.argsort(dist, kind="stable")
         if max_pairs_per_frame is not None:
             order = order[: int(max_pairs_per_frame)]

@@ -43,8 +43,15 @@ def split_converted_keys(keys: Iterable[str]) -> dict[str, set[str]]:
     return out
 
 
-def select_query_frames(frame_index: pd.DataFrame, data_split: pd.DataFrame, *, day_traversals: list[str],
-                        night_frames: set[str], stride: int = 1, split: str = "test") -> pd.DataFrame:
+def select_query_frames(
+    frame_index: pd.DataFrame,
+    data_split: pd.DataFrame,
+    *,
+    day_traversals: list[str],
+    night_frames: set[str],
+    stride: int = 1,
+    split: str = "test",
+) -> pd.DataFrame:
     """Query frames: the ``split`` frames of ``day_traversals`` and the night frames in
     ``night_frames`` (those every compared input exists for), every ``stride``-th per traversal in
     frame order, with ``place_id`` for resampling."""
@@ -55,17 +62,27 @@ def select_query_frames(frame_index: pd.DataFrame, data_split: pd.DataFrame, *, 
         raise ValueError(f"map_localization.day_traversals names {unknown_days}, absent from frame_index")
     unknown = sorted(set(night_frames) - set(frame_index["frame_id"]))
     if unknown:
-        raise ValueError(f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}")
+        raise ValueError(
+            f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}"
+        )
     split_ids = set(data_split.loc[data_split["split"] == split, "frame_id"])
     is_day = frame_index["traversal"].isin(day_traversals) & frame_index["frame_id"].isin(split_ids)
     is_night = (frame_index["condition"] == "night") & frame_index["frame_id"].isin(night_frames)
-    frames = frame_index[is_day | is_night].merge(data_split[["frame_id", "place_id"]], on="frame_id", how="left")
+    frames = frame_index[is_day | is_night].merge(
+        data_split[["frame_id", "place_id"]], on="frame_id", how="left"
+    )
     frames = frames.sort_values(["traversal", "frame_id"])
     return frames[frames.groupby("traversal").cumcount() % int(stride) == 0].reset_index(drop=True)
 
 
-def query_inputs(frames: pd.DataFrame, *, features: str, methods: Mapping[str, set[str]],
-                 baselines: Mapping[str, str], composites: Mapping[str, Mapping[str, str]]) -> list[tuple]:
+def query_inputs(
+    frames: pd.DataFrame,
+    *,
+    features: str,
+    methods: Mapping[str, set[str]],
+    baselines: Mapping[str, str],
+    composites: Mapping[str, Mapping[str, str]],
+) -> list[tuple]:
     """``(frame_id, input name, source, feature configuration)`` for every query. The source is
     ``raw`` (the frame as it is), a method's name (its converted frame) or a composite's spec
     ``{"frame": method, "patches": method}``. Day frames get ``day as is`` only; night frames every
@@ -77,9 +94,14 @@ def query_inputs(frames: pd.DataFrame, *, features: str, methods: Mapping[str, s
             continue
         out.append((r.frame_id, NIGHT, "raw", features))
         out.extend((r.frame_id, baseline_input(name), "raw", conf) for name, conf in baselines.items())
-        out.extend((r.frame_id, converted_input(m), m, features) for m, ids in methods.items() if r.frame_id in ids)
-        out.extend((r.frame_id, name, dict(spec), features) for name, spec in composites.items()
-                   if r.frame_id in methods.get(spec["frame"], ()))
+        out.extend(
+            (r.frame_id, converted_input(m), m, features) for m, ids in methods.items() if r.frame_id in ids
+        )
+        out.extend(
+            (r.frame_id, name, dict(spec), features)
+            for name, spec in composites.items()
+            if r.frame_id in methods.get(spec["frame"], ())
+        )
     return out
 
 
@@ -87,9 +109,15 @@ def _value(item):
     return item() if callable(item) else item
 
 
-def build_queries(frames: pd.DataFrame, inputs: list[tuple], *, raw_root: str | Path,
-                  converted_frames: Mapping, converted_patches: Mapping | None = None,
-                  patches: pd.DataFrame | None = None) -> Iterator[Query]:
+def build_queries(
+    frames: pd.DataFrame,
+    inputs: list[tuple],
+    *,
+    raw_root: str | Path,
+    converted_frames: Mapping,
+    converted_patches: Mapping | None = None,
+    patches: pd.DataFrame | None = None,
+) -> Iterator[Query]:
     """:class:`Query` objects for ``inputs`` (from :func:`query_inputs`), converted images loaded
     one at a time as the queries are consumed (raw frames are read by the worker)."""
     rows = frames.set_index("frame_id")
@@ -100,19 +128,29 @@ def build_queries(frames: pd.DataFrame, inputs: list[tuple], *, raw_root: str | 
         if source == "raw":
             yield Query(fid, name, feats, centre, path=str(Path(raw_root) / r["path"]))
         elif isinstance(source, str):
-            yield Query(fid, name, feats, centre, image=np.asarray(_value(converted_frames[f"{source}/{fid}"])))
+            yield Query(
+                fid, name, feats, centre, image=np.asarray(_value(converted_frames[f"{source}/{fid}"]))
+            )
         else:
             base = np.asarray(_value(converted_frames[f"{source['frame']}/{fid}"]))
-            yield Query(fid, name, feats, centre, image=paste_converted_patches(
-                base, fid, source["patches"], converted_patches or {}, patches))
+            yield Query(
+                fid,
+                name,
+                feats,
+                centre,
+                image=paste_converted_patches(base, fid, source["patches"], converted_patches or {}, patches),
+            )
 
 
-def paste_converted_patches(frame: np.ndarray, frame_id: str, method: str, converted_patches: Mapping,
-                            patches: pd.DataFrame | None) -> np.ndarray:
+def paste_converted_patches(
+    frame: np.ndarray, frame_id: str, method: str, converted_patches: Mapping, patches: pd.DataFrame | None
+) -> np.ndarray:
     """``frame`` with ``method``'s converted test patches of ``frame_id`` pasted at their places."""
     if patches is None:
         raise ValueError("map_localization.composites need the patches index")
-    rows = patches[(patches["split"] == "test") & (patches["night_frame_id"] == frame_id)].sort_values("patch_id")
+    rows = patches[(patches["split"] == "test") & (patches["night_frame_id"] == frame_id)].sort_values(
+        "patch_id"
+    )
     images, origins = [], []
     for r in rows.itertuples(index=False):
         key = f"{method}/{r.patch_id}"
@@ -123,11 +161,20 @@ def paste_converted_patches(frame: np.ndarray, frame_id: str, method: str, conve
     return paste_patches(frame, images, origins)
 
 
-def plan_queries(frame_index: pd.DataFrame, data_split: pd.DataFrame, converted_frames: Mapping,
-                 intrinsics: Intrinsics, *, features: str = "sift", day_traversals: list[str] | None = None,
-                 stride: int = 1, methods: list[str] | None = None, baselines: Mapping[str, str] | None = None,
-                 composites: Mapping[str, Mapping[str, str]] | None = None,
-                 split: str = "test") -> tuple[pd.DataFrame, list[tuple]]:
+def plan_queries(
+    frame_index: pd.DataFrame,
+    data_split: pd.DataFrame,
+    converted_frames: Mapping,
+    intrinsics: Intrinsics,
+    *,
+    features: str = "sift",
+    day_traversals: list[str] | None = None,
+    stride: int = 1,
+    methods: list[str] | None = None,
+    baselines: Mapping[str, str] | None = None,
+    composites: Mapping[str, Mapping[str, str]] | None = None,
+    split: str = "test",
+) -> tuple[pd.DataFrame, list[tuple]]:
     """The query frames (:func:`select_query_frames`) and their inputs (:func:`query_inputs`).
 
     Night frames are those every compared method converted, so every input is tested on the same
@@ -136,29 +183,42 @@ def plan_queries(frame_index: pd.DataFrame, data_split: pd.DataFrame, converted_
     if methods is not None:
         absent = sorted(set(methods) - set(per_method))
         if absent:
-            raise ValueError(f"map_localization.methods names {absent}, absent from converted_frames "
-                             f"(it has {sorted(per_method)})")
+            raise ValueError(
+                f"map_localization.methods names {absent}, absent from converted_frames "
+                f"(it has {sorted(per_method)})"
+            )
         per_method = {m: per_method[m] for m in methods}
     composites = dict(composites or {})
     for name, spec in composites.items():
         if set(spec) != {"frame", "patches"} or spec["frame"] not in per_method:
-            raise ValueError(f"map_localization.composites.{name}: needs {{frame: <method>, patches: <method>}} "
-                             f"with frame among {sorted(per_method)}, got {dict(spec)}")
+            raise ValueError(
+                f"map_localization.composites.{name}: needs {{frame: <method>, patches: <method>}} "
+                f"with frame among {sorted(per_method)}, got {dict(spec)}"
+            )
     nights = set(frame_index.loc[frame_index["condition"] == "night", "frame_id"])
     shared = set.intersection(*per_method.values()) & nights if per_method else nights
-    frames = select_query_frames(frame_index, data_split, day_traversals=list(day_traversals or []),
-                                 night_frames=shared, stride=stride, split=split)
+    frames = select_query_frames(
+        frame_index,
+        data_split,
+        day_traversals=list(day_traversals or []),
+        night_frames=shared,
+        stride=stride,
+        split=split,
+    )
     wrong = frames[(frames["width"] != intrinsics.width) | (frames["height"] != intrinsics.height)]
     if len(wrong):
         r = wrong.iloc[0]
-        raise ValueError(f"map_localization: {len(wrong)} query frame(s) are not the map camera's size, e.g. "
-                         f"{r['frame_id']} is {r['width']}x{r['height']} px, the map's camera "
-                         f"{intrinsics.width}x{intrinsics.height} px")
+        raise ValueError(
+            f"map_localization: {len(wrong)} query frame(s) are not the map camera's size, e.g. "
+            f"{r['frame_id']} is {r['width']}x{r['height']} px, the map's camera "
+            f"{intrinsics.width}x{intrinsics.height} px"
+        )
     for method, ids in per_method.items():
         first = sorted(ids & set(frames["frame_id"]))[:1]
         for fid in first:
             image = np.asarray(_value(converted_frames[f"{method}/{fid}"]))
             check_size(image, intrinsics, f"converted frame {method}/{fid}")
-    inputs = query_inputs(frames, features=features, methods=per_method, baselines=dict(baselines or {}),
-                          composites=composites)
+    inputs = query_inputs(
+        frames, features=features, methods=per_method, baselines=dict(baselines or {}), composites=composites
+    )
     return frames, inputs

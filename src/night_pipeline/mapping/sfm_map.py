@@ -25,8 +25,14 @@ from tqdm.auto import tqdm
 
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
 from night_pipeline.ingestion.decode import load_image
-from night_pipeline.mapping.features import LocalFeatures, extract, load_features, resolve_conf, save_features, \
-    to_colmap
+from night_pipeline.mapping.features import (
+    LocalFeatures,
+    extract,
+    load_features,
+    resolve_conf,
+    save_features,
+    to_colmap,
+)
 from night_pipeline.mapping.matching import epipolar_errors, fundamental_from_poses, match_descriptors
 from night_pipeline.mapping.pairs import pairs_from_poses
 from night_pipeline.mapping.triangulation import map_statistics, reference_reconstruction, triangulate
@@ -44,8 +50,10 @@ def poses_of(frames: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     values = frames[POSE_COLUMNS].to_numpy(float)
     bad = ~np.isfinite(values).all(1)
     if bad.any():
-        raise ValueError(f"mapping: {int(bad.sum())} frame(s) without a pose, e.g. "
-                         f"{frames['frame_id'].iloc[np.flatnonzero(bad)[:5]].tolist()}")
+        raise ValueError(
+            f"mapping: {int(bad.sum())} frame(s) without a pose, e.g. "
+            f"{frames['frame_id'].iloc[np.flatnonzero(bad)[:5]].tolist()}"
+        )
     return values[:, :3], np.stack([quaternion_to_rotation(q) for q in values[:, 3:]])
 
 
@@ -55,14 +63,16 @@ def map_camera(frames: pd.DataFrame, cameras: dict, name: str) -> Intrinsics:
     if len(used) != 1:
         raise ValueError(f"mapping: {name} has frames of cameras {used}; a map needs exactly one camera")
     if used[0] not in cameras:
-        raise ValueError(f"mapping: camera {used[0]!r} of {name} is missing from cameras.json "
-                         f"(it has {sorted(cameras)})")
+        raise ValueError(
+            f"mapping: camera {used[0]!r} of {name} is missing from cameras.json (it has {sorted(cameras)})"
+        )
     c = cameras[used[0]]
     if str(c.get("model", "PINHOLE")).upper() != "PINHOLE":
         raise ValueError(f"mapping: camera {used[0]!r} is {c.get('model')!r}; the map takes PINHOLE cameras")
     try:
-        return Intrinsics(int(c["width"]), int(c["height"]), float(c["fx"]), float(c["fy"]), float(c["cx"]),
-                          float(c["cy"]))
+        return Intrinsics(
+            int(c["width"]), int(c["height"]), float(c["fx"]), float(c["fy"]), float(c["cx"]), float(c["cy"])
+        )
     except KeyError as exc:
         raise ValueError(f"mapping: camera {used[0]!r} in cameras.json lacks {exc.args[0]!r}") from exc
 
@@ -71,8 +81,9 @@ def check_size(image: np.ndarray, intrinsics: Intrinsics, what: str) -> None:
     """Stop when an image's size is not the map camera's."""
     h, w = image.shape[:2]
     if (w, h) != (intrinsics.width, intrinsics.height):
-        raise ValueError(f"mapping: {what} is {w}x{h} px, the map's camera is "
-                         f"{intrinsics.width}x{intrinsics.height} px")
+        raise ValueError(
+            f"mapping: {what} is {w}x{h} px, the map's camera is {intrinsics.width}x{intrinsics.height} px"
+        )
 
 
 class SfMMap:
@@ -125,8 +136,9 @@ class SfMMap:
         return np.array([points[int(i)].xyz for i in point_ids], np.float64).reshape(-1, 3)
 
 
-def _extract_map_frame(job: tuple[str, str, str], *, root: Path, out: Path, conf: dict,
-                       intrinsics: Intrinsics, retrieval: dict) -> tuple[int, np.ndarray]:
+def _extract_map_frame(
+    job: tuple[str, str, str], *, root: Path, out: Path, conf: dict, intrinsics: Intrinsics, retrieval: dict
+) -> tuple[int, np.ndarray]:
     frame_id, rel, file = job
     image = load_image(root / rel)
     check_size(image, intrinsics, f"map frame {frame_id} ({root / rel})")
@@ -135,8 +147,9 @@ def _extract_map_frame(job: tuple[str, str, str], *, root: Path, out: Path, conf
     return len(feats), global_descriptor(image, **retrieval)
 
 
-def _match_map_pair(job: tuple[str, str, np.ndarray], *, out: Path, matcher: dict,
-                    max_epipolar_px: float) -> np.ndarray:
+def _match_map_pair(
+    job: tuple[str, str, np.ndarray], *, out: Path, matcher: dict, max_epipolar_px: float
+) -> np.ndarray:
     file0, file1, F = job
     f0, f1 = load_features(out / "features" / file0), load_features(out / "features" / file1)
     m = match_descriptors(f0.descriptors, f1.descriptors, **matcher)
@@ -146,11 +159,24 @@ def _match_map_pair(job: tuple[str, str, np.ndarray], *, out: Path, matcher: dic
     return m[err <= max_epipolar_px]
 
 
-def build_map(frames: pd.DataFrame, root: str | Path, intrinsics: Intrinsics, out: str | Path, *,
-              features: str | dict = "sift", matcher: dict | None = None, pairs: dict | None = None,
-              max_epipolar_px: float = 4.0, triangulation: dict | None = None, retrieval: dict | None = None,
-              min_points: int = 100, workers: int = 1, chunksize: int = 4,
-              progress: bool = True, name: str = "map") -> dict:
+def build_map(
+    frames: pd.DataFrame,
+    root: str | Path,
+    intrinsics: Intrinsics,
+    out: str | Path,
+    *,
+    features: str | dict = "sift",
+    matcher: dict | None = None,
+    pairs: dict | None = None,
+    max_epipolar_px: float = 4.0,
+    triangulation: dict | None = None,
+    retrieval: dict | None = None,
+    min_points: int = 100,
+    workers: int = 1,
+    chunksize: int = 4,
+    progress: bool = True,
+    name: str = "map",
+) -> dict:
     """Build the map of ``frames`` (``frame_id``, ``path`` relative to ``root``, pose columns) into
     the folder ``out``: features, pairs from the poses, matches verified against the known epipolar
     geometry, points triangulated by pycolmap. Returns the statistics written to ``map.json``.
@@ -170,11 +196,22 @@ def build_map(frames: pd.DataFrame, root: str | Path, intrinsics: Intrinsics, ou
     files = [f"{i:06d}.npz" for i in range(len(frames))]
     (out / "features").mkdir(parents=True, exist_ok=True)
     with tqdm(total=len(frames), desc=f"{name}: features", unit="frame", disable=not progress) as bar:
-        extracted = list(ordered_map(
-            partial(_extract_map_frame, root=root, out=out, conf=conf, intrinsics=intrinsics,
-                    retrieval=retrieval),
-            zip(frames["frame_id"], frames["path"], files, strict=True), workers=workers,
-            chunksize=chunksize, on_result=bar.update))
+        extracted = list(
+            ordered_map(
+                partial(
+                    _extract_map_frame,
+                    root=root,
+                    out=out,
+                    conf=conf,
+                    intrinsics=intrinsics,
+                    retrieval=retrieval,
+                ),
+                zip(frames["frame_id"], frames["path"], files, strict=True),
+                workers=workers,
+                chunksize=chunksize,
+                on_result=bar.update,
+            )
+        )
     n_keypoints = np.array([n for n, _ in extracted])
     np.save(out / "retrieval.npy", np.stack([d for _, d in extracted]).astype(np.float32))
 
@@ -183,35 +220,55 @@ def build_map(frames: pd.DataFrame, root: str | Path, intrinsics: Intrinsics, ou
     extr = [np.c_[r.T, -r.T @ c] for c, r in zip(centres, rotations, strict=True)]
     jobs = ((files[i], files[j], fundamental_from_poses(K, K, extr[i], extr[j])) for i, j in pair_idx)
     with tqdm(total=len(pair_idx), desc=f"{name}: matches", unit="pair", disable=not progress) as bar:
-        verified = list(ordered_map(partial(_match_map_pair, out=out, matcher=matcher,
-                                            max_epipolar_px=float(max_epipolar_px)),
-                                    jobs, workers=workers, chunksize=chunksize * 4, on_result=bar.update))
+        verified = list(
+            ordered_map(
+                partial(_match_map_pair, out=out, matcher=matcher, max_epipolar_px=float(max_epipolar_px)),
+                jobs,
+                workers=workers,
+                chunksize=chunksize * 4,
+                on_result=bar.update,
+            )
+        )
     names = frames["frame_id"].astype(str).tolist()
-    keypoints = {n: to_colmap(load_features(out / "features" / f).points) for n, f in zip(names, files, strict=True)}
+    keypoints = {
+        n: to_colmap(load_features(out / "features" / f).points) for n, f in zip(names, files, strict=True)
+    }
     matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
     reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
-    rec = triangulate(reference, keypoints, matches, num_threads=max(1, int(workers)), **(triangulation or {}))
+    rec = triangulate(
+        reference, keypoints, matches, num_threads=max(1, int(workers)), **(triangulation or {})
+    )
     stats = map_statistics(rec)
     if stats["points3D"] < min_points:
-        raise ValueError(f"mapping: the map of {name} has {stats['points3D']} 3-D points, fewer than "
-                         f"min_points={min_points} ({len(matches)} of {len(pair_idx)} pairs kept matches); "
-                         "check the traversal's poses, frames and mapping.pairs")
+        raise ValueError(
+            f"mapping: the map of {name} has {stats['points3D']} 3-D points, fewer than "
+            f"min_points={min_points} ({len(matches)} of {len(pair_idx)} pairs kept matches); "
+            "check the traversal's poses, frames and mapping.pairs"
+        )
     (out / "model").mkdir(exist_ok=True)
     rec.write(str(out / "model"))
     table = frames[["frame_id", *POSE_COLUMNS]].copy()
     table.insert(1, "features_file", files)
     table["keypoints"] = n_keypoints
     table.to_parquet(out / "frames.parquet", index=False)
-    stats.update({
-        "name": name,
-        "frames": int(len(frames)),
-        "pairs": int(len(pair_idx)),
-        "pairs_with_verified_matches": int(len(matches)),
-        "verified_matches": int(sum(len(m) for m in matches.values())),
-        "mean_keypoints": float(n_keypoints.mean()),
-    })
-    info = {"camera": intrinsics.to_dict(), "features": conf, "matcher": matcher, "pairs": pairs,
-            "retrieval": retrieval, "statistics": stats}
+    stats.update(
+        {
+            "name": name,
+            "frames": int(len(frames)),
+            "pairs": int(len(pair_idx)),
+            "pairs_with_verified_matches": int(len(matches)),
+            "verified_matches": int(sum(len(m) for m in matches.values())),
+            "mean_keypoints": float(n_keypoints.mean()),
+        }
+    )
+    info = {
+        "camera": intrinsics.to_dict(),
+        "features": conf,
+        "matcher": matcher,
+        "pairs": pairs,
+        "retrieval": retrieval,
+        "statistics": stats,
+    }
     # the folder holds no timing, so the same inputs give the same map files
     (out / "map.json").write_text(json.dumps(info, indent=1, sort_keys=True))
     return {**stats, "seconds": round(time.perf_counter() - started, 2)}

@@ -38,9 +38,13 @@ def colmap_camera(intrinsics: Intrinsics, camera_id: int = 1):
     """A pinhole ``pycolmap.Camera`` (the raw layout's ``cameras.json`` uses COLMAP's pixel origin)."""
     import pycolmap
 
-    return pycolmap.Camera(model="PINHOLE", width=int(intrinsics.width), height=int(intrinsics.height),
-                           params=[intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy],
-                           camera_id=int(camera_id))
+    return pycolmap.Camera(
+        model="PINHOLE",
+        width=int(intrinsics.width),
+        height=int(intrinsics.height),
+        params=[intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy],
+        camera_id=int(camera_id),
+    )
 
 
 def cam_from_world(centre: np.ndarray, rotation_wc: np.ndarray):
@@ -51,8 +55,13 @@ def cam_from_world(centre: np.ndarray, rotation_wc: np.ndarray):
     return pycolmap.Rigid3d(pycolmap.Rotation3d(R_cw), -R_cw @ np.asarray(centre, float))
 
 
-def reference_reconstruction(names: list[str], centres: np.ndarray, rotations: np.ndarray,
-                             intrinsics: Intrinsics, keypoints: Mapping[str, np.ndarray]):
+def reference_reconstruction(
+    names: list[str],
+    centres: np.ndarray,
+    rotations: np.ndarray,
+    intrinsics: Intrinsics,
+    keypoints: Mapping[str, np.ndarray],
+):
     """A reconstruction of one camera and ``names`` registered at their known poses, each image
     holding its keypoints (COLMAP pixel coordinates) and no 3-D point yet."""
     import pycolmap
@@ -66,9 +75,16 @@ def reference_reconstruction(names: list[str], centres: np.ndarray, rotations: n
     return rec
 
 
-def triangulate(reference, keypoints: Mapping[str, np.ndarray],
-                matches: Mapping[tuple[str, str], np.ndarray], *, min_angle_deg: float = 1.5,
-                max_reprojection_px: float = 4.0, num_threads: int = 1, verbose: bool = False):
+def triangulate(
+    reference,
+    keypoints: Mapping[str, np.ndarray],
+    matches: Mapping[tuple[str, str], np.ndarray],
+    *,
+    min_angle_deg: float = 1.5,
+    max_reprojection_px: float = 4.0,
+    num_threads: int = 1,
+    verbose: bool = False,
+):
     """Triangulate the verified ``matches`` (``{(name0, name1): (M, 2) indices}``) into
     ``reference`` with its poses fixed; returns the triangulated reconstruction."""
     import pycolmap
@@ -87,11 +103,16 @@ def triangulate(reference, keypoints: Mapping[str, np.ndarray],
                 db.write_image(image, use_image_id=True)
             for name, image_id in ids.items():
                 db.write_keypoints(image_id, np.asarray(keypoints[name], np.float32).reshape(-1, 2))
-            for (name0, name1), m in matches.items():
-                m = np.asarray(m, np.uint32).reshape(-1, 2)
+            for (name0, name1), pair_matches in matches.items():
+                m = np.asarray(pair_matches, np.uint32).reshape(-1, 2)
                 db.write_matches(ids[name0], ids[name1], m)
-                db.write_two_view_geometry(ids[name0], ids[name1], pycolmap.TwoViewGeometry(
-                    config=pycolmap.TwoViewGeometryConfiguration.CALIBRATED, inlier_matches=m))
+                db.write_two_view_geometry(
+                    ids[name0],
+                    ids[name1],
+                    pycolmap.TwoViewGeometry(
+                        config=pycolmap.TwoViewGeometryConfiguration.CALIBRATED, inlier_matches=m
+                    ),
+                )
         options = pycolmap.IncrementalPipelineOptions()
         options.extract_colors = False
         options.num_threads = int(num_threads)
@@ -115,5 +136,6 @@ def map_statistics(reconstruction) -> dict:
         "observations": int(reconstruction.compute_num_observations()),
         "mean_track_length": float(reconstruction.compute_mean_track_length()) if n_points else 0.0,
         "mean_reprojection_error_px": float(reconstruction.compute_mean_reprojection_error())
-        if n_points else float("nan"),
+        if n_points
+        else float("nan"),
     }

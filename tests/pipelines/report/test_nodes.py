@@ -75,6 +75,14 @@ def _inputs():
         "night_localization": pd.DataFrame(
             [{"input": "night → patch_pix2pix", "median_translation_m": 31.0625}]
         ),
+        "map_report": {"traversal": "day_1", "registered_frames": 305, "points3D": 9539,
+                       "mean_track_length": 6.09, "mean_reprojection_error_px": 0.52},
+        "map_localization": pd.DataFrame(
+            [{"traversal": "night_1", "retrieval": "global", "input": "night → clahe", "frames": 47,
+              "median_translation_m": 0.0271, "within_0.5m_5deg": 0.8125, "vs_night_as_is_difference": 0.6875,
+              "keypoints": 99}]
+        ),
+        "map_localization_figure": img,
         "pose_error_figures": {"cdf_translation": lambda: img},
         "saliency_figures": {"ut_frame0": img},
         "saliency_report": {"convergence_delta": {"position": 0.00123}},
@@ -93,10 +101,11 @@ def test_every_section_opens_with_what_ran_and_carries_the_numbers():
         "Translation",
         "Matching",
         "Localization",
+        "Map localization",
     ):
         assert f"<h2>{title}</h2>" in page
-    assert page.count('class="ran"') == 9
-    assert page.count("(profile quality)") == 9
+    assert page.count('class="ran"') == 10
+    assert page.count("(profile quality)") == 10
     for number in (
         "1234",
         "0.9731",
@@ -113,6 +122,9 @@ def test_every_section_opens_with_what_ran_and_carries_the_numbers():
         "20.44",
         "31.06",
         "0.00123",
+        "9539",
+        "0.8125",
+        "0.6875",
     ):
         assert number in page, number
     assert "the proposed method has the highest mean verified count" in page
@@ -120,7 +132,7 @@ def test_every_section_opens_with_what_ran_and_carries_the_numbers():
 
 def test_the_page_is_self_contained():
     page = build_report(**_inputs())
-    assert page.count("data:image/png;base64,") == 6
+    assert page.count("data:image/png;base64,") == 7
     assert not re.search(r"(src|href)=\"https?://", page)
     assert "<script" not in page
 

@@ -13,23 +13,39 @@ from night_pipeline.mapping.queries import build_queries, plan_queries
 from night_pipeline.mapping.sfm_map import SfMMap
 
 
-def localize_on_map(sfm_map: SfMMap, frame_index: pd.DataFrame, data_split: pd.DataFrame,
-                    converted_frames: Mapping, converted_patches: Mapping, patches: pd.DataFrame,
-                    params: dict) -> pd.DataFrame:
+def localize_on_map(
+    sfm_map: SfMMap,
+    frame_index: pd.DataFrame,
+    data_split: pd.DataFrame,
+    converted_frames: Mapping,
+    converted_patches: Mapping,
+    patches: pd.DataFrame,
+    params: dict,
+) -> pd.DataFrame:
     """The day control and every night test frame, as it is, with each feature-level baseline and
     as each translation method (and composite) converted it, localized against the day map; one
     row per frame, input and retrieval, with its errors."""
-    frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_map.intrinsics,
-                                  **params["queries"])
-    queries = build_queries(frames, inputs, raw_root=params["raw_root"], converted_frames=converted_frames,
-                            converted_patches=converted_patches, patches=patches)
+    frames, inputs = plan_queries(
+        frame_index, data_split, converted_frames, sfm_map.intrinsics, **params["queries"]
+    )
+    queries = build_queries(
+        frames,
+        inputs,
+        raw_root=params["raw_root"],
+        converted_frames=converted_frames,
+        converted_patches=converted_patches,
+        patches=patches,
+    )
     records = localize_queries(queries, sfm_map, total=len(inputs), **params["localize"])
     return per_frame_errors(records, frames)
 
 
-def summarise_map_localization(map_localization_errors: pd.DataFrame, params: dict) -> tuple[pd.DataFrame,
-                                                                                               plt.Figure]:
+def summarise_map_localization(
+    map_localization_errors: pd.DataFrame, params: dict
+) -> tuple[pd.DataFrame, plt.Figure]:
     """The comparison table (intervals resampled by place, paired comparisons with the reference
     inputs) and the cumulative-error figure."""
-    return (summarise_localization(map_localization_errors, **params),
-            cumulative_error_figure(map_localization_errors))
+    return (
+        summarise_localization(map_localization_errors, **params),
+        cumulative_error_figure(map_localization_errors),
+    )

@@ -11,8 +11,15 @@ def create_pipeline(**kwargs) -> Pipeline:
         [
             Node(
                 localize_on_map,
-                ["sfm_map", "frame_index", "data_split", "converted_frames", "converted_patches", "patches",
-                 "params:map_localization.run"],
+                [
+                    "sfm_map",
+                    "frame_index",
+                    "data_split",
+                    "converted_frames",
+                    "converted_patches",
+                    "patches",
+                    "params:map_localization.run",
+                ],
                 "map_localization_errors",
                 name="localize_on_map",
             ),

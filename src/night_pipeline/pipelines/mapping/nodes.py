@@ -15,10 +15,18 @@ def build_day_map(frame_index: pd.DataFrame, raw_cameras: dict, params: dict) ->
     traversal = params["traversal"]
     frames = frame_index[frame_index["traversal"] == traversal].sort_values("frame_id")
     if not len(frames):
-        raise ValueError(f"mapping.traversal: {traversal!r} has no frames in frame_index "
-                         f"(it has {sorted(frame_index['traversal'].unique())})")
+        raise ValueError(
+            f"mapping.traversal: {traversal!r} has no frames in frame_index "
+            f"(it has {sorted(frame_index['traversal'].unique())})"
+        )
     frames = frames.iloc[:: int(params.get("stride", 1))]
     out = tempfile.mkdtemp(prefix="night_pipeline_map_")
-    report = build_map(frames, params["raw_root"], map_camera(frames, raw_cameras, traversal), out,
-                       name=traversal, **params["build"])
+    report = build_map(
+        frames,
+        params["raw_root"],
+        map_camera(frames, raw_cameras, traversal),
+        out,
+        name=traversal,
+        **params["build"],
+    )
     return SfMMap(out), {"traversal": traversal, **report}

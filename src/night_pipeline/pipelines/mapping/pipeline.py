@@ -9,8 +9,12 @@ from night_pipeline.pipelines.mapping.nodes import build_day_map
 def create_pipeline(**kwargs) -> Pipeline:
     return Pipeline(
         [
-            Node(build_day_map, ["frame_index", "raw_cameras", "params:mapping"], ["sfm_map", "map_report"],
-                 name="build_day_map"),
+            Node(
+                build_day_map,
+                ["frame_index", "raw_cameras", "params:mapping"],
+                ["sfm_map", "map_report"],
+                name="build_day_map",
+            ),
         ],
         tags=["mapping"],
     )

@@ -39,6 +39,14 @@ FRAME_COLUMNS = [
 ]
 
 
+MAP_COLUMNS = ["traversal", "retrieval", "input", "frames", "failures", "median_translation_m",
+               "median_translation_m_lo", "median_translation_m_hi", "median_rotation_deg"]
+
+
+def _fmt(value, digits: int = 2) -> str:
+    return f"{value:.{digits}f}" if isinstance(value, int | float) else "?"
+
+
 def _get(d: dict, *keys, default="?"):
     for k in keys:
         if not isinstance(d, dict) or k not in d:
@@ -65,6 +73,9 @@ def build_report(
     example_matches: object,
     pose_table: pd.DataFrame,
     night_localization: pd.DataFrame,
+    map_report: dict,
+    map_localization: pd.DataFrame,
+    map_localization_figure: object,
     pose_error_figures: dict,
     saliency_figures: dict,
     saliency_report: dict,
@@ -157,12 +168,28 @@ def build_report(
             f"night frames as they are and as each method converted them.",
             "<h3>Pose errors (UT/UT, UT/MT, MT/UT, MT/MT and baselines)</h3>"
             + frame_table(pose_table)
-            + "<h3>Localization at night</h3>"
+            + "<h3>Localization at night (the pose regressor)</h3>"
             + frame_table(night_localization)
             + "".join(image_tag(img, name) for name, img in figures.items())
             + "<h3>Saliency</h3>"
             + metrics_table(saliency_report)
             + "".join(image_tag(img, name) for name, img in maps.items()),
+        )
+    )
+    map_columns = [c for c in map_localization.columns
+                   if c in MAP_COLUMNS or c.startswith(("within_", "vs_"))]
+    sections.append(
+        section(
+            "Map localization",
+            f"map localization ran {on}: structure-based localization against a 3-D map of "
+            f"{map_report.get('traversal')} "
+            f"({map_report.get('registered_frames')} frames, {map_report.get('points3D')} points, mean track "
+            f"length {_fmt(map_report.get('mean_track_length'))}, reprojection error "
+            f"{_fmt(map_report.get('mean_reprojection_error_px'))} px): SIFT 2-D–3-D matches and pycolmap's "
+            "LO-RANSAC PnP; global retrieval over the whole map, and oracle retrieval (the map frames nearest "
+            "the true position) beside it.",
+            frame_table(map_localization, map_columns)
+            + image_tag(map_localization_figure, "cumulative errors"),
         )
     )
     return page(f"night_pipeline report — profile {html.escape(str(profile))}", sections)

@@ -1,0 +1,178 @@
+"""The map_localization nodes on the wall scene: day frames, near-black night frames, and
+"converted" frames that are the true bright views — so each input's answer is known."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from night_pipeline.pipelines.map_localization.nodes import localize_on_map, summarise_map_localization
+
+
+@pytest.fixture(scope="module")
+def scene(wall_scene, wall, tmp_path_factory):
+    root = wall_scene["root"]
+    bright = wall.texture(0)
+    day = wall.frame_table(root, bright, [0.5, 2.5, 4.5, 6.5], "day_2")
+    night = wall.frame_table(root, (bright * 0.02).astype(np.uint8), [1.5, 3.5, 5.5], "night_1", "night")
+    frame_index = pd.concat([wall_scene["frames"], day, night], ignore_index=True)
+    split = frame_index[["frame_id"]].assign(
+        split="test", place_id=[f"P{int(x // 2)}" for x in frame_index["x"]]
+    )
+    converted = {}
+    for r in night.itertuples(index=False):
+        centre, rotation = wall.pose_at(r.x)
+        converted[f"clahe/{r.frame_id}"] = wall.render(bright, centre, rotation)
+        converted[f"patch_pix2pix/{r.frame_id}"] = lambda fid=r.frame_id: np.zeros((240, 320), np.uint8)
+    patches = pd.DataFrame(
+        {
+            "patch_id": [f"p{i}" for i in range(3)],
+            "split": "test",
+            "night_frame_id": night["frame_id"],
+            "patch_x0": 10,
+            "patch_y0": 20,
+            "size": 32,
+        }
+    )
+    converted_patches = {f"patch_pix2pix/p{i}": np.full((32, 32), 255, np.uint8) for i in range(3)}
+    return {
+        "root": root,
+        "frame_index": frame_index,
+        "split": split,
+        "converted": converted,
+        "patches": patches,
+        "converted_patches": converted_patches,
+    }
+
+
+@pytest.fixture
+def run_params(test_parameters, scene, wall):
+    params = copy.deepcopy(test_parameters["map_localization"]["run"])
+    params["raw_root"] = str(scene["root"])
+    params["queries"]["features"] = wall.FAST_SIFT
+    params["queries"]["baselines"] = {"sift_dark": {"base": "sift_dark", "max_keypoints": 1500}}
+    params["localize"]["k"] = 3
+    return params
+
+
+@pytest.fixture
+def per_frame(wall_map, scene, run_params):
+    sfm, _ = wall_map
+    return localize_on_map(
+        sfm,
+        scene["frame_index"],
+        scene["split"],
+        scene["converted"],
+        scene["converted_patches"],
+        scene["patches"],
+        run_params,
+    )
+
+
+def test_every_input_is_localized_from_its_own_pixels(per_frame):
+    by_input = per_frame.groupby("input")
+    assert set(by_input.groups) == {
+        "day as is",
+        "night as is",
+        "night as is, sift_dark",
+        "night → clahe",
+        "night → patch_pix2pix",
+        "night → clahe + patch_pix2pix signs",
+    }
+    assert by_input.size().to_dict()["day as is"] == 4 * 2  # four frames, two retrievals
+    ok = per_frame.assign(
+        good=(per_frame["translation_error_m"] < 0.05) & (per_frame["rotation_error_deg"] < 0.5)
+    )
+    share = ok.groupby("input")["good"].mean()
+    assert share["day as is"] == 1.0
+    assert share["night → clahe"] == 1.0, "the converted frames, not the raw ones, are localized"
+    assert share["night → clahe + patch_pix2pix signs"] == 1.0
+    assert share["night as is"] == 0.0 and share["night → patch_pix2pix"] == 0.0
+    failed = per_frame[per_frame["input"] == "night → patch_pix2pix"]
+    assert (failed["status"] == "failed").all() and set(failed["reason"]) <= {
+        "too_few_2d3d_matches",
+        "too_few_inliers",
+    }
+    assert np.isinf(failed["translation_error_m"]).all()
+
+
+def test_the_composite_pastes_the_converted_patches_into_the_clahe_frame(wall_map, scene, run_params):
+    from night_pipeline.mapping.queries import build_queries, plan_queries
+
+    sfm, _ = wall_map
+    frames, inputs = plan_queries(
+        scene["frame_index"], scene["split"], scene["converted"], sfm.intrinsics, **run_params["queries"]
+    )
+    (q,) = [
+        q
+        for q in build_queries(
+            frames,
+            inputs,
+            raw_root=scene["root"],
+            converted_frames=scene["converted"],
+            converted_patches=scene["converted_patches"],
+            patches=scene["patches"],
+        )
+        if q.input.endswith("signs") and q.frame_id == "night_1_00001"
+    ]
+    clahe = scene["converted"]["clahe/night_1_00001"]
+    assert (q.image[20:52, 10:42] == 255).all()
+    outside = np.ones(clahe.shape, bool)
+    outside[20:52, 10:42] = False
+    assert np.array_equal(q.image[outside], clahe[outside])
+
+
+def test_converted_frames_of_another_size_fail_before_any_work(wall_map, scene, run_params):
+    sfm, _ = wall_map
+    converted = dict(scene["converted"])
+    converted["clahe/night_1_00000"] = np.zeros((120, 160), np.uint8)
+    with pytest.raises(
+        ValueError,
+        match=r"converted frame clahe/night_1_00000 is 160x120 px, the map's camera "
+        r"is 320x240 px",
+    ):
+        localize_on_map(
+            sfm,
+            scene["frame_index"],
+            scene["split"],
+            converted,
+            scene["converted_patches"],
+            scene["patches"],
+            run_params,
+        )
+    params = copy.deepcopy(run_params)
+    params["queries"]["methods"] = ["clahe", "todaygan"]
+    with pytest.raises(ValueError, match=r"methods names \['todaygan'\], absent from converted_frames"):
+        localize_on_map(
+            sfm,
+            scene["frame_index"],
+            scene["split"],
+            scene["converted"],
+            scene["converted_patches"],
+            scene["patches"],
+            params,
+        )
+
+
+def test_the_stride_keeps_every_nth_query_frame_per_traversal(wall_map, scene, run_params):
+    from night_pipeline.mapping.queries import plan_queries
+
+    sfm, _ = wall_map
+    q = copy.deepcopy(run_params["queries"])
+    q["stride"] = 2
+    frames, _ = plan_queries(scene["frame_index"], scene["split"], scene["converted"], sfm.intrinsics, **q)
+    assert frames["frame_id"].tolist() == ["day_2_00000", "day_2_00002", "night_1_00000", "night_1_00002"]
+
+
+def test_summary_compares_each_input_with_the_references_on_the_same_frames(per_frame, test_parameters):
+    table, figure = summarise_map_localization(per_frame, test_parameters["map_localization"]["evaluation"])
+    table = table.set_index(["retrieval", "input"])
+    row = table.loc[("global", "night → clahe")]
+    assert row["within_0.5m_5deg"] == 1.0 and row["frames"] == 3
+    assert row["vs_night_as_is_difference"] == 1.0 and row["vs_night_clahe_difference"] == 0.0
+    assert table.loc[("global", "night as is"), "failures"] == 3
+    assert table.loc[("oracle", "day as is"), "within_0.25m_2deg"] == 1.0
+    assert len(figure.axes) == 2  # one panel per traversal
