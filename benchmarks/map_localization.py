@@ -152,7 +152,7 @@ def main() -> None:
         rec["opencv_over_pycolmap_time"] = round(rec["opencv_ms_per_query"] / rec["pycolmap_ms_per_query"], 2)
         records.append(rec)
     commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+        ["git", "rev-parse", "--short", "HEAD"], check=False, capture_output=True, text=True
     ).stdout.strip()
     result = {
         "machine": f"{platform.machine()}, {len(__import__('os').sched_getaffinity(0))} cores",

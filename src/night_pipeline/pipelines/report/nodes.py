@@ -185,9 +185,9 @@ def build_report(
             f"{map_report.get('traversal')} "
             f"({map_report.get('registered_frames')} frames, {map_report.get('points3D')} points, mean track "
             f"length {_fmt(map_report.get('mean_track_length'))}, reprojection error "
-            f"{_fmt(map_report.get('mean_reprojection_error_px'))} px): SIFT 2-D–3-D matches and pycolmap's "
-            "LO-RANSAC PnP; global retrieval over the whole map, and oracle retrieval (the map frames nearest "
-            "the true position) beside it.",
+            f"{_fmt(map_report.get('mean_reprojection_error_px'))} px): SIFT 2-D–3-D matches and "
+            "pycolmap's LO-RANSAC PnP; global retrieval over the whole map, and oracle retrieval (the map "
+            "frames nearest the true position) beside it.",
             frame_table(map_localization, map_columns)
             + image_tag(map_localization_figure, "cumulative errors"),
         )
