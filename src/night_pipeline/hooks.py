@@ -168,7 +168,11 @@ class RunTimingsHooks:
         try:
             from kedro.framework.project import pipelines
 
-            self.stages = stage_of_nodes(dict(pipelines))
+            from night_pipeline.pipelines import stage_pipelines
+
+            # every stage beside what the run loaded: a composite run alone (``--pipelines
+            # from_ingestion``) still books each node to its stage
+            self.stages = stage_of_nodes({**stage_pipelines(), **dict(pipelines)})
         except Exception:  # noqa: BLE001
             self.stages = {}
         self.sampler = _Sampler()

@@ -109,3 +109,12 @@ def test_the_same_frames_give_the_same_map_files(wall_scene, wall_map, wall, tmp
     )
     for rel in ("map.json", "retrieval.npy", "model/points3D.bin", "model/images.bin", "features/000004.npz"):
         assert (tmp_path / "again" / rel).read_bytes() == (sfm.path / rel).read_bytes(), rel
+
+
+def test_a_map_pickles_as_its_path_and_opens_once_per_process(wall_map):
+    import pickle
+
+    sfm, _ = wall_map
+    first, second = pickle.loads(pickle.dumps(sfm)), pickle.loads(pickle.dumps(sfm))
+    assert first is second and first.path == sfm.path and first is not sfm
+    assert first.reconstruction.num_points3D() == sfm.reconstruction.num_points3D()

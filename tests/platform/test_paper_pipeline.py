@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from kedro.framework.project import configure_project
 
-from night_pipeline.pipeline_registry import PAPER_MODELS, register_pipelines
+from night_pipeline.pipeline_registry import register_pipelines
+from night_pipeline.pipelines.paper import PAPER_MODELS
 
 
 def test_the_paper_pipeline_trains_both_models_and_feeds_one_instances_table():

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import time
-from functools import cached_property, partial
+from functools import cached_property, lru_cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -93,7 +93,8 @@ class SfMMap:
         self.path = Path(path)
 
     def __reduce__(self):
-        return (SfMMap, (str(self.path),))
+        # a worker process unpickles the path and opens the map once per process (and version)
+        return (open_map, (str(self.path), _version(self.path)))
 
     @cached_property
     def info(self) -> dict:
@@ -134,6 +135,17 @@ class SfMMap:
     def xyz(self, point_ids: np.ndarray) -> np.ndarray:
         points = self.reconstruction.points3D
         return np.array([points[int(i)].xyz for i in point_ids], np.float64).reshape(-1, 3)
+
+
+def _version(path: Path) -> int:
+    marker = Path(path) / "map.json"
+    return marker.stat().st_mtime_ns if marker.exists() else 0
+
+
+@lru_cache(maxsize=4)
+def open_map(path: str, version: int = 0) -> SfMMap:
+    """The map at ``path``, opened once per process for each ``version`` (map.json's mtime)."""
+    return SfMMap(path)
 
 
 def _extract_map_frame(
