@@ -11,8 +11,8 @@ origin is that pixel's corner, so :func:`to_colmap` adds 0.5, as hloc does on im
 
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from night_pipeline.pairing.features import to_gray8
+from night_pipeline.synthetic.writer import write_atomic
 
 CONFS: dict[str, dict] = {
     "sift": {"detector": "sift", "max_keypoints": 4000, "contrast_threshold": 0.04, "edge_threshold": 10},
@@ -89,18 +90,11 @@ def to_colmap(points: np.ndarray) -> np.ndarray:
     return np.asarray(points, np.float64) + 0.5
 
 
-def save_features(path: str | os.PathLike, features: LocalFeatures, **extra: np.ndarray) -> None:
+def save_features(path: str | os.PathLike, features: LocalFeatures) -> None:
     """Write features to an ``.npz`` under a temporary name, then rename: never half-written."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, points=features.points, descriptors=features.descriptors, **extra)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    buf = io.BytesIO()
+    np.savez(buf, points=features.points, descriptors=features.descriptors)
+    write_atomic(Path(path), buf.getvalue())
 
 
 def load_features(path: str | os.PathLike) -> LocalFeatures:
