@@ -97,7 +97,7 @@ def cumulative_error_figure(
     traversal (frames without a pose never reach any threshold)."""
     df = per_frame[per_frame["retrieval"] == retrieval]
     travs = sorted(df["traversal"].unique()) or [""]
-    fig, axes = plt.subplots(1, len(travs), figsize=(5.2 * len(travs), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(travs), figsize=(7.8 * len(travs), 3.8), squeeze=False)
     grid = np.logspace(-2, np.log10(max_error_m), 200)
     for ax, trav in zip(axes[0], travs, strict=True):
         for name, g in df[df["traversal"] == trav].groupby("input", sort=True):
@@ -109,7 +109,7 @@ def cumulative_error_figure(
         ax.set_ylim(0, 1.02)
         ax.set_title(f"{trav} ({retrieval} retrieval)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     return fig
 

@@ -42,6 +42,7 @@ def test_build_day_map_maps_the_reference_traversal_only(wall_scene, mapping_par
     dataset = SfMMapDataset(str(tmp_path / "06_models" / "day_map"))
     dataset.save(sfm)
     assert not sfm.path.exists(), "the temporary build folder is moved into the catalog's place"
+    assert (tmp_path / "06_models" / "day_map").stat().st_mode & 0o055 == 0o055, "readable like other outputs"
     loaded = dataset.load()
     assert loaded.reconstruction.num_points3D() == report["points3D"]
     assert np.allclose(loaded.frames.sort_values("frame_id")["x"], np.arange(0.0, 8.5, 1.0))

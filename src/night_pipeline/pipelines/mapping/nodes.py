@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tempfile
 
 import pandas as pd
@@ -21,6 +22,9 @@ def build_day_map(frame_index: pd.DataFrame, raw_cameras: dict, params: dict) ->
         )
     frames = frames.iloc[:: int(params.get("stride", 1))]
     out = tempfile.mkdtemp(prefix="night_pipeline_map_")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(out, 0o777 & ~umask)  # mkdtemp's folder is private (0700); the map is an ordinary output
     report = build_map(
         frames,
         params["raw_root"],
