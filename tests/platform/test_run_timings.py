@@ -16,7 +16,8 @@ BASE_TIMINGS = PROJECT_ROOT / "data" / "08_reporting" / "run_timings.csv"
 
 def test_the_readme_budget_table_parses():
     budgets = parse_stage_budgets(README.read_text())
-    assert budgets["synthetic"] == 90 and budgets["ingestion"] == 30 and budgets["segmentation"] == 360
+    assert budgets["synthetic"] == 72 and budgets["ingestion"] == 12 and budgets["segmentation"] == 360
+    assert budgets["mapping"] == 90 and budgets["map_localization"] == 150
     assert "total" not in {k.lower() for k in budgets}
     assert sum(budgets.values()) <= 20 * 60  # the demo run's promise
 
