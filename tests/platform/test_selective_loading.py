@@ -39,3 +39,17 @@ def test_a_pipeline_loaded_alone_is_the_registered_one(registry, name):
     finally:
         pipelines.set_requested(None)
     assert alone == registry[name]
+
+
+def test_a_composite_run_books_each_node_to_its_stage(registry):
+    from night_pipeline.hooks import stage_of_nodes
+    from night_pipeline.pipelines import stage_pipelines
+
+    try:
+        pipelines.set_requested(["from_ingestion"])
+        loaded = dict(pipelines)
+    finally:
+        pipelines.set_requested(None)
+    stages = stage_of_nodes({**stage_pipelines(), **loaded})
+    assert stages["build_day_map"] == "mapping" and stages["list_frames"] == "ingestion"
+    assert set(stages.values()) <= set(registry) - {"__default__", "from_ingestion", "paper"}
