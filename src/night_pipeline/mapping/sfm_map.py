@@ -247,9 +247,8 @@ def build_map(
     }
     matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
     reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
-    rec = triangulate(
-        reference, keypoints, matches, num_threads=max(1, int(workers)), **(triangulation or {})
-    )
+    # one thread: multi-threaded triangulation sums in varying order (last-digit differences)
+    rec = triangulate(reference, keypoints, matches, num_threads=1, **(triangulation or {}))
     stats = map_statistics(rec)
     if stats["points3D"] < min_points:
         raise ValueError(
