@@ -3,7 +3,7 @@ map_localization:
   run:
     raw_root: ${globals:raw_root}
     queries:
-      features: sift               # the map's descriptor family
+      features: null               # null: the map's own (mapping.build.features)
       day_traversals: [day_2]      # the day control: the method must work by day
       stride: 3                    # every 3rd query frame per traversal (the demo stays under 4 minutes)
       methods: null                # translation methods (null: every method in converted_frames)

@@ -118,3 +118,26 @@ def test_a_map_pickles_as_its_path_and_opens_once_per_process(wall_map):
     first, second = pickle.loads(pickle.dumps(sfm)), pickle.loads(pickle.dumps(sfm))
     assert first is second and first.path == sfm.path and first is not sfm
     assert first.reconstruction.num_points3D() == sfm.reconstruction.num_points3D()
+
+
+def test_map_pairs_drop_matches_off_the_known_epipolar_line(wall, tmp_path):
+    from night_pipeline.mapping.features import LocalFeatures, save_features
+    from night_pipeline.mapping.sfm_map import _match_map_pair
+
+    rng = np.random.default_rng(3)
+    X = np.c_[rng.uniform(-3, 3, 20), np.full(20, wall.WALL_Y), rng.uniform(0, 3, 20)]
+    K = wall.INTRINSICS.matrix
+    extr, pix = [], []
+    for c, r in (wall.pose_at(0.0), wall.pose_at(1.0)):
+        P = np.c_[r.T, -r.T @ c]
+        uvw = (K @ P @ np.c_[X, np.ones(20)].T).T
+        extr.append(P)
+        pix.append((uvw[:, :2] / uvw[:, 2:] - 0.5).astype(np.float32))  # OpenCV coordinates
+    pix[1][:5, 1] += 12.0  # five matches moved 12 px off their epipolar lines
+    desc = rng.random((20, 128)).astype(np.float32)
+    (tmp_path / "features").mkdir()
+    save_features(tmp_path / "features" / "a.npz", LocalFeatures(pix[0], desc))
+    save_features(tmp_path / "features" / "b.npz", LocalFeatures(pix[1], desc))
+    F = fundamental_from_poses(K, K, extr[0], extr[1])
+    kept = _match_map_pair(("a.npz", "b.npz", F), out=tmp_path, matcher={"ratio": 0.8}, max_epipolar_px=4.0)
+    assert sorted(kept[:, 0].tolist()) == list(range(5, 20))

@@ -14,7 +14,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from night_pipeline.evaluation.statistics import grouped_bootstrap_interval, paired_comparison
+from night_pipeline.evaluation.statistics import (
+    grouped_bootstrap_ci,
+    grouped_bootstrap_interval,
+    paired_comparison,
+)
 from night_pipeline.localization.errors import pose_errors, share_within, threshold_label
 from night_pipeline.mapping.localize import FAILURE_REASONS
 
@@ -74,7 +78,7 @@ def summarise_localization(
             )
             row[f"median_{short}"], row[f"median_{short}_lo"], row[f"median_{short}_hi"] = med, lo, hi
         row.update(share_within(g["translation_error_m"], g["rotation_error_deg"], thresholds))
-        share, lo, hi = grouped_bootstrap_interval(g["_ok"], g["place_id"], np.mean, n_boot, confidence, seed)
+        _, lo, hi = grouped_bootstrap_ci(g["_ok"], g["place_id"], n_boot, confidence, seed)
         row[f"{label}_lo"], row[f"{label}_hi"] = lo, hi
         for ref in references:
             other = df[(df["traversal"] == trav) & (df["retrieval"] == retrieval) & (df["input"] == ref)]

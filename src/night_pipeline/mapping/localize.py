@@ -157,20 +157,19 @@ def localize_query(
     sfm: SfMMap,
     k: int = 5,
     retrievals: Sequence[str] = ("global", "oracle"),
-    retrieval: dict | None = None,
     match: dict | None = None,
     pose: dict | None = None,
 ) -> list[dict]:
     """Localize one query with each retrieval (``global``: the map frames of most similar global
-    descriptor, computed on the input as given; ``oracle``: the map frames nearest its true
-    position). One record per retrieval."""
+    descriptor, computed on the input as given with the map's own descriptor settings; ``oracle``:
+    the map frames nearest its true position). One record per retrieval."""
     image = query.image if query.image is not None else load_image(query.path)
     check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
     feats = extract(image, query.features)
     out, cache = [], {}
     for how in retrievals:
         if how == "global":
-            frames = retrieve(sfm, global_descriptor(image, **(retrieval or {})), k)
+            frames = retrieve(sfm, global_descriptor(image, **sfm.info["retrieval"]), k)
         elif how == "oracle":
             frames = retrieve_nearest(sfm, np.asarray(query.centre), k)
         else:

@@ -5,11 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-CONFS: dict[str, dict] = {
-    "mnn_ratio": {"ratio": 0.8, "mutual": True},  # SIFT's usual test
-    "mnn": {"ratio": 1.0, "mutual": True},
-}
-
 
 def distance_matrix(desc0: np.ndarray, desc1: np.ndarray) -> np.ndarray:
     """Squared L2 distances of float descriptors, Hamming distances of binary (uint8) ones."""

@@ -14,11 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from night_pipeline.geometry import Intrinsics
 from night_pipeline.mapping.features import resolve_conf
 from night_pipeline.mapping.localize import Query
-from night_pipeline.mapping.sfm_map import check_size
-from night_pipeline.translation.compose import paste_patches
+from night_pipeline.mapping.sfm_map import SfMMap, check_size
+from night_pipeline.translation.compose import by_method, paste_patches
 
 DAY = "day as is"
 NIGHT = "night as is"
@@ -34,13 +33,10 @@ def baseline_input(features: str) -> str:
 
 def split_converted_keys(keys: Iterable[str]) -> dict[str, set[str]]:
     """``{method: {frame_id}}`` from catalog keys ``<method>/<frame_id>``."""
-    out: dict[str, set[str]] = {}
-    for key in keys:
-        method, sep, fid = str(key).replace("\\", "/").partition("/")
-        if not sep or not fid:
-            raise ValueError(f"converted_frames: key {key!r} is not '<method>/<frame_id>'")
-        out.setdefault(method, set()).add(fid)
-    return out
+    return {
+        method: set(items)
+        for method, items in by_method(dict.fromkeys(keys), "converted_frames", "frame_id").items()
+    }
 
 
 def select_query_frames(
@@ -165,9 +161,9 @@ def plan_queries(
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
     converted_frames: Mapping,
-    intrinsics: Intrinsics,
+    sfm: SfMMap,
     *,
-    features: str = "sift",
+    features: str | dict | None = None,
     day_traversals: list[str] | None = None,
     stride: int = 1,
     methods: list[str] | None = None,
@@ -178,7 +174,9 @@ def plan_queries(
     """The query frames (:func:`select_query_frames`) and their inputs (:func:`query_inputs`).
 
     Night frames are those every compared method converted, so every input is tested on the same
-    frames. Frames of a size other than the map camera's stop the run here, before any work."""
+    frames. ``features`` defaults to the map's own configuration (baselines name theirs). Frames of
+    a size other than the map camera's stop the run here, before any work."""
+    intrinsics = sfm.intrinsics
     per_method = split_converted_keys(converted_frames)
     if methods is not None:
         absent = sorted(set(methods) - set(per_method))
@@ -219,6 +217,10 @@ def plan_queries(
             image = np.asarray(_value(converted_frames[f"{method}/{fid}"]))
             check_size(image, intrinsics, f"converted frame {method}/{fid}")
     inputs = query_inputs(
-        frames, features=features, methods=per_method, baselines=dict(baselines or {}), composites=composites
+        frames,
+        features=features or sfm.info["features"],
+        methods=per_method,
+        baselines=dict(baselines or {}),
+        composites=composites,
     )
     return frames, inputs

@@ -91,6 +91,7 @@ class SfMMap:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        self._point_ids: dict[str, np.ndarray] = {}
 
     def __reduce__(self):
         # a worker process unpickles the path and opens the map once per process (and version)
@@ -128,9 +129,14 @@ class SfMMap:
         return load_features(self.path / "features" / self.frames.at[row[0], "features_file"])
 
     def points3D_of(self, frame_id: str) -> np.ndarray:
-        """The 3-D point id of each keypoint of a map frame (-1: none)."""
-        image = self.reconstruction.images[self._image_ids[frame_id]]
-        return np.array([p.point3D_id if p.has_point3D() else -1 for p in image.points2D], np.int64)
+        """The 3-D point id of each keypoint of a map frame (-1: none), kept once computed (a few
+        kB a frame, unlike the features, which stay on disk)."""
+        if frame_id not in self._point_ids:
+            image = self.reconstruction.images[self._image_ids[frame_id]]
+            self._point_ids[frame_id] = np.array(
+                [p.point3D_id if p.has_point3D() else -1 for p in image.points2D], np.int64
+            )
+        return self._point_ids[frame_id]
 
     def xyz(self, point_ids: np.ndarray) -> np.ndarray:
         points = self.reconstruction.points3D
@@ -150,13 +156,13 @@ def open_map(path: str, version: int = 0) -> SfMMap:
 
 def _extract_map_frame(
     job: tuple[str, str, str], *, root: Path, out: Path, conf: dict, intrinsics: Intrinsics, retrieval: dict
-) -> tuple[int, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray]:
     frame_id, rel, file = job
     image = load_image(root / rel)
     check_size(image, intrinsics, f"map frame {frame_id} ({root / rel})")
     feats = extract(image, conf)
     save_features(out / "features" / file, feats)
-    return len(feats), global_descriptor(image, **retrieval)
+    return feats.points, global_descriptor(image, **retrieval)
 
 
 def _match_map_pair(
@@ -224,7 +230,9 @@ def build_map(
                 on_result=bar.update,
             )
         )
-    n_keypoints = np.array([n for n, _ in extracted])
+    names = frames["frame_id"].astype(str).tolist()
+    keypoints = {n: to_colmap(points) for n, (points, _) in zip(names, extracted, strict=True)}
+    n_keypoints = np.array([len(points) for points, _ in extracted])
     np.save(out / "retrieval.npy", np.stack([d for _, d in extracted]).astype(np.float32))
 
     pair_idx = pairs_from_poses(centres, rotations, **pairs)
@@ -241,10 +249,6 @@ def build_map(
                 on_result=bar.update,
             )
         )
-    names = frames["frame_id"].astype(str).tolist()
-    keypoints = {
-        n: to_colmap(load_features(out / "features" / f).points) for n, f in zip(names, files, strict=True)
-    }
     matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
     reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
     # one thread: multi-threaded triangulation sums in varying order (last-digit differences)

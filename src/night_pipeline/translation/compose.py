@@ -8,7 +8,8 @@ to make its converted frame.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -44,4 +45,19 @@ def paste_patches(
         if patch.shape[2:] != frame.shape[2:]:
             raise ValueError(f"patch {i} has shape {patch.shape}, the frame {frame.shape}: channels differ")
         out[y0 : y0 + patch.shape[0], x0 : x0 + patch.shape[1]] = patch
+    return out
+
+
+def by_method(
+    partitions: Mapping[str, Any], name: str = "converted_patches", item: str = "patch_id"
+) -> dict[str, dict[str, Any]]:
+    """``{method: {item: partition}}`` from the catalog keys ``<method>/<item>`` of converted
+    patches or frames (the partitions themselves, loaders or arrays, are passed through); a bad key
+    is named with the dataset's ``name``."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, part in partitions.items():
+        method, sep, rest = str(key).replace("\\", "/").partition("/")
+        if not sep or not rest:
+            raise ValueError(f"{name}: key {key!r} is not '<method>/<{item}>'")
+        out.setdefault(method, {})[rest] = part
     return out

@@ -52,7 +52,6 @@ def scene(wall_scene, wall, tmp_path_factory):
 def run_params(test_parameters, scene, wall):
     params = copy.deepcopy(test_parameters["map_localization"]["run"])
     params["raw_root"] = str(scene["root"])
-    params["queries"]["features"] = wall.FAST_SIFT
     params["queries"]["baselines"] = {"sift_dark": {"base": "sift_dark", "max_keypoints": 1500}}
     params["localize"]["k"] = 3
     return params
@@ -104,7 +103,7 @@ def test_the_composite_pastes_the_converted_patches_into_the_clahe_frame(wall_ma
 
     sfm, _ = wall_map
     frames, inputs = plan_queries(
-        scene["frame_index"], scene["split"], scene["converted"], sfm.intrinsics, **run_params["queries"]
+        scene["frame_index"], scene["split"], scene["converted"], sfm, **run_params["queries"]
     )
     (q,) = [
         q
@@ -163,7 +162,7 @@ def test_the_stride_keeps_every_nth_query_frame_per_traversal(wall_map, scene, r
     sfm, _ = wall_map
     q = copy.deepcopy(run_params["queries"])
     q["stride"] = 2
-    frames, _ = plan_queries(scene["frame_index"], scene["split"], scene["converted"], sfm.intrinsics, **q)
+    frames, _ = plan_queries(scene["frame_index"], scene["split"], scene["converted"], sfm, **q)
     assert frames["frame_id"].tolist() == ["day_2_00000", "day_2_00002", "night_1_00000", "night_1_00002"]
 
 

@@ -3,7 +3,6 @@ per whole frame, with intervals resampled by physical sign, and its figures."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from functools import partial
 
 import cv2
@@ -23,6 +22,7 @@ from night_pipeline.evaluation.matching import (
 )
 from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
 from night_pipeline.parallel import ordered_map
+from night_pipeline.translation.compose import by_method
 
 NIGHT_INPUT = "night_input"
 COUNTS = ["thesis_matches", "aligned_matches", "ransac_inliers", "keypoints_query"]
@@ -31,14 +31,6 @@ COUNTS = ["thesis_matches", "aligned_matches", "ransac_inliers", "keypoints_quer
 def _load(partition) -> np.ndarray:
     img = partition() if callable(partition) else partition
     return img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-
-
-def _by_method(converted: dict) -> dict[str, dict[str, Callable]]:
-    out: dict[str, dict[str, Callable]] = {}
-    for key, part in converted.items():
-        method, _, item = key.partition("/")
-        out.setdefault(method, {})[item] = part
-    return out
 
 
 def _scores(query, day, chance_day, orb, default_orb, params) -> dict:
@@ -71,7 +63,7 @@ def score_patches(
     test = patches[patches["split"] == "test"].reset_index(drop=True)
     if test.empty:
         raise ValueError("patches holds no test patch: nothing to evaluate (see patches_report.json)")
-    methods = _by_method(converted_patches)
+    methods = by_method(converted_patches)
     rng = np.random.default_rng(int(params["seed"]))
     jobs = []
     for row in test.itertuples(index=False):
@@ -270,7 +262,7 @@ def score_frames(
     root = pathlib.Path(params["raw_root"])
     paths = frame_index.set_index("frame_id")["path"]
     pairs = frame_pairs.set_index("night_frame_id")
-    methods = _by_method(converted_frames)
+    methods = by_method(converted_frames, "converted_frames", "frame_id")
     frame_ids = sorted(set.intersection(*[set(v) for v in methods.values()])) if methods else []
     jobs = (
         (fid, str(root / paths[fid]), str(root / paths[pairs.loc[fid, "day_frame_id"]]),
@@ -344,13 +336,13 @@ def plot_patch_grid(
     ids = list(dict.fromkeys(patch_scores.drop_duplicates("object_id")["patch_id"]))[
         : int(params["grid_rows"])
     ]
-    by_method = _by_method(converted_patches)
+    per_method = by_method(converted_patches)
     cols = ["night"] + methods + ["day"]
     fig, axes = plt.subplots(len(ids), len(cols), figsize=(1.6 * len(cols), 1.6 * len(ids)), squeeze=False)
     for i, pid in enumerate(ids):
         pair = _load(patch_pairs[pid])
         s = pair.shape[0]
-        images = [pair[:, :s]] + [_load(by_method[m][pid]) for m in methods] + [pair[:, s:]]
+        images = [pair[:, :s]] + [_load(per_method[m][pid]) for m in methods] + [pair[:, s:]]
         for j, img in enumerate(images):
             ax = axes[i, j]
             ax.imshow(img, cmap="gray", vmin=0, vmax=255)
@@ -387,7 +379,7 @@ def plot_example_matches(
 ) -> plt.Figure:
     """One test patch of the proposed method with its verified matches to the day patch drawn."""
     proposed = params["proposed_method"]
-    methods = _by_method(converted_patches)
+    methods = by_method(converted_patches)
     s = patch_scores[patch_scores["method"] == (proposed if proposed in methods else NIGHT_INPUT)]
     pid = s.sort_values("aligned_matches", ascending=False)["patch_id"].iloc[len(s) // 2]
     pair = _load(patch_pairs[pid])

@@ -25,9 +25,7 @@ def localize_on_map(
     """The day control and every night test frame, as it is, with each feature-level baseline and
     as each translation method (and composite) converted it, localized against the day map; one
     row per frame, input and retrieval, with its errors."""
-    frames, inputs = plan_queries(
-        frame_index, data_split, converted_frames, sfm_map.intrinsics, **params["queries"]
-    )
+    frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_map, **params["queries"])
     queries = build_queries(
         frames,
         inputs,

@@ -19,6 +19,7 @@ from night_pipeline.pipelines.localization.nodes import (
     _thresholds,
     _with_threads,
 )
+from night_pipeline.translation.compose import by_method
 
 AS_IS = "night as is"
 DAY = "day, same places"
@@ -26,13 +27,8 @@ DAY = "day, same places"
 
 def _converted_by_method(converted_frames: Mapping, methods: list[str] | None) -> dict[str, dict]:
     """``{method: {frame_id: image or loader}}`` from keys ``<method>/<frame_id>``."""
-    out: dict[str, dict] = {}
-    for key, value in converted_frames.items():
-        method, sep, fid = str(key).replace("\\", "/").partition("/")
-        if not sep or not fid:
-            raise ValueError(f"converted_frames: key {key!r} is not '<method>/<frame_id>'")
-        if methods is None or method in methods:
-            out.setdefault(method, {})[fid] = value
+    found = by_method(converted_frames, "converted_frames", "frame_id")
+    out = {m: d for m, d in found.items() if methods is None or m in methods}
     absent = sorted(set(methods or []) - set(out))
     if absent:
         raise ValueError(
@@ -56,7 +52,7 @@ def evaluate_night_localization(
     the per-frame errors."""
     night_p = params.get("night", {})
     night_trav, day_trav = night_p["night_traversal"], night_p["day_traversal"]
-    by_method = _converted_by_method(converted_frames, night_p.get("methods"))
+    per_method = _converted_by_method(converted_frames, night_p.get("methods"))
     night = frame_index[frame_index["traversal"] == night_trav]
     day = frame_index[frame_index["traversal"] == day_trav]
     if not len(night) or not len(day):
@@ -64,7 +60,7 @@ def evaluate_night_localization(
             f"localization.night: traversal {night_trav!r} or {day_trav!r} has no frames in frame_index"
         )
     converted_ids = (
-        set().union(*(set(d) for d in by_method.values())) if by_method else set(night["frame_id"])
+        set().union(*(set(d) for d in per_method.values())) if per_method else set(night["frame_id"])
     )
     unknown = sorted(converted_ids - set(frame_index["frame_id"]))
     if unknown:
@@ -80,7 +76,7 @@ def evaluate_night_localization(
     _, nearest = tree.query(pose_targets(night)[:, :3])
     day_ref = day.iloc[np.unique(nearest)].reset_index(drop=True)
     sets = [(AS_IS, None, night_trav, night, None), (DAY, None, day_trav, day_ref, None)]
-    for method, images in by_method.items():
+    for method, images in per_method.items():
         frames = night[night["frame_id"].isin(images)].reset_index(drop=True)
         sets.insert(-1, (f"night → {method}", method, night_trav, frames, images))
     bs = int(params.get("eval", {}).get("batch_size", 32))
