@@ -178,3 +178,4 @@ def wall_map(wall_scene, tmp_path_factory) -> tuple[SfMMap, dict]:
     stats = build_map(wall_scene["frames"], wall_scene["root"], INTRINSICS, out, features=FAST_SIFT,
                       min_points=100, progress=False, name="day_1")
     return SfMMap(out), stats
+

@@ -13,6 +13,11 @@ raw_metadata:
   filename_suffix: /metadata.csv
   metadata: {kedro-viz: {layer: 01_raw}}
 
+raw_frames:   # every image file under raw_root: fingerprinted by the runner, so a changed frame re-runs ingestion
+  type: night_pipeline.datasets.frame_folder_dataset.FrameFolderDataset
+  path: ${globals:raw_root}
+  metadata: {kedro-viz: {layer: 01_raw}}
+
 raw_annotations:
   type: partitions.PartitionedDataset
   path: ${globals:raw_root}

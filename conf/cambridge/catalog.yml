@@ -9,3 +9,6 @@ raw_metadata:
 nearest_day_truth:
   type: MemoryDataset
   data: []
+raw_cameras:   # Cambridge frames carry no cameras.json: ingestion checks it for the raw layout only
+  type: MemoryDataset
+  data: {}

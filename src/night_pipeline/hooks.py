@@ -35,6 +35,7 @@ from typing import Any
 
 from kedro.framework.hooks import hook_impl
 
+from night_pipeline.atomic import remove_stray_temporaries
 from night_pipeline.runners import _context
 
 logger = logging.getLogger(__name__)
@@ -160,6 +161,8 @@ class RunTimingsHooks:
     @hook_impl
     def before_pipeline_run(self, run_params: dict[str, Any], pipeline: Any, catalog: Any) -> None:
         self._reset()
+        if self.data_root:
+            remove_stray_temporaries(self.data_root)
         self.run_id = str(run_params.get("run_id") or run_params.get("session_id") or "")
         # nodes no hook saw were skipped by the incremental runner; with another runner (e.g.
         # ParallelRunner, whose nodes run in other processes) they are only "not recorded"

@@ -68,6 +68,8 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
     """
     if chunksize < 1:
         raise ValueError(f"chunksize must be >= 1, got {chunksize}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
     tick = on_result or (lambda: None)
     if in_dask_task():
         from distributed import worker_client

@@ -33,14 +33,14 @@ def test_every_format_decodes_with_its_size(tmp_path, ext):
 
 @pytest.mark.parametrize("ext", [".png", ".tif"])
 def test_sixteen_bit_luminance_is_scaled_to_unit_range(tmp_path, ext):
-    img = np.full((8, 10), 65535 // 4, np.uint16)
+    img = np.full((16, 20), 65535 // 4, np.uint16)
     stats = inspect_frame(_write(tmp_path / f"f{ext}", img, ext))
     assert stats.bit_depth == 16
     assert stats.mean_luminance == pytest.approx(0.25, abs=1e-3)
 
 
 def test_colour_frame_has_three_channels_and_bgr_luminance(tmp_path):
-    img = np.zeros((8, 10, 3), np.uint8)
+    img = np.zeros((16, 20, 3), np.uint8)
     img[..., 2] = 255  # pure red in BGR
     stats = inspect_frame(_write(tmp_path / "c.png", img, ".png"))
     assert stats.channels == 3

@@ -60,7 +60,19 @@ def test_index_has_contract_columns_gps_validity_and_seq_by_time():
     assert index["gps_valid"].tolist() == [False, True]
 
 
-def test_bad_fraction_guard():
-    check_bad_fraction(10, 2, 0.2)
-    with pytest.raises(TooManyBadFrames, match="max_bad_fraction=0.2"):
-        check_bad_fraction(10, 3, 0.2)
+def _rejects(n, reason="truncated"):
+    return [{"path": f"t/f{i}.png", "reason": reason, "detail": "d"} for i in range(n)]
+
+
+def test_bad_fraction_guard_carries_the_reasons():
+    check_bad_fraction(10, _rejects(2), 0.2)
+    expected = r"(?s)max_bad_fraction=0.2.*truncated: 3.*t/f0.png: truncated"
+    with pytest.raises(TooManyBadFrames, match=expected):
+        check_bad_fraction(10, _rejects(3), 0.2)
+
+
+def test_no_frame_left_fails_whatever_the_fraction_allows():
+    with pytest.raises(TooManyBadFrames, match="all 4 listed frames under /raw were quarantined"):
+        check_bad_fraction(4, _rejects(4), 1.0, root="/raw")
+    with pytest.raises(TooManyBadFrames, match="no frame to ingest"):
+        check_bad_fraction(0, [], 1.0)

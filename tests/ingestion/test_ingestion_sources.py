@@ -34,14 +34,15 @@ def test_raw_layout_lists_frames_and_quarantines_listing_problems(tmp_path):
         ["a_1", "cam0", "a/cam0/a_2.png", "2020-01-01T00:00:02", 44.0, -96.0],
         ["a_3", "cam0", "a/cam0/a_3.png", "2020-01-01T00:00:03", 44.0, -96.0],
     ])
-    listing, rejected = list_raw_layout(pd.DataFrame({"traversal": ["a"], "condition": [None]}),
-                                        {"a": lambda: meta}, tmp_path)
+    listing, rejected, coercions = list_raw_layout(pd.DataFrame({"traversal": ["a"], "condition": [None]}),
+                                                   {"a": lambda: meta}, tmp_path)
     assert listing["frame_id"].tolist() == ["a_0", "a_1"]
     assert listing["condition"].isna().all()
     reasons = {r["path"]: r["reason"] for r in rejected}
     assert reasons == {"a/cam0/a_2.png": decode.DUPLICATE_ID, "a/cam0/a_3.png": decode.MISSING,
                        "a/cam0/orphan.png": decode.NO_ROW}
     assert np.isnan(listing["latitude"].iloc[1])  # kept; gps_valid is decided later
+    assert coercions == []  # an empty value is missing, not coerced
 
 
 def test_missing_required_column_names_file_and_column(tmp_path):

@@ -8,6 +8,7 @@ yet mapped); ``IMPORTERS`` is the registry that parameters name. Malformed files
 from __future__ import annotations
 
 import json
+import math
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -62,6 +63,21 @@ def _load_json(path: Path) -> Any:
         raise AnnotationFormatError(
             f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
         ) from exc
+    except RecursionError as exc:
+        raise AnnotationFormatError(f"{path}: JSON nested too deeply to parse; not a label file") from exc
+
+
+def load_partition(loader, path: Path) -> Any:
+    """The content of a lazily loaded label file (a partitioned dataset's loader), with any
+    failure to parse it named by its path."""
+    if not callable(loader):
+        return loader
+    try:
+        return loader()
+    except RecursionError as exc:
+        raise AnnotationFormatError(f"{path}: JSON nested too deeply to parse; not a label file") from exc
+    except Exception as exc:  # noqa: BLE001  (the dataset's own error, with the file named)
+        raise AnnotationFormatError(f"{path}: could not be read ({type(exc).__name__}: {exc})") from exc
 
 
 def _need(entry: dict, key: str, path: Path, where: str):
@@ -126,7 +142,7 @@ def read_coco(path: Path, data: dict | None = None) -> ParsedFile:
                 )
             kind, geometry = "polygon", polys
         elif ann.get("bbox"):
-            kind, geometry = "box", [float(v) for v in ann["bbox"]]
+            kind, geometry = "box", _box(ann["bbox"], path, f"{where} (id {ann_id})")
         else:
             raise AnnotationFormatError(f"{path}: {where} (id {ann_id}) has no segmentation and no bbox")
         out.labels.append(
@@ -141,6 +157,19 @@ def read_coco(path: Path, data: dict | None = None) -> ParsedFile:
             )
         )
     return out
+
+
+def _box(value, path: Path, where: str) -> list[float]:
+    """A COCO ``[x, y, width, height]`` with finite numbers and a positive size; anything else
+    is malformed (a negative size is not silently flipped: the tool that wrote it is wrong)."""
+    try:
+        box = [float(v) for v in value]
+    except (TypeError, ValueError):
+        box = []
+    if len(box) != 4 or not all(math.isfinite(v) for v in box) or box[2] <= 0 or box[3] <= 0:
+        raise AnnotationFormatError(f"{path}: {where} bbox must be [x, y, width, height] with width and "
+                                    f"height > 0, got {value!r}")
+    return box
 
 
 def _int_or_none(value) -> int | None:

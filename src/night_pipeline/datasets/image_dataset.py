@@ -59,7 +59,7 @@ class OpenCVImageDataset(AbstractDataset[np.ndarray, np.ndarray]):
             raise DatasetError(f"could not encode an array of shape {np.shape(data)} as {ext} for {path}")
         parent = str(self._filepath.parent)
         self._fs.makedirs(get_filepath_str(PurePosixPath(parent), self._protocol), exist_ok=True)
-        tmp = f"{path}.tmp"
+        tmp = f"{get_filepath_str(PurePosixPath(parent), self._protocol)}/.{self._filepath.name}.tmp"
         with self._fs.open(tmp, "wb") as fh:
             fh.write(buf.tobytes())
         self._fs.mv(tmp, path)

@@ -8,12 +8,14 @@ summarised. Only the summary leaves this module, never the pixels, so callers ca
 from __future__ import annotations
 
 import hashlib
+import io
 import struct
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
+from PIL import Image
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
@@ -26,6 +28,12 @@ MISSING = "missing_file"
 SIZE_MISMATCH = "size_mismatch"
 DUPLICATE_ID = "duplicate_frame_id"
 NO_ROW = "frame_without_metadata_row"
+TOO_LARGE = "too_many_pixels"
+TOO_SMALL = "too_small"
+OUTSIDE = "outside_dataset"
+
+DEFAULT_MAX_PIXELS = 50_000_000
+DEFAULT_MIN_SIDE = 16  # below this ORB (8 px border each side) finds no keypoint at all
 
 
 class FrameError(Exception):
@@ -84,6 +92,33 @@ def check_complete(data: bytes) -> None:
             raise FrameError(TRUNCATED, f"BMP of {len(data)} bytes, header declares {declared}")
 
 
+def declared_size(data: bytes) -> tuple[int, int] | None:
+    """``(width, height)`` the file's header declares, read without decoding any pixel.
+
+    PNG's IHDR is read here; the other formats through Pillow's lazy ``Image.open`` (header
+    only). ``None`` when the header cannot be read (the decoder then says why).
+    """
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) >= 24 and data[12:16] == b"IHDR":
+        return struct.unpack(">II", data[16:24])
+    try:
+        with Image.open(io.BytesIO(data)) as img:
+            return img.size
+    except Image.DecompressionBombError as exc:  # Pillow's own ceiling, far above ours
+        raise FrameError(TOO_LARGE, str(exc)) from exc
+    except Exception:  # noqa: BLE001  (any header Pillow cannot parse: OpenCV decides)
+        return None
+
+
+def check_pixels(data: bytes, max_pixels: int) -> None:
+    """Raise :class:`FrameError` (``too_many_pixels``) when the header declares more than
+    ``max_pixels``: a small file may declare a huge image, and decoding it would take the
+    memory of thousands of frames."""
+    size = declared_size(data)
+    if size is not None and size[0] * size[1] > max_pixels:
+        raise FrameError(TOO_LARGE, f"declares {size[0]}x{size[1]} = {size[0] * size[1]:,} pixels, "
+                                    f"more than ingestion.max_pixels={max_pixels:,}")
+
+
 def to_gray(img: np.ndarray) -> np.ndarray:
     """The single-channel image of an OpenCV image of any channel count, at its own depth."""
     if img.ndim == 3:
@@ -112,9 +147,11 @@ def measure(img: np.ndarray, content_hash: str) -> FrameStats:
                       mean_luminance=float(mean), sharpness=float(lap_std**2), content_hash=content_hash)
 
 
-def decode_bytes(data: bytes) -> np.ndarray:
-    """Decode image bytes (any depth, any channels); raise :class:`FrameError` when impossible."""
+def decode_bytes(data: bytes, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
+    """Decode image bytes (any depth, any channels); raise :class:`FrameError` when impossible
+    or when the header declares more than ``max_pixels``."""
     check_complete(data)
+    check_pixels(data, max_pixels)
     img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
         raise FrameError(UNDECODABLE, "the decoder could not read it")
@@ -131,14 +168,18 @@ def read_bytes(path: Path) -> bytes:
         raise FrameError(UNREADABLE, f"{type(exc).__name__}: {exc}") from exc
 
 
-def inspect_frame(path: Path) -> FrameStats:
+def inspect_frame(path: Path, max_pixels: int = DEFAULT_MAX_PIXELS,
+                  min_side: int = DEFAULT_MIN_SIDE) -> FrameStats:
     """Read, hash, check, decode and measure one frame file."""
     data = read_bytes(path)
     digest = hashlib.sha256(data).hexdigest()
-    img = decode_bytes(data)
+    img = decode_bytes(data, max_pixels)
+    if min(img.shape[:2]) < min_side:
+        raise FrameError(TOO_SMALL, f"{img.shape[1]}x{img.shape[0]}, a side below "
+                                    f"ingestion.min_side={min_side}")
     return measure(img, digest)
 
 
 def load_image(path: Path) -> np.ndarray:
     """Decode a frame for later stages (pairing); raises :class:`FrameError` like ingestion."""
-    return decode_bytes(read_bytes(path))
+    return decode_bytes(read_bytes(path), max_pixels=np.iinfo(np.int64).max)

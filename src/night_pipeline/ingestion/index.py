@@ -116,13 +116,26 @@ def finalise_index(frames: pd.DataFrame) -> pd.DataFrame:
     return frames[FRAME_INDEX_COLUMNS]
 
 
-def check_bad_fraction(listed: int, rejected: int, max_fraction: float) -> None:
-    """Raise :class:`TooManyBadFrames` when ``rejected / listed`` exceeds ``max_fraction``."""
-    fraction = rejected / listed if listed else 1.0
-    if fraction > float(max_fraction):
-        raise TooManyBadFrames(
-            f"{rejected} of {listed} frames ({fraction:.1%}) were quarantined, more than "
-            f"ingestion.max_bad_fraction={max_fraction}; see the reasons in the ingestion report")
+def check_bad_fraction(listed: int, rejected: list[dict], max_fraction: float, root: str = "") -> None:
+    """Raise :class:`TooManyBadFrames` when ``len(rejected) / listed`` exceeds ``max_fraction``
+    or no frame is left. The message carries the reasons (counts and examples), because a
+    failed node saves no report."""
+    fraction = len(rejected) / listed if listed else 1.0
+    if fraction <= float(max_fraction) and len(rejected) < listed:
+        return
+    reasons = Counter(r["reason"] for r in rejected)
+    lines = [f"  {reason}: {count}" for reason, count in sorted(reasons.items(), key=lambda kv: -kv[1])]
+    examples = [f"  {r['path']}: {r['reason']} ({r['detail']})" for r in rejected[:10]]
+    where = f" under {root}" if root else ""
+    if listed == 0:
+        head = f"ingestion found no frame to ingest{where}"
+    elif len(rejected) >= listed:
+        head = f"ingestion: all {listed} listed frames{where} were quarantined, none is left"
+    else:
+        head = (f"ingestion: {len(rejected)} of {listed} frames{where} ({fraction:.1%}) were quarantined, "
+                f"more than ingestion.max_bad_fraction={max_fraction}")
+    body = "\n".join(["reasons:", *lines, "first quarantined frames:", *examples]) if rejected else ""
+    raise TooManyBadFrames(f"{head}\n{body}".rstrip())
 
 
 def build_report(frames: pd.DataFrame, rejected: list[dict], decisions: dict, listed: int,
@@ -139,6 +152,7 @@ def build_report(frames: pd.DataFrame, rejected: list[dict], decisions: dict, li
             "cameras": sorted(group["camera"].unique().tolist()),
             "sizes": sorted({f"{w}x{h}" for w, h in zip(group["width"], group["height"], strict=True)}),
             "gps_invalid": int((~group["gps_valid"]).sum()) if len(group) else 0,
+            "coerced_values": sum(1 for c in (extra or {}).get("coercions", []) if c["traversal"] == trav),
             **({"condition": decisions[trav]["condition"],
                 "condition_source": decisions[trav]["source"],
                 "median_luminance": decisions[trav]["median_luminance"]} if trav in decisions else {}),

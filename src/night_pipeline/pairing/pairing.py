@@ -37,10 +37,11 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from night_pipeline import checks
 from night_pipeline.pairing.candidates import GpsIndex, fixes_to_metres
 from night_pipeline.pairing.features import Features, extract
 from night_pipeline.pairing.retrieval import global_descriptor, top_k
-from night_pipeline.pairing.verify import NO_HOMOGRAPHY, verify_pair
+from night_pipeline.pairing.verify import NO_HOMOGRAPHY, RANSAC_METHODS, verify_pair
 
 PAIR_COLUMNS = ["night_frame_id", "day_frame_id", "gps_distance_m", "inliers", "homography", "status"]
 
@@ -66,12 +67,33 @@ class PairingConfig:
     descriptor_cell: int = 8
     cache_size: int = 256
 
+    def __post_init__(self):
+        checks.positive("pairing.radius_m", self.radius_m)
+        for name in ("max_candidates", "retrieval_k", "min_inliers", "n_features", "max_side", "clahe_tiles",
+                     "descriptor_cell", "cache_size"):
+            checks.integer(f"pairing.{name}", getattr(self, name), 1)
+        checks.integer("pairing.neighbour_frames", self.neighbour_frames, 0)
+        if self.max_heading_diff_deg is not None:
+            checks.number("pairing.max_heading_diff_deg", self.max_heading_diff_deg, low=0, high=180)
+        checks.number("pairing.ratio", self.ratio, low=0, high=1, low_open=True)
+        checks.positive("pairing.ransac_px", self.ransac_px)
+        checks.one_of("pairing.ransac_method", self.ransac_method, RANSAC_METHODS)
+        checks.positive("pairing.clahe_clip", self.clahe_clip)
+        size = self.descriptor_size
+        if not (isinstance(size, tuple) and len(size) == 2):
+            checks.fail("pairing.descriptor_size", "[width, height]", size)
+        for v in size:
+            checks.integer("pairing.descriptor_size", v, self.descriptor_cell)
+
     @classmethod
     def from_params(cls, params: dict) -> PairingConfig:
+        """The pairing's settings from ``params:pairing`` (the keys of other pairing steps,
+        ``raw_root``, ``reference_traversal``, ``camera``, ``eval``, are not its business)."""
         known = set(cls.__dataclass_fields__)
         values = {k: v for k, v in params.items() if k in known}
         if "descriptor_size" in values:
-            values["descriptor_size"] = tuple(int(v) for v in values["descriptor_size"])
+            size = values["descriptor_size"]
+            values["descriptor_size"] = tuple(size) if isinstance(size, list | tuple) else size
         return cls(**values)
 
 

@@ -7,47 +7,18 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import frame_image as _img
+from tests.support import ingest
+from tests.support import ingestion_params as _params
+from tests.support import raw_layout as _raw_layout
 
 from night_pipeline.ingestion import decode
 from night_pipeline.ingestion.index import FRAME_INDEX_COLUMNS, TooManyBadFrames
-from night_pipeline.pipelines.ingestion.nodes import build_frame_index, inspect_listed_frames, list_frames
+from night_pipeline.pipelines.ingestion.nodes import list_frames
 
 SHARED = Path(__file__).resolve().parents[3].parent / "shared"
-COLUMNS = ["frame_id", "camera", "file", "timestamp", "latitude", "longitude", "altitude", "heading_deg",
-           "x", "y", "z", "qw", "qx", "qy", "qz"]
-
-
-def _img(value, shape=(24, 32)):
-    rng = np.random.default_rng(value)
-    return np.clip(rng.normal(value, 20, shape), 0, 255).astype(np.uint8)
-
-
-def _raw_layout(root: Path, n=8, conditions=("day", "")):
-    """Two traversals of ``n`` good frames each; returns (traversals, metadata tables)."""
-    tables = {}
-    for t, cond in enumerate(conditions):
-        trav = f"t{t}"
-        rows = []
-        for i in range(n):
-            rel = f"{trav}/cam0/{trav}_{i:03d}.png"
-            (root / rel).parent.mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(root / rel), _img(200 if cond == "day" else 30))
-            rows.append([f"{trav}_{i:03d}", "cam0", rel, f"2020-01-01T00:00:{i:02d}", 44.0 + i * 1e-5, -96.0,
-                         500.0, 0.0, float(i), 0.0, 1.4, 1.0, 0.0, 0.0, 0.0])
-        tables[trav] = pd.DataFrame(rows, columns=COLUMNS)
-    traversals = pd.DataFrame({"traversal": list(tables), "condition": list(conditions),
-                               "cameras": "cam0", "frames": n, "source": "test"})
-    return traversals, tables
-
-
-def _params(root, **kw):
-    return {"format": "raw_layout", "raw_root": str(root), "workers": 1, "chunksize": 2,
-            "max_bad_fraction": 0.5, "night_luminance_threshold": 0.25, **kw}
-
-
-def _run(traversals, tables, params):
-    listing = list_frames(traversals, {k: (lambda v=v: v) for k, v in tables.items()}, params)
-    return build_frame_index(inspect_listed_frames(listing, params), params)
+def _run(traversals, tables, params, cameras=None):
+    return ingest(traversals, tables, params, cameras)
 
 
 def _break_everything(root, tables):
@@ -58,7 +29,7 @@ def _break_everything(root, tables):
     (root / t0.at[2, "file"]).write_text("not an image")                         # text named .png
     (root / t0.at[3, "file"]).unlink()
     (root / t0.at[3, "file"]).mkdir()                                             # unreadable
-    cv2.imwrite(str(root / t0.at[4, "file"]), _img(200, (12, 32)))                # different size
+    cv2.imwrite(str(root / t0.at[4, "file"]), _img(200, (20, 32)))                # different size
     t0.at[5, "latitude"] = np.nan                                                 # NaN GPS: kept
     tables["t0"] = pd.concat([t0, t0.iloc[[6]]], ignore_index=True)               # duplicate id
     extra = t0.iloc[[7]].copy()
@@ -118,7 +89,7 @@ def test_two_workers_give_the_same_index(tmp_path):
 
 def test_unknown_format_is_an_error(tmp_path):
     with pytest.raises(ValueError, match="ingestion.format"):
-        list_frames(pd.DataFrame(), {}, _params(tmp_path, format="kitti"))
+        list_frames(pd.DataFrame(), {}, {}, _params(tmp_path, format="kitti"))
 
 
 @pytest.mark.skipif(not (SHARED / "realdata/aachen_sample").is_dir(), reason="shared real data absent")
@@ -131,7 +102,7 @@ def test_real_frames_of_different_sizes_in_different_traversals(tmp_path):
             rel = f"{trav}/cam0/{name}"
             (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy(src / name, tmp_path / rel)
-            rows.append({"frame_id": f"{trav}_{Path(name).stem}", "camera": "cam0", "file": rel})
+            rows.append({"frame_id": f"{trav}_{Path(name).stem}", "camera": f"{trav}_cam", "file": rel})
         tables[trav] = pd.DataFrame(rows)
     traversals = pd.DataFrame({"traversal": ["day", "night"], "condition": ["", ""]})
     index, report = _run(traversals, tables, _params(tmp_path))
@@ -152,7 +123,7 @@ def test_cambridge_scene_through_the_nodes(tmp_path):
     lines = "".join(f"seq1/frame{i:05d}.png {i} 0 0 1 0 0 0\n" for i in range(3))
     (tmp_path / "dataset_train.txt").write_text(header + lines)
     params = _params(tmp_path, format="cambridge", cambridge_root=str(tmp_path), raw_root=None)
-    index, report = build_frame_index(inspect_listed_frames(list_frames(None, None, params), params), params)
+    index, report = ingest(None, None, params, cameras={})
     assert index["frame_id"].tolist() == ["seq1_frame00000", "seq1_frame00001", "seq1_frame00002"]
     assert index["x"].tolist() == [0.0, 1.0, 2.0]
     assert report["splits"] == {"seq1": "train"} and report["format"] == "cambridge"

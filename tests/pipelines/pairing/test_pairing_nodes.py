@@ -7,13 +7,14 @@ import copy
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import ingest
 
 from night_pipeline.pairing.pairing import PAIR_COLUMNS
-from night_pipeline.pipelines.ingestion.nodes import build_frame_index, inspect_listed_frames, list_frames
 from night_pipeline.pipelines.pairing.nodes import evaluate_pairs, pair_by_gps_only, pair_night_with_day
 from night_pipeline.pipelines.synthetic.nodes import (
     build_synthetic_world,
     compute_nearest_day_truth,
+    describe_cameras,
     plan_synthetic_traversals,
     render_synthetic_frames,
     validate_synthetic_parameters,
@@ -32,8 +33,7 @@ def drive(tmp_path_factory, test_parameters):
     traversals, metadata, _, _ = render_synthetic_frames(spec, world, plan)
     truth = compute_nearest_day_truth(traversals, metadata)
     ing = {**test_parameters["ingestion"], "raw_root": str(root)}
-    listing = list_frames(traversals, metadata, ing)
-    index, _ = build_frame_index(inspect_listed_frames(listing, ing), ing)
+    index, _ = ingest(traversals, metadata, ing, describe_cameras(spec))
     pairing = {**copy.deepcopy(test_parameters["pairing"]), "raw_root": str(root)}
     return index, truth, pairing
 

@@ -9,7 +9,7 @@ import pandas as pd
 
 from night_pipeline.annotation.canonical import build_canonical
 from night_pipeline.annotation.classmap import ClassMap
-from night_pipeline.annotation.importers import ParsedFile, read_coco, read_labels
+from night_pipeline.annotation.importers import ParsedFile, load_partition, read_coco, read_labels
 from night_pipeline.annotation.split import split_by_place
 from night_pipeline.annotation.transfer import transfer_labels
 
@@ -38,9 +38,8 @@ def import_annotations(raw_annotations: dict, frame_index: pd.DataFrame, params:
     parsed: list[ParsedFile] = []
     if params.get("use_raw_annotations", True):
         for partition in sorted(raw_annotations):
-            loader = raw_annotations[partition]
-            data = loader() if callable(loader) else loader
-            parsed.append(read_coco(Path(params["raw_root"]) / partition / "instances_coco.json", data))
+            path = Path(params["raw_root"]) / partition / "instances_coco.json"
+            parsed.append(read_coco(path, load_partition(raw_annotations[partition], path)))
     parsed.extend(read_labels(fmt, path) for fmt, path in _source_files(params))
     if not parsed:
         raise ValueError(

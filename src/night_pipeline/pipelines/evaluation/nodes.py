@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from night_pipeline import checks
 from night_pipeline.evaluation.matching import (
     OPENCV_DEFAULT_ORB,
     count_feature_matches,
@@ -88,7 +89,7 @@ def score_patches(
     bar = tqdm(total=len(jobs), desc="scoring patches", unit="patch")
     try:
         per_patch = ordered_map(partial(_score_patch, params=params), inputs(),
-                                workers=int(params.get("workers", 1)), chunksize=4, on_result=bar.update)
+                                workers=_workers(params), chunksize=4, on_result=bar.update)
         rows = [r for patch_rows in per_patch for r in patch_rows]
     finally:
         bar.close()
@@ -273,7 +274,7 @@ def score_frames(
     bar = tqdm(total=len(frame_ids), desc="scoring frames", unit="frame")
     try:
         per_frame = ordered_map(partial(_score_frame, params=params), jobs,
-                                workers=int(params.get("workers", 1)), chunksize=2, on_result=bar.update)
+                                workers=_workers(params), chunksize=2, on_result=bar.update)
         rows = [r for frame_rows in per_frame for r in frame_rows]
     finally:
         bar.close()
@@ -392,3 +393,7 @@ def plot_example_matches(
     ax.axis("off")
     fig.tight_layout()
     return fig
+
+
+def _workers(params: dict) -> int:
+    return checks.workers("evaluation.workers", params.get("workers", 1))

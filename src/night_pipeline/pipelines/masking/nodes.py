@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from night_pipeline import checks
 from night_pipeline.annotation.masks import decode_rle as decode_coco_rle
 from night_pipeline.masking.masks import (
     FRACTION_BINS,
@@ -56,7 +57,7 @@ def build_dynamic_masks(frame_index: pd.DataFrame, instances: pd.DataFrame,
     work = partial(_mask_row, classes=classes, dilation=dilation)
     jobs = ((f.frame_id, f.traversal, f.condition, int(f.height), int(f.width), inst) for f, inst in frames)
     try:
-        rows = list(ordered_map(work, jobs, workers=int(params.get("workers", 1)),
+        rows = list(ordered_map(work, jobs, workers=_workers(params),
                                 chunksize=int(params.get("chunksize", 16)), on_result=bar.update))
     finally:
         bar.close()
@@ -147,3 +148,7 @@ def compute_channel_statistics(frame_index: pd.DataFrame, params: dict) -> dict:
             raise FileNotFoundError(f"frame {root / rel} listed in frame_index cannot be read")
         stats.add(img)
     return {**stats.result(), "frames": int(len(frames)), "stride": stride}
+
+
+def _workers(params: dict) -> int:
+    return checks.workers("masking.workers", params.get("workers", 1))

@@ -30,6 +30,12 @@ def _split(frame_index: pd.DataFrame, params: dict) -> tuple[str, pd.DataFrame, 
     frames = frame_index if not cam else frame_index[frame_index["camera"] == cam]
     day = frames[frames["traversal"] == ref].sort_values("seq", kind="stable")
     night = frames[frames["condition"] == "night"].sort_values(["traversal", "seq"], kind="stable")
+    if night.empty or day.empty:
+        counts = frame_index.groupby(["traversal", "condition"]).size().to_dict()
+        raise ValueError(f"pairing: no {'night' if night.empty else 'day'} frame to pair"
+                         f"{f' from camera {cam!r}' if cam else ''} (frame index: "
+                         f"{ {f'{t} ({c})': n for (t, c), n in counts.items()} }); see the ingestion report "
+                         f"for quarantined frames")
     return ref, night, day
 
 

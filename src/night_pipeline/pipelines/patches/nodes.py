@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from night_pipeline import checks
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
 from night_pipeline.masking.masks import decode_rle
 from night_pipeline.pairing.features import to_gray8
@@ -211,7 +212,7 @@ def extract_patch_pairs(
                    search=int(params.get("search_px", 24)))
     try:
         for frame_rows, frame_images, frame_dropped in ordered_map(
-                work, jobs, workers=int(params.get("workers", 1)), chunksize=int(params.get("chunksize", 4)),
+                work, jobs, workers=_workers(params), chunksize=int(params.get("chunksize", 4)),
                 on_result=bar.update):
             rows += frame_rows
             dropped.update(frame_dropped)
@@ -300,3 +301,7 @@ def locate_street_lamps(
     for i, name in enumerate(["lamp_x", "lamp_y", "lamp_z", "triangulation_rms_m", "views"]):
         out[name] = out["track_id"].map({k: v[i] for k, v in positions.items()})
     return out[cols].reset_index(drop=True)
+
+
+def _workers(params: dict) -> int:
+    return checks.workers("patches.workers", params.get("workers", 1))

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.geometry import Intrinsics
 from night_pipeline.synthetic import spec
 from night_pipeline.synthetic.drive import nearest_day_truth, plan_traversal
@@ -95,7 +96,7 @@ def render_synthetic_frames(params: dict, world: World, plan: dict) -> tuple[pd.
         channels=int(params["image"].get("channels", 1)), ext=params["image"].get("format", "png"),
         classes=list(params["annotation"].get("classes", ANNOTATED_CLASSES)),
         min_area_px=int(params["annotation"].get("min_area_px", 16)), seed=seed,
-        workers=int(params.get("workers", 1)))
+        workers=checks.workers("synthetic.workers", params.get("workers", 1)))
     spec.prune_stale(root, old, frames)
     manifest = {"status": "complete", "generator": "night_pipeline.synthetic", "seed": seed,
                 "frames": frames}

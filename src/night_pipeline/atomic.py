@@ -1,0 +1,43 @@
+"""The temporary names the project's atomic writes use, and the removal of strays.
+
+Every writer saves to a hidden temporary name beside its target and renames it into place,
+so a reader sees the old file or the new one, never half of one. A process killed between the
+two leaves the temporary behind; the next run removes it (:func:`remove_stray_temporaries`,
+called by the project's hooks before a pipeline runs). Only names of these patterns are
+removed, and only files: a folder being swapped in (``SfMMapDataset``) may hold the only copy
+of a map and is left to its dataset.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+from pathlib import Path
+
+logger = logging.getLogger(__name__)
+
+# .<name>.tmp, .<name>.<pid>.tmp, .<name>.<random>.tmp, .manifest-<random>.tmp
+# .<name>.tmp-<pid> (the synthetic writer), .run_timings-<random>.csv (the timings hook)
+TEMPORARY_NAME = re.compile(r"^\.(.+\.tmp|.+\.tmp-\d+|run_timings-.+\.csv)$")
+
+
+def remove_stray_temporaries(root: str | os.PathLike) -> list[Path]:
+    """Delete every file below ``root`` whose name is one of the atomic writers' temporary
+    names; returns what was removed. Call it only while no writer of this project is running."""
+    removed = []
+    root = Path(root)
+    if not root.is_dir():
+        return removed
+    for folder, _, names in os.walk(root):
+        for name in names:
+            if TEMPORARY_NAME.match(name):
+                path = Path(folder, name)
+                try:
+                    path.unlink()
+                except FileNotFoundError:
+                    continue
+                removed.append(path)
+    if removed:
+        logger.warning("removed %d temporary file(s) a killed run left (e.g. %s)", len(removed), removed[0])
+    return removed

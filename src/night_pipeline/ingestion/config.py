@@ -1,0 +1,83 @@
+"""The ingestion's parameters, validated once where the nodes read them, and the check of
+``cameras.json`` against the frames ingestion accepted."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import pandas as pd
+
+from night_pipeline import checks
+from night_pipeline.ingestion.decode import DEFAULT_MAX_PIXELS, DEFAULT_MIN_SIDE
+
+FORMATS = ("raw_layout", "cambridge")
+INTRINSIC_KEYS = ("width", "height", "fx", "fy", "cx", "cy")
+
+
+@dataclass(frozen=True)
+class IngestionConfig:
+    """``ingestion`` block of ``parameters_ingestion.yml`` (see its comments)."""
+
+    format: str = "raw_layout"
+    raw_root: str | None = None
+    cambridge_root: str | None = None
+    workers: int = 1
+    chunksize: int = 8
+    max_bad_fraction: float = 0.2
+    night_luminance_threshold: float = 0.25
+    max_pixels: int = DEFAULT_MAX_PIXELS
+    min_side: int = DEFAULT_MIN_SIDE
+    allow_outside_root: bool = False
+
+    def __post_init__(self):
+        checks.one_of("ingestion.format", self.format, FORMATS)
+        object.__setattr__(self, "workers", checks.workers("ingestion.workers", self.workers))
+        object.__setattr__(self, "chunksize", checks.integer("ingestion.chunksize", self.chunksize, 1))
+        checks.number("ingestion.max_bad_fraction", self.max_bad_fraction, low=0, high=1)
+        checks.number("ingestion.night_luminance_threshold", self.night_luminance_threshold,
+                      low=0, high=1, low_open=True, high_open=True)
+        object.__setattr__(self, "max_pixels", checks.integer("ingestion.max_pixels", self.max_pixels, 1))
+        object.__setattr__(self, "min_side", checks.integer("ingestion.min_side", self.min_side, 1))
+        checks.one_of("ingestion.allow_outside_root", self.allow_outside_root, (True, False))
+        key = "cambridge_root" if self.format == "cambridge" else "raw_root"
+        if not getattr(self, key):
+            raise checks.ParameterError(f"parameter ingestion.{key} is not set "
+                                        f"(ingestion.format={self.format})")
+
+    @property
+    def root(self) -> Path:
+        return Path(self.cambridge_root if self.format == "cambridge" else self.raw_root)
+
+    @classmethod
+    def from_params(cls, params: dict) -> IngestionConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(params) - known)
+        if unknown:
+            raise checks.ParameterError(f"parameter(s) {['ingestion.' + k for k in unknown]} unknown; "
+                                        f"known: {sorted(known)}")
+        return cls(**params)
+
+
+def check_cameras(cameras, frames: pd.DataFrame, source: str) -> None:
+    """Raise ``ValueError`` naming ``source`` (``cameras.json``) when it is not a mapping of
+    camera name to PINHOLE intrinsics, lacks a camera a frame names, or gives a size other
+    than the frames' own."""
+    if not isinstance(cameras, dict):
+        raise ValueError(f"{source}: expected {{camera: {{model, width, height, fx, fy, cx, cy}}}}, "
+                         f"got a {type(cameras).__name__}")
+    for cam, group in frames.groupby("camera", sort=True):
+        entry = cameras.get(cam)
+        if not isinstance(entry, dict):
+            raise ValueError(f"{source}: no camera {cam!r}, which {len(group)} frame(s) name "
+                             f"(e.g. {group['path'].iloc[0]}); cameras given: {sorted(cameras)}")
+        for key in INTRINSIC_KEYS:
+            value = entry.get(key)
+            if not (isinstance(value, int | float) and not isinstance(value, bool) and value > 0):
+                raise ValueError(f"{source}: camera {cam!r} {key} must be a positive number, got {value!r}")
+        sizes = sorted({(int(w), int(h)) for w, h in zip(group["width"], group["height"], strict=True)})
+        declared = (int(entry["width"]), int(entry["height"]))
+        if sizes != [declared]:
+            found = ", ".join(f"{w}x{h}" for w, h in sizes)
+            raise ValueError(f"{source}: camera {cam!r} is {declared[0]}x{declared[1]}, "
+                             f"its frames are {found}")

@@ -1,0 +1,71 @@
+"""Helpers shared by test modules (import as ``tests.support``; fixtures stay in conftest)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+
+from night_pipeline.geometry import Intrinsics
+
+METADATA_COLUMNS = ["frame_id", "camera", "file", "timestamp", "latitude", "longitude", "altitude",
+                    "heading_deg", "x", "y", "z", "qw", "qx", "qy", "qz"]
+
+
+def frame_image(value, shape=(24, 32)):
+    """A noisy grey frame of mean ``value`` (seeded by it)."""
+    rng = np.random.default_rng(value)
+    return np.clip(rng.normal(value, 20, shape), 0, 255).astype(np.uint8)
+
+
+def raw_layout(root: Path, n=8, conditions=("day", "")):
+    """Traversals ``t0, t1, ...`` of ``n`` good frames each in the raw layout (frames written,
+    tables returned, not written); returns ``(traversals, {traversal: metadata})``."""
+    tables = {}
+    for t, cond in enumerate(conditions):
+        trav = f"t{t}"
+        rows = []
+        for i in range(n):
+            rel = f"{trav}/cam0/{trav}_{i:03d}.png"
+            (root / rel).parent.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(root / rel), frame_image(200 if cond == "day" else 30))
+            rows.append([f"{trav}_{i:03d}", "cam0", rel, f"2020-01-01T00:00:{i:02d}", 44.0 + i * 1e-5, -96.0,
+                         500.0, 0.0, float(i), 0.0, 1.4, 1.0, 0.0, 0.0, 0.0])
+        tables[trav] = pd.DataFrame(rows, columns=METADATA_COLUMNS)
+    traversals = pd.DataFrame({"traversal": list(tables), "condition": list(conditions),
+                               "cameras": "cam0", "frames": n, "source": "test"})
+    return traversals, tables
+
+
+def ingestion_params(root, **kw) -> dict:
+    return {"format": "raw_layout", "raw_root": str(root), "workers": 1, "chunksize": 2,
+            "max_bad_fraction": 0.5, "night_luminance_threshold": 0.25, **kw}
+
+
+def pinhole_cameras(frames: dict[str, tuple[int, int]], hfov_deg: float = 60.0) -> dict:
+    """``cameras.json`` content: ``{camera: (width, height)}`` as PINHOLE cameras."""
+    return {cam: {"model": "PINHOLE", **dataclasses.asdict(Intrinsics.from_fov(w, h, hfov_deg))}
+            for cam, (w, h) in frames.items()}
+
+
+def ingest(traversals, metadata: dict, params: dict, cameras: dict | None = None):
+    """The three ingestion nodes on a raw layout as Kedro would call them: the image files
+    through the catalog's ``FrameFolderDataset``; ``cameras`` default to PINHOLE cameras of
+    the most common size of each camera's frames that decode."""
+    from night_pipeline.datasets.frame_folder_dataset import FrameFolderDataset
+    from night_pipeline.pipelines.ingestion.nodes import build_frame_index, inspect_listed_frames, list_frames
+
+    root = params.get("raw_root") or params.get("cambridge_root")
+    frames = FrameFolderDataset(path=str(root)).load()
+    loaders = {k: (v if callable(v) else (lambda v=v: v)) for k, v in (metadata or {}).items()}
+    inspection = inspect_listed_frames(list_frames(traversals, loaders, frames, params), params)
+    if cameras is None:
+        decoded = inspection["frames"]
+        sizes = {cam: tuple(int(v) for v in group[["width", "height"]].value_counts().index[0])
+                 for cam, group in decoded.groupby("camera")}
+        cameras = pinhole_cameras(sizes)
+    return build_frame_index(inspection, cameras, params)
+
