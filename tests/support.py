@@ -11,8 +11,23 @@ import pandas as pd
 
 from night_pipeline.geometry import Intrinsics
 
-METADATA_COLUMNS = ["frame_id", "camera", "file", "timestamp", "latitude", "longitude", "altitude",
-                    "heading_deg", "x", "y", "z", "qw", "qx", "qy", "qz"]
+METADATA_COLUMNS = [
+    "frame_id",
+    "camera",
+    "file",
+    "timestamp",
+    "latitude",
+    "longitude",
+    "altitude",
+    "heading_deg",
+    "x",
+    "y",
+    "z",
+    "qw",
+    "qx",
+    "qy",
+    "qz",
+]
 
 
 def frame_image(value, shape=(24, 32)):
@@ -32,23 +47,56 @@ def raw_layout(root: Path, n=8, conditions=("day", "")):
             rel = f"{trav}/cam0/{trav}_{i:03d}.png"
             (root / rel).parent.mkdir(parents=True, exist_ok=True)
             cv2.imwrite(str(root / rel), frame_image(200 if cond == "day" else 30))
-            rows.append([f"{trav}_{i:03d}", "cam0", rel, f"2020-01-01T00:00:{i:02d}", 44.0 + i * 1e-5, -96.0,
-                         500.0, 0.0, float(i), 0.0, 1.4, 1.0, 0.0, 0.0, 0.0])
+            rows.append(
+                [
+                    f"{trav}_{i:03d}",
+                    "cam0",
+                    rel,
+                    f"2020-01-01T00:00:{i:02d}",
+                    44.0 + i * 1e-5,
+                    -96.0,
+                    500.0,
+                    0.0,
+                    float(i),
+                    0.0,
+                    1.4,
+                    1.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                ]
+            )
         tables[trav] = pd.DataFrame(rows, columns=METADATA_COLUMNS)
-    traversals = pd.DataFrame({"traversal": list(tables), "condition": list(conditions),
-                               "cameras": "cam0", "frames": n, "source": "test"})
+    traversals = pd.DataFrame(
+        {
+            "traversal": list(tables),
+            "condition": list(conditions),
+            "cameras": "cam0",
+            "frames": n,
+            "source": "test",
+        }
+    )
     return traversals, tables
 
 
 def ingestion_params(root, **kw) -> dict:
-    return {"format": "raw_layout", "raw_root": str(root), "workers": 1, "chunksize": 2,
-            "max_bad_fraction": 0.5, "night_luminance_threshold": 0.25, **kw}
+    return {
+        "format": "raw_layout",
+        "raw_root": str(root),
+        "workers": 1,
+        "chunksize": 2,
+        "max_bad_fraction": 0.5,
+        "night_luminance_threshold": 0.25,
+        **kw,
+    }
 
 
 def pinhole_cameras(frames: dict[str, tuple[int, int]], hfov_deg: float = 60.0) -> dict:
     """``cameras.json`` content: ``{camera: (width, height)}`` as PINHOLE cameras."""
-    return {cam: {"model": "PINHOLE", **dataclasses.asdict(Intrinsics.from_fov(w, h, hfov_deg))}
-            for cam, (w, h) in frames.items()}
+    return {
+        cam: {"model": "PINHOLE", **dataclasses.asdict(Intrinsics.from_fov(w, h, hfov_deg))}
+        for cam, (w, h) in frames.items()
+    }
 
 
 def ingest(traversals, metadata: dict, params: dict, cameras: dict | None = None):
@@ -64,8 +112,9 @@ def ingest(traversals, metadata: dict, params: dict, cameras: dict | None = None
     inspection = inspect_listed_frames(list_frames(traversals, loaders, frames, params), params)
     if cameras is None:
         decoded = inspection["frames"]
-        sizes = {cam: tuple(int(v) for v in group[["width", "height"]].value_counts().index[0])
-                 for cam, group in decoded.groupby("camera")}
+        sizes = {
+            cam: tuple(int(v) for v in group[["width", "height"]].value_counts().index[0])
+            for cam, group in decoded.groupby("camera")
+        }
         cameras = pinhole_cameras(sizes)
     return build_frame_index(inspection, cameras, params)
-

@@ -144,3 +144,60 @@ def test_editing_a_node_function_of_the_project_reruns_that_node_only(project, t
     index = src / "night_pipeline" / "ingestion" / "index.py"
     index.write_text(index.read_text() + "\n\ndef _added_helper():\n    return 1\n")
     assert run() == INGESTION
+
+
+def _raw(project: Path) -> Path:
+    return project / "data" / "test" / "01_raw" / "synthetic_drive"
+
+
+def _night_frame(project: Path) -> Path:
+    return sorted((_raw(project) / "night_1").rglob("*.png"))[3]
+
+
+def test_a_frame_changed_in_place_reruns_ingestion_and_is_quarantined(project):
+    """The frames are an input of the catalog (raw_frames): their fingerprints cover every file."""
+    import json
+
+    _session_run(project)
+    frame = _night_frame(project)
+    good = frame.read_bytes()
+    try:
+        frame.write_bytes(b"garbage, not an image")
+        runner, _ = _session_run(project)
+        assert set(runner.last_plan.run_names) == INGESTION  # no synthetic node
+        assert "raw_frames" in runner.last_plan.reasons["list_frames"]
+        report = json.loads((project / "data/test/08_reporting/ingestion_report.json").read_text())
+        (bad,) = report["rejected_frames"]
+        assert bad["path"].endswith(frame.name) and bad["reason"] == "undecodable"
+    finally:
+        frame.write_bytes(good)
+    runner, _ = _session_run(project)
+    assert set(runner.last_plan.run_names) == INGESTION
+    assert _session_run(project)[0].last_plan.run == []
+
+
+def test_a_frame_added_or_deleted_reruns_ingestion(project):
+    import json
+
+    _session_run(project)
+    frame = _night_frame(project)
+    extra = frame.with_name("stray_" + frame.name)
+    extra.write_bytes(frame.read_bytes())
+    try:
+        runner, _ = _session_run(project)
+        assert set(runner.last_plan.run_names) == INGESTION
+        report = json.loads((project / "data/test/08_reporting/ingestion_report.json").read_text())
+        assert report["reasons"] == {"frame_without_metadata_row": 1}
+    finally:
+        extra.unlink()
+    good = frame.read_bytes()
+    frame.unlink()
+    try:
+        runner, _ = _session_run(project)
+        assert set(runner.last_plan.run_names) == INGESTION
+        report = json.loads((project / "data/test/08_reporting/ingestion_report.json").read_text())
+        assert report["reasons"] == {"missing_file": 1}
+    finally:
+        frame.write_bytes(good)
+    _session_run(project)
+    assert _session_run(project)[0].last_plan.run == []

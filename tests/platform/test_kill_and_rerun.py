@@ -1,0 +1,114 @@
+"""A run killed (SIGKILL) during ingestion, during pairing and while the manifest is written:
+the next plain ``kedro run`` heals it to byte-identical outputs and leaves no temporary file."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from night_pipeline.atomic import TEMPORARY_NAME
+
+PIPES = "ingestion,pairing"
+
+# Runs the two pipelines of a project copy (forced, so every node runs) with one function
+# patched to kill the process at its n-th call: a kill at a known point, without sleeps.
+DRIVER = r'''
+import os, signal, sys
+from pathlib import Path
+
+point, project = sys.argv[1], Path(sys.argv[2])
+calls = []
+
+
+def kill_at(n, real):
+    def patched(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == n:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(*args, **kwargs)
+    return patched
+
+
+if point == "ingestion":
+    import night_pipeline.ingestion.stream as target
+    target._inspect = kill_at(5, target._inspect)
+elif point == "pairing":
+    import night_pipeline.pairing.pairing as target
+    target.verify_pair = kill_at(3, target.verify_pair)
+elif point == "manifest":
+    import json
+    import night_pipeline.incremental.manifest as target
+
+    def half_then_kill(payload, fh, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:  # the third manifest write: half a file under the temporary name
+            fh.write(json.dumps(payload)[:100])
+            fh.flush()
+            os.kill(os.getpid(), signal.SIGKILL)
+        json.dump(payload, fh, **kwargs)
+
+    target.json = type("json", (), {"dump": staticmethod(half_then_kill), "loads": staticmethod(json.loads)})
+
+from kedro.framework.session import KedroSession
+from kedro.framework.startup import bootstrap_project
+from night_pipeline.runners import IncrementalRunner
+
+bootstrap_project(project)
+os.chdir(project)
+with KedroSession.create(project_path=project, env="test") as session:
+    session.run(pipeline_names=sys.argv[3].split(","), runner=IncrementalRunner(force=True))
+'''
+
+
+def _env() -> dict:
+    return {**os.environ, "KEDRO_DISABLE_TELEMETRY": "true"}
+
+
+def _outputs(project: Path) -> dict[str, str]:
+    """SHA-256 of every output the two pipelines write (not the timings or the manifest)."""
+    data = project / "data" / "test"
+    out = {}
+    for layer in ("02_intermediate", "03_primary", "08_reporting"):
+        for path in sorted((data / layer).rglob("*")):
+            if path.is_file() and not path.name.startswith("run_timings"):
+                out[str(path.relative_to(data))] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+def _temporaries(project: Path) -> list[str]:
+    return [str(p) for p in (project / "data").rglob("*") if TEMPORARY_NAME.match(p.name)]
+
+
+def _kedro_run(project: Path, *args: str) -> None:
+    done = subprocess.run([sys.executable, "-m", "kedro", "run", "--env", "test", *args], cwd=project,
+                          env=_env(), capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory, project_copier):
+    root = project_copier(tmp_path_factory.mktemp("kill_project"))
+    _kedro_run(root, "--pipelines", f"synthetic,{PIPES}")
+    return root
+
+
+@pytest.mark.parametrize("point", ["ingestion", "pairing", "manifest"])
+def test_a_killed_run_heals_to_identical_outputs(project, tmp_path, point):
+    reference = _outputs(project)
+    assert "02_intermediate/frame_index.parquet" in reference and "03_primary/frame_pairs.parquet" in reference
+    driver = tmp_path / "driver.py"
+    driver.write_text(DRIVER)
+    killed = subprocess.run([sys.executable, str(driver), point, str(project), PIPES], env=_env(),
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr[-3000:]
+    if point == "manifest":
+        assert any(".manifest-" in p for p in _temporaries(project))  # the case this point is about
+    _kedro_run(project, "--pipelines", PIPES)
+    assert _outputs(project) == reference
+    assert _temporaries(project) == []
