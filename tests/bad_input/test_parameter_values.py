@@ -55,3 +55,24 @@ def test_pairing_parameters_are_named(params, message):
 def test_ordered_map_refuses_zero_workers():
     with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
         list(ordered_map(abs, [1, -2], workers=0))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (
+            {"fractions": {"train": -1, "test": 1}},
+            r"annotation.split.fractions.train must be a number in \[0",
+        ),
+        ({"fractions": {"trian": 0.6, "test": 0.4}}, r"annotation.split.fractions must be a mapping of"),
+        ({"place_length_m": 0}, r"annotation.split.place_length_m must be a number in \(0, inf\), got 0"),
+        ({"block_frames": 2.5}, r"annotation.split.block_frames must be an integer >= 1, got 2.5"),
+    ],
+)
+def test_annotation_split_parameters_are_named(kwargs, message):
+    import pandas as pd
+
+    from night_pipeline.annotation.split import split_by_place
+
+    with pytest.raises(ParameterError, match=message):
+        split_by_place(pd.DataFrame(), **{"fractions": {"train": 0.7, "test": 0.3}, **kwargs})

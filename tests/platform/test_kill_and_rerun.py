@@ -101,7 +101,7 @@ def project(tmp_path_factory, project_copier):
 @pytest.mark.parametrize("point", ["ingestion", "pairing", "manifest"])
 def test_a_killed_run_heals_to_identical_outputs(project, tmp_path, point):
     reference = _outputs(project)
-    assert "02_intermediate/frame_index.parquet" in reference and "03_primary/frame_pairs.parquet" in reference
+    assert {"02_intermediate/frame_index.parquet", "03_primary/frame_pairs.parquet"} <= set(reference)
     driver = tmp_path / "driver.py"
     driver.write_text(DRIVER)
     killed = subprocess.run([sys.executable, str(driver), point, str(project), PIPES], env=_env(),

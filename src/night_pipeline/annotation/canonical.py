@@ -8,6 +8,7 @@ from pathlib import PurePosixPath
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.annotation.classmap import ClassMap
 from night_pipeline.annotation.importers import ParsedFile, RawLabel
 from night_pipeline.annotation.masks import clip_polygon, decode_rle, encode_rle, polygons_to_rle
@@ -76,6 +77,7 @@ def build_canonical(
     Raises ``UnknownClassError`` naming the file for a class that is neither mapped nor ignored, and
     ``ValueError`` for a frame size that disagrees with ``frame_index``. Everything dropped is counted.
     """
+    checks.integer("annotation.min_area_px", min_area_px, 1)
     matcher = FrameMatcher(frame_index)
     counts: Counter = Counter()
     per_class: Counter = Counter()

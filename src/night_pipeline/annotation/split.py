@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.geometry import geodetic_to_enu
 
 SPLITS = ("train", "val", "test")
@@ -83,8 +84,13 @@ def split_by_place(
     Places are visited in a seeded random order and each goes to the split furthest below its target
     share of frames, summed over conditions (so day and night are both split by ``fractions``).
     """
-    fr = {k: float(fractions.get(k, 0.0)) for k in SPLITS}
-    if any(v < 0 for v in fr.values()) or sum(fr.values()) <= 0:
+    if not isinstance(fractions, dict) or set(fractions) - set(SPLITS):
+        checks.fail("annotation.split.fractions", f"a mapping of {list(SPLITS)} to shares", fractions)
+    checks.positive("annotation.split.place_length_m", place_length_m)
+    checks.integer("annotation.split.block_frames", block_frames, 1)
+    checks.integer("annotation.seed", seed)
+    fr = {k: checks.number(f"annotation.split.fractions.{k}", fractions.get(k, 0.0), low=0) for k in SPLITS}
+    if sum(fr.values()) <= 0:
         raise ValueError(f"annotation split: fractions must be >= 0 and not all zero, got {fractions}")
     total_fr = sum(fr.values())
     fr = {k: v / total_fr for k, v in fr.items()}

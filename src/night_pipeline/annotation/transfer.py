@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.annotation.masks import decode_rle, encode_rle
 
 
@@ -36,6 +37,8 @@ def transfer_labels(
     per transferred object, mask IoU with the night annotation of the same ``object_id`` (static objects
     keep their id across traversals), else the best IoU with any night annotation of the class.
     """
+    checks.integer("annotation.label_transfer.min_area_px", min_area_px, 0)
+    checks.number("annotation.label_transfer.iou_threshold", iou_threshold, low=0, high=1)
     cat_ids = {c["name"]: c["id"] for c in coco["categories"]}
     wanted = {cat_ids[c] for c in classes if c in cat_ids}
     image_by_frame = {im["frame_id"]: im for im in coco["images"]}
