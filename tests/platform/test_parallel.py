@@ -79,7 +79,7 @@ def test_the_ingestion_node_on_the_dask_runner_splits_its_frames_over_both_worke
     (tmp_path / "f05.png").write_bytes(b"")  # a broken frame keeps its place in the order
     frames = pd.DataFrame({"traversal": "t", "frame_id": [r[:-4] for r in rel], "path": rel})
     listing = {"format": "raw", "root": str(tmp_path), "frames": frames, "rejected": [], "splits": {}}
-    params = {"workers": 1, "chunksize": 2}
+    params = {"raw_root": str(tmp_path), "workers": 1, "chunksize": 2}
     (tmp_path / "listing.pkl").write_bytes(pickle.dumps(listing))
     catalog = DataCatalog.from_config({
         "listing": {"type": "pickle.PickleDataset", "filepath": str(tmp_path / "listing.pkl")},
