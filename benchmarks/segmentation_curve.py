@@ -27,10 +27,11 @@ import pandas as pd
 import torch
 
 from night_pipeline.annotation.split import split_by_place
-from night_pipeline.segmentation.data import FrameDataset, FrameRecord
+from night_pipeline.segmentation.data import FrameDataset
 from night_pipeline.segmentation.evaluate import evaluate_predictions
 from night_pipeline.segmentation.inference import predict
 from night_pipeline.segmentation.model import build_maskrcnn
+from night_pipeline.segmentation.records import FrameRecord
 from night_pipeline.segmentation.train import TrainConfig, train_detector
 
 RAW = Path("data/01_raw/synthetic_drive")

@@ -24,8 +24,9 @@ import yaml
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
 from night_pipeline.annotation.masks import encode_rle
-from night_pipeline.segmentation.data import FrameDataset, FrameRecord, collate
+from night_pipeline.segmentation.data import FrameDataset, collate
 from night_pipeline.segmentation.model import build_maskrcnn
+from night_pipeline.segmentation.records import FrameRecord
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,8 +7,8 @@ from night_pipeline.localization.baselines import (
     mean_quaternion,
     nearest_neighbour,
 )
-from night_pipeline.localization.data import PoseFrameDataset, pose_targets
-from night_pipeline.localization.errors import rotation_error_deg
+from night_pipeline.localization.data import PoseFrameDataset
+from night_pipeline.localization.errors import pose_targets, rotation_error_deg
 
 
 def test_mean_pose_of_a_toy_trajectory():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from night_pipeline.annotation.masks import encode_rle
-from night_pipeline.segmentation.data import FrameRecord
+from night_pipeline.segmentation.records import FrameRecord
 
 
 def make_frames(root, n: int = 6, size: int = 64, seed: int = 0) -> list[FrameRecord]:

@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from night_pipeline.annotation.masks import encode_rle
-from night_pipeline.segmentation.data import FrameRecord
 from night_pipeline.segmentation.evaluate import evaluate_predictions
+from night_pipeline.segmentation.records import FrameRecord
 
 
 def _mask(y, x, size=10):

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 # OpenCV's ORB defaults: a 31-px border and 31-px patch leave only the centre of a 128-px patch
 OPENCV_DEFAULT_ORB = {
@@ -111,6 +110,8 @@ def count_matches(
 
 def image_quality(query: np.ndarray, reference: np.ndarray, data_range: float = 255.0) -> dict[str, float]:
     """SSIM and PSNR with an explicit data range (scikit-image), and mean absolute error."""
+    from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
     q = np.asarray(query, np.float64)
     r = np.asarray(reference, np.float64)
     if q.shape != r.shape:

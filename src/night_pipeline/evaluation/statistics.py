@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 
 def grouped_bootstrap_ci(
@@ -34,6 +33,8 @@ def paired_comparison(
     """Proposed minus other on the same patches: the mean difference with a grouped bootstrap
     interval, and a Wilcoxon signed-rank test on per-group mean differences (the groups,
     not the patches, are the independent units)."""
+    from scipy import stats
+
     diff = (proposed - other).to_numpy(float)
     mean, lo, hi = grouped_bootstrap_ci(diff, groups.to_numpy(), n_boot, seed=seed)
     per_group = pd.Series(diff).groupby(groups.to_numpy()).mean()

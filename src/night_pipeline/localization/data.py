@@ -18,10 +18,8 @@ import numpy as np
 import pandas as pd
 import torch
 
-from night_pipeline.localization.errors import normalise_quaternions
+from night_pipeline.localization.errors import pose_targets
 from night_pipeline.masking.masks import masked_standardise
-
-POSE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 
 
 def _value(item):
@@ -62,23 +60,6 @@ def crop_origin(shape: tuple[int, int], crop: int, rng: np.random.Generator | No
     if rng is None:
         return (h - crop) // 2, (w - crop) // 2
     return int(rng.integers(0, h - crop + 1)), int(rng.integers(0, w - crop + 1))
-
-
-def pose_targets(records: pd.DataFrame) -> np.ndarray:
-    """``(N, 7)`` float poses of ``records`` with unit quaternions, ``qw >= 0``."""
-    missing = [c for c in POSE_COLUMNS if c not in records.columns]
-    if missing:
-        raise ValueError(f"localization: frame table lacks pose column(s) {missing}")
-    poses = records[POSE_COLUMNS].to_numpy(dtype=np.float64, copy=True)
-    bad = ~np.isfinite(poses).all(axis=1)
-    if bad.any():
-        ids = records["frame_id"].iloc[np.flatnonzero(bad)[:5]].tolist()
-        raise ValueError(
-            f"localization: {int(bad.sum())} frame(s) without a pose, e.g. {ids}; "
-            "pose regression needs x,y,z,qw,qx,qy,qz for every train and test frame"
-        )
-    poses[:, 3:] = normalise_quaternions(poses[:, 3:])
-    return poses
 
 
 class PoseFrameDataset(torch.utils.data.Dataset):

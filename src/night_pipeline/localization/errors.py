@@ -6,6 +6,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
+import pandas as pd
+
+from night_pipeline.ingestion.sources import POSE_COLUMNS
 
 BENCHMARK_THRESHOLDS = ((0.25, 2.0), (0.5, 5.0), (5.0, 10.0))
 
@@ -53,3 +56,20 @@ def share_within(
         ok = (t_err <= m) & (r_err <= d)
         out[threshold_label(m, d)] = float(ok.mean()) if len(ok) else float("nan")
     return out
+
+
+def pose_targets(records: pd.DataFrame) -> np.ndarray:
+    """``(N, 7)`` float poses of ``records`` with unit quaternions, ``qw >= 0``."""
+    missing = [c for c in POSE_COLUMNS if c not in records.columns]
+    if missing:
+        raise ValueError(f"localization: frame table lacks pose column(s) {missing}")
+    poses = records[POSE_COLUMNS].to_numpy(dtype=np.float64, copy=True)
+    bad = ~np.isfinite(poses).all(axis=1)
+    if bad.any():
+        ids = records["frame_id"].iloc[np.flatnonzero(bad)[:5]].tolist()
+        raise ValueError(
+            f"localization: {int(bad.sum())} frame(s) without a pose, e.g. {ids}; "
+            "pose regression needs x,y,z,qw,qx,qy,qz for every train and test frame"
+        )
+    poses[:, 3:] = normalise_quaternions(poses[:, 3:])
+    return poses

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
 from night_pipeline.masking.masks import FRACTION_BINS
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 ERRORS = (("translation_error_m", "translation error (m)"), ("rotation_error_deg", "rotation error (deg)"))
 
@@ -17,6 +21,8 @@ def _labels(errors: pd.DataFrame) -> list[str]:
 
 def cdf_figure(errors: pd.DataFrame, title: str) -> Figure:
     """Cumulative distributions of translation and rotation error, one line per method."""
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(11, 4.2), layout="constrained")
     axes = fig.subplots(1, 2)
     for ax, (col, name) in zip(axes, ERRORS, strict=True):
@@ -41,6 +47,8 @@ def cdf_figure(errors: pd.DataFrame, title: str) -> Figure:
 
 def box_figure(errors: pd.DataFrame, title: str) -> Figure:
     """Notched box plots of translation and rotation error per method."""
+    from matplotlib.figure import Figure
+
     labels = _labels(errors)
     fig = Figure(figsize=(max(8, 1.2 * len(labels) * 2), 4.5), layout="constrained")
     axes = fig.subplots(1, 2)
@@ -56,6 +64,8 @@ def box_figure(errors: pd.DataFrame, title: str) -> Figure:
 
 def fraction_bins_figure(by_bin: pd.DataFrame, title: str) -> Figure:
     """Median errors per masked-fraction bin (the study's bins), one group of bars per bin."""
+    from matplotlib.figure import Figure
+
     bins = [label for *_, label in FRACTION_BINS]
     labels = list(dict.fromkeys(by_bin["label"]))
     fig = Figure(figsize=(11, 4.2), layout="constrained")
@@ -79,6 +89,8 @@ def saliency_figure(
     image: np.ndarray, maps: dict[str, np.ndarray], title: str, mask: np.ndarray | None = None
 ) -> Figure:
     """The input crop (unstandardised, dynamic mask outlined) and one saliency map per target."""
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(3.2 * (1 + len(maps)), 3.4), layout="constrained")
     axes = fig.subplots(1, 1 + len(maps))
     shown = image if image.ndim == 2 else image[..., ::-1]  # BGR -> RGB for display

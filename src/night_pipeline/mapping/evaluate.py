@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
@@ -21,6 +21,9 @@ from night_pipeline.evaluation.statistics import (
 )
 from night_pipeline.localization.errors import pose_errors, share_within, threshold_label
 from night_pipeline.mapping.localize import FAILURE_REASONS
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 KEYS = ["traversal", "retrieval", "input"]
@@ -96,9 +99,11 @@ def summarise_localization(
 
 def cumulative_error_figure(
     per_frame: pd.DataFrame, *, retrieval: str = "global", max_error_m: float = 20.0
-) -> plt.Figure:
+) -> Figure:
     """Share of frames localized within a translation error, one curve per input, one panel per
     traversal (frames without a pose never reach any threshold)."""
+    import matplotlib.pyplot as plt
+
     df = per_frame[per_frame["retrieval"] == retrieval]
     travs = sorted(df["traversal"].unique()) or [""]
     fig, axes = plt.subplots(1, len(travs), figsize=(7.8 * len(travs), 3.8), squeeze=False)

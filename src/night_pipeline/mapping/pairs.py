@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 
 def viewing_angles_deg(rotations: np.ndarray, i: int, others: np.ndarray) -> np.ndarray:
@@ -25,6 +24,8 @@ def pairs_from_poses(
     """Pairs ``(i, j)``, ``i < j``, of cameras whose centres lie between ``min_distance_m`` and
     ``max_distance_m`` apart and whose optical axes differ by at most ``max_angle_deg``; each frame
     keeps its ``max_pairs_per_frame`` nearest partners (None: all)."""
+    from scipy.spatial import cKDTree
+
     if max_distance_m <= 0 or max_angle_deg <= 0:
         raise ValueError(
             f"mapping.pairs: max_distance_m ({max_distance_m}) and max_angle_deg "

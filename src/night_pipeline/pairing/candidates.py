@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from night_pipeline.geometry import geodetic_to_enu
 
@@ -26,6 +25,8 @@ class GpsIndex:
     def __init__(self, day_xy: np.ndarray, day_heading: np.ndarray | None = None):
         self.xy = np.asarray(day_xy, float)
         self.heading = None if day_heading is None else np.asarray(day_heading, float)
+        from scipy.spatial import cKDTree
+
         self.tree = cKDTree(self.xy) if len(self.xy) else None
 
     def nearest(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import linear_sum_assignment
 
 
 def link_tracks(detections: pd.DataFrame, max_gap: int = 2, gate: float = 1.5,
@@ -21,6 +20,8 @@ def link_tracks(detections: pd.DataFrame, max_gap: int = 2, gate: float = 1.5,
     y1``. A detection joins the track whose last box centre is within ``gate`` box diagonals
     (at least ``min_gate_px``), seen at most ``max_gap`` frames earlier.
     """
+    from scipy.optimize import linear_sum_assignment
+
     ids = pd.Series(index=detections.index, dtype=object)
     for (trav, cls), group in detections.groupby(["traversal", "class"], sort=True):
         open_tracks: list[dict] = []

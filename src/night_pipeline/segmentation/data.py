@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -11,17 +10,7 @@ import torch
 from torch.utils.data import Dataset
 
 from night_pipeline.annotation.masks import decode_rle
-
-
-@dataclass
-class FrameRecord:
-    """One frame: where its image is, its condition, and its instances (label index >= 1, COCO RLE)."""
-
-    frame_id: str
-    path: str
-    condition: str = ""
-    labels: list[int] = field(default_factory=list)
-    rles: list[dict] = field(default_factory=list)
+from night_pipeline.segmentation.records import FrameRecord
 
 
 def read_gray_as_rgb(path: str | Path) -> np.ndarray:

@@ -8,7 +8,8 @@ from collections.abc import Iterable
 import torch
 from torchmetrics.detection import MeanAveragePrecision
 
-from night_pipeline.segmentation.data import FrameRecord, target_tensors
+from night_pipeline.segmentation.data import target_tensors
+from night_pipeline.segmentation.records import FrameRecord
 
 IOU_TYPES = ("bbox", "segm")
 

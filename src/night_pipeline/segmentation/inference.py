@@ -10,22 +10,8 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from night_pipeline.annotation.masks import encode_rle
-from night_pipeline.segmentation.data import FrameRecord, image_tensor
-
-INSTANCE_COLUMNS = [
-    "frame_id",
-    "class",
-    "score",
-    "x0",
-    "y0",
-    "x1",
-    "y1",
-    "rle",
-    "height",
-    "width",
-    "source",
-    "model",
-]
+from night_pipeline.segmentation.data import image_tensor
+from night_pipeline.segmentation.records import FrameRecord
 
 
 @torch.no_grad()

@@ -18,7 +18,7 @@ from night_pipeline.pipelines.segmentation.nodes import (
     select_instances,
     train_segmentation_model,
 )
-from night_pipeline.segmentation.inference import INSTANCE_COLUMNS
+from night_pipeline.segmentation.records import INSTANCE_COLUMNS
 
 PROJECT = Path(__file__).resolve().parents[3]
 

@@ -4,9 +4,9 @@ per whole frame, with intervals resampled by physical sign, and its figures."""
 from __future__ import annotations
 
 from functools import partial
+from typing import TYPE_CHECKING
 
 import cv2
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
@@ -24,6 +24,9 @@ from night_pipeline.evaluation.matching import (
 from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
 from night_pipeline.parallel import ordered_map
 from night_pipeline.translation.compose import by_method
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 NIGHT_INPUT = "night_input"
 COUNTS = ["thesis_matches", "aligned_matches", "ransac_inliers", "keypoints_query"]
@@ -331,8 +334,10 @@ def summarise_frame_scores(frame_scores: pd.DataFrame, params: dict) -> pd.DataF
 
 def plot_patch_grid(
     patch_scores: pd.DataFrame, converted_patches: dict, patch_pairs: dict, params: dict
-) -> plt.Figure:
+) -> Figure:
     """Example test patches: night | each method | day."""
+    import matplotlib.pyplot as plt
+
     methods = [m for m in params["method_order"] if m in set(patch_scores["method"]) and m != NIGHT_INPUT]
     ids = list(dict.fromkeys(patch_scores.drop_duplicates("object_id")["patch_id"]))[
         : int(params["grid_rows"])
@@ -355,8 +360,10 @@ def plot_patch_grid(
     return fig
 
 
-def plot_verified_counts(matching_table: pd.DataFrame) -> plt.Figure:
+def plot_verified_counts(matching_table: pd.DataFrame) -> Figure:
     """Mean verified counts with intervals, and each method's chance floor."""
+    import matplotlib.pyplot as plt
+
     t = matching_table
     fig, ax = plt.subplots(figsize=(7, 3.5))
     x = np.arange(len(t))
@@ -377,8 +384,10 @@ def plot_verified_counts(matching_table: pd.DataFrame) -> plt.Figure:
 
 def plot_example_matches(
     patch_scores: pd.DataFrame, converted_patches: dict, patch_pairs: dict, params: dict
-) -> plt.Figure:
+) -> Figure:
     """One test patch of the proposed method with its verified matches to the day patch drawn."""
+    import matplotlib.pyplot as plt
+
     proposed = params["proposed_method"]
     methods = by_method(converted_patches)
     s = patch_scores[patch_scores["method"] == (proposed if proposed in methods else NIGHT_INPUT)]

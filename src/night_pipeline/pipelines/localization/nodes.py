@@ -3,6 +3,8 @@
 The study's four combinations: a regressor trained on unmasked (UT) or masked (MT) frames, tested
 on unmasked (UT) or masked (MT) frames, written ``<train>/<test>`` (``UT/MT``: trained unmasked,
 tested masked). Two models per backbone serve the four combinations and every test traversal.
+Modules that need torch, torchvision or captum are imported inside the nodes that use them, so
+registering the pipelines (every ``kedro`` command) imports none of them.
 """
 
 from __future__ import annotations
@@ -12,21 +14,23 @@ import logging
 from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
-import torch
-from torch import nn
 
+from night_pipeline.ingestion.sources import POSE_COLUMNS
 from night_pipeline.localization.baselines import global_descriptor, mean_pose, nearest_neighbour
-from night_pipeline.localization.data import POSE_COLUMNS, PoseFrameDataset, pose_targets
-from night_pipeline.localization.errors import BENCHMARK_THRESHOLDS, pose_errors
+from night_pipeline.localization.errors import BENCHMARK_THRESHOLDS, pose_errors, pose_targets
 from night_pipeline.localization.plots import box_figure, cdf_figure, fraction_bins_figure, saliency_figure
-from night_pipeline.localization.regressor import build_pose_regressor
-from night_pipeline.localization.saliency import TARGETS, attribute
 from night_pipeline.localization.stats import summarise_errors
-from night_pipeline.localization.train import TrainConfig, predict_poses, train_regressor
 from night_pipeline.masking.masks import FRACTION_BINS, fraction_bin
+
+if TYPE_CHECKING:
+    from torch import nn
+
+    from night_pipeline.localization.data import PoseFrameDataset
+    from night_pipeline.localization.train import TrainConfig
 
 log = logging.getLogger(__name__)
 MASKINGS = ("UT", "MT")
@@ -50,6 +54,8 @@ def _dataset(
     masks: Mapping | None,
     images: Mapping | None = None,
 ) -> PoseFrameDataset:
+    from night_pipeline.localization.data import PoseFrameDataset
+
     mean, std = _stats(channel_statistics)
     inp = params["input"]
     return PoseFrameDataset(
@@ -68,6 +74,8 @@ def _dataset(
 
 
 def _train_config(params: dict) -> TrainConfig:
+    from night_pipeline.localization.train import TrainConfig
+
     t = dict(params["train"])
     if "betas" in t:
         t["betas"] = tuple(float(b) for b in t["betas"])
@@ -89,6 +97,8 @@ def _bootstrap(params: dict) -> dict:
 
 
 def _models(partitions: Mapping[str, Callable | nn.Module]) -> dict[str, nn.Module]:
+    from torch import nn
+
     return {
         k: (v() if callable(v) and not isinstance(v, nn.Module) else v) for k, v in sorted(partitions.items())
     }
@@ -98,6 +108,8 @@ def _models(partitions: Mapping[str, Callable | nn.Module]) -> dict[str, nn.Modu
 def _threads(params: dict):
     """``localization.num_threads``: torch CPU threads inside a node (null: torch's default), restored
     afterwards. One thread is much faster than two on a CPU other processes keep busy."""
+    import torch
+
     before = torch.get_num_threads()
     if params.get("num_threads"):
         torch.set_num_threads(int(params["num_threads"]))
@@ -188,6 +200,11 @@ def train_pose_models(
     """One regressor per ``localization.backbones`` trained on the training frames, unmasked
     (UT) or masked (MT). Checkpoints every epoch under ``checkpoint_dir/<backbone>_<UT|MT>``.
     Returns ``{backbone: loader}`` for the partitioned model dataset."""
+    import torch
+
+    from night_pipeline.localization.regressor import build_pose_regressor
+    from night_pipeline.localization.train import train_regressor
+
     tag = "MT" if masked else "UT"
     train = pose_frames[pose_frames["role"] == "train"]
     dataset = _dataset(train, params, channel_statistics, train=True, masked=masked, masks=dynamic_masks)
@@ -265,6 +282,8 @@ def predict_test_poses(
 ) -> pd.DataFrame:
     """Poses of every test frame for the four combinations of every backbone, with the masked
     fraction of the central input crop."""
+    from night_pipeline.localization.train import predict_poses
+
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
     bs = int(params.get("eval", {}).get("batch_size", 32))
     device = params.get("device", "auto")
@@ -297,6 +316,8 @@ def predict_test_poses(
 def predict_baseline_poses(pose_frames: pd.DataFrame, params: dict) -> pd.DataFrame:
     """The mean training pose, and the pose of the nearest training frame (global descriptor), for
     every test frame."""
+    from night_pipeline.localization.data import PoseFrameDataset
+
     train = pose_frames[pose_frames["role"] == "train"].reset_index(drop=True)
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
     size = tuple(int(s) for s in params.get("baselines", {}).get("descriptor_size", (16, 12)))
@@ -443,6 +464,8 @@ def compute_saliency(
     """Integrated Gradients + SmoothGrad maps (position and rotation) of the UT and MT models for
     ``saliency.frames`` test frames, each model seeing its own kind of input (UT: unmasked,
     MT: masked). Returns the figures and a report with the convergence deltas."""
+    from night_pipeline.localization.saliency import TARGETS, attribute
+
     s = params.get("saliency", {})
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
     chosen = _saliency_frames(test, int(s.get("frames", 2)), s.get("traversal"))

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
-import matplotlib.pyplot as plt
 import pandas as pd
 
 from night_pipeline.mapping.evaluate import cumulative_error_figure, per_frame_errors, summarise_localization
 from night_pipeline.mapping.localize import localize_queries
 from night_pipeline.mapping.queries import build_queries, plan_queries
 from night_pipeline.mapping.sfm_map import SfMMap
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def localize_on_map(
@@ -40,7 +43,7 @@ def localize_on_map(
 
 def summarise_map_localization(
     map_localization_errors: pd.DataFrame, params: dict
-) -> tuple[pd.DataFrame, plt.Figure]:
+) -> tuple[pd.DataFrame, Figure]:
     """The comparison table (intervals resampled by place, paired comparisons with the reference
     inputs) and the cumulative-error figure."""
     return (

@@ -6,12 +6,10 @@ from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import cKDTree
 
-from night_pipeline.localization.data import POSE_COLUMNS, pose_targets
-from night_pipeline.localization.errors import pose_errors
+from night_pipeline.ingestion.sources import POSE_COLUMNS
+from night_pipeline.localization.errors import pose_errors, pose_targets
 from night_pipeline.localization.stats import summarise_errors
-from night_pipeline.localization.train import predict_poses
 from night_pipeline.pipelines.localization.nodes import (
     _bootstrap,
     _dataset,
@@ -50,6 +48,10 @@ def evaluate_night_localization(
     those night frames, for reference. Returns the table (median/mean errors with bootstrap
     intervals and the share of frames within (0.25 m, 2 deg), (0.5 m, 5 deg), (5 m, 10 deg)) and
     the per-frame errors."""
+    from scipy.spatial import cKDTree
+
+    from night_pipeline.localization.train import predict_poses
+
     night_p = params.get("night", {})
     night_trav, day_trav = night_p["night_traversal"], night_p["day_traversal"]
     per_method = _converted_by_method(converted_frames, night_p.get("methods"))

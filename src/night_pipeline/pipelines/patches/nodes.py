@@ -21,7 +21,6 @@ from night_pipeline.parallel import ordered_map
 from night_pipeline.patches.align import align_object, centred_window, cut_pair
 from night_pipeline.patches.objects import match_to_truth, objects_from_coco, objects_from_instances
 from night_pipeline.patches.tracks import link_tracks, triangulate_rays
-from night_pipeline.translation.registry import build_translator
 
 PATCH_COLUMNS = [
     "patch_id",
@@ -53,6 +52,8 @@ def check_translation_sizes(params: dict, translation: dict) -> dict:
     """Before any work: the patch size must be what the patch translator is built for, and
     every enabled translator must take its input size (a U-Net of depth d needs multiples of
     2^d). The message names the numbers."""
+    from night_pipeline.translation.registry import build_translator
+
     size = int(params["patch_size"])
     methods = translation.get("methods", {})
     checked = {}

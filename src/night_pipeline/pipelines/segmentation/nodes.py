@@ -2,27 +2,29 @@
 
 Every model node takes the shared ``params:segmentation`` and its model's block
 ``params:segmentation.models.<name>``, so the pipeline can be instantiated once per model.
+The modules that need torch are imported inside the nodes that use them: registering the
+pipelines (every ``kedro`` command) then costs no torch import.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pandas as pd
-import torch
-from torch import nn
 
 from night_pipeline.annotation.masks import encode_rle
-from night_pipeline.segmentation.data import FrameDataset, FrameRecord
-from night_pipeline.segmentation.evaluate import evaluate_stream
-from night_pipeline.segmentation.inference import INSTANCE_COLUMNS, predict, prediction_rows
-from night_pipeline.segmentation.model import build_maskrcnn
-from night_pipeline.segmentation.train import TrainConfig, train_detector
+from night_pipeline.segmentation.records import INSTANCE_COLUMNS, FrameRecord
+
+if TYPE_CHECKING:
+    from torch import nn
 
 SOURCES = ("predicted", "ground_truth")
 
 
 def _device(shared: dict) -> str:
+    import torch
+
     device = shared.get("device", "auto")
     return ("cuda" if torch.cuda.is_available() else "cpu") if device in (None, "auto") else device
 
@@ -94,6 +96,12 @@ def train_segmentation_model(
     Checkpoints go to ``<shared.checkpoint_dir>/<params.name>/last.pt`` after every epoch; a rerun
     with the same configuration resumes there.
     """
+    import torch
+
+    from night_pipeline.segmentation.data import FrameDataset
+    from night_pipeline.segmentation.model import build_maskrcnn
+    from night_pipeline.segmentation.train import TrainConfig, train_detector
+
     classes = list(params["classes"])
     torch.manual_seed(int(params["train"].get("seed", 0)))  # the initial weights are part of the config
     model = build_maskrcnn(classes, **params["model"])
@@ -137,6 +145,9 @@ def evaluate_segmentation_model(
 ) -> dict:
     """mAP, AP50, AP75 (bbox, segm) overall, per class and per condition on the test split (every
     ``eval_every[condition]``-th frame of it)."""
+    from night_pipeline.segmentation.evaluate import evaluate_stream
+    from night_pipeline.segmentation.inference import predict
+
     classes = list(params["classes"])
     split = params.get("eval_split", "test")
     every = params.get("eval_every")
@@ -170,6 +181,8 @@ def predict_instances(
     """The ``instances`` rows of this model over every frame (empty when the source is ``ground_truth``)."""
     if shared.get("source", "predicted") == "ground_truth":
         return pd.DataFrame(columns=INSTANCE_COLUMNS)
+    from night_pipeline.segmentation.inference import predict, prediction_rows
+
     classes = list(params["classes"])
     threshold = float(params.get("score_threshold", 0.6))
     records = [

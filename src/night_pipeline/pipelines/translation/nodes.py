@@ -1,18 +1,20 @@
 """Nodes of the ``translation`` pipeline: fit every enabled method on its training data,
-convert the test patches and the night test frames, and plot the loss curves."""
+convert the test patches and the night test frames, and plot the loss curves. The methods
+(torch) are imported inside the nodes: registering the pipelines does not import torch."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from night_pipeline.translation.base import Translator
-from night_pipeline.translation.global_pix2pix import warp_day_onto_night
-from night_pipeline.translation.registry import build_translator, get_translator_class
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from night_pipeline.translation.base import Translator
 
 FRAME_METHODS = ("global_pix2pix", "todaygan")  # convert whole frames; patches are cut from them
 
@@ -61,6 +63,9 @@ def fit_translators(
     """Fit each enabled method on the data it needs: paired training patches (patch pix2pix and
     the methods without a GAN), whole aligned frame pairs (global pix2pix), unpaired day and
     night frames (ToDayGAN-style). Returns the fitted methods and their per-epoch loss tables."""
+    from night_pipeline.translation.global_pix2pix import warp_day_onto_night
+    from night_pipeline.translation.registry import build_translator, get_translator_class
+
     root = Path(params["raw_root"])
     data = params.get("data", {})
     paths = frame_index.set_index("frame_id")["path"]
@@ -163,8 +168,10 @@ def convert_test_set(
     return converted_patches, converted_frames
 
 
-def plot_translation_losses(translation_losses: dict) -> plt.Figure:
+def plot_translation_losses(translation_losses: dict) -> Figure:
     """Per-epoch losses of every trained method, one panel each."""
+    import matplotlib.pyplot as plt
+
     tables = {k: (v() if callable(v) else v) for k, v in sorted(translation_losses.items())}
     fig, axes = plt.subplots(1, max(1, len(tables)), figsize=(4.2 * max(1, len(tables)), 3), squeeze=False)
     for ax, (name, table) in zip(axes[0], tables.items(), strict=False):

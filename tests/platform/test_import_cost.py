@@ -1,0 +1,62 @@
+"""Registering the pipelines (what every ``kedro`` command does first) imports no heavy library:
+torch and the rest are imported by the nodes that use them, when they run."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+HEAVY = (
+    "torch",
+    "torchvision",
+    "torchmetrics",
+    "captum",
+    "pycolmap",
+    "matplotlib",
+    "scipy",
+    "skimage",
+    "distributed",
+)
+
+PROBE = """
+import json, sys
+from pathlib import Path
+from kedro.framework.startup import bootstrap_project
+bootstrap_project(Path(sys.argv[1]))
+from kedro.framework.project import pipelines
+names = sorted(pipelines)
+for name in names:
+    pipelines[name].nodes
+print(json.dumps({"pipelines": names, "heavy": [m for m in sys.argv[2:] if m in sys.modules]}))
+"""
+
+
+def test_registering_every_pipeline_imports_no_heavy_library():
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE, str(PROJECT_ROOT), *HEAVY],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+        cwd=PROJECT_ROOT,
+    )
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert {"__default__", "segmentation", "localization", "translation", "map_localization"} <= set(
+        result["pipelines"]
+    )
+    assert result["heavy"] == []
+
+
+def test_a_node_still_finds_its_library_when_it_runs():
+    """The imports moved into the nodes resolve (a typo there would only show at run time)."""
+    probe = (
+        "import sys; from night_pipeline.pipelines.segmentation.nodes import _device; "
+        "print(_device({'device': 'auto'}), 'torch' in sys.modules)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert done.stdout.split() == ["cpu", "True"]
