@@ -30,10 +30,12 @@ raw_cameras:
   filepath: ${globals:raw_root}/cameras.json
   metadata: {kedro-viz: {layer: 01_raw}}
 
-nearest_day_truth:
-  type: pandas.CSVDataset
-  filepath: ${globals:raw_root}/truth/nearest_day.csv
-  save_args: {index: false}
+nearest_day_truth:   # optional: your own data has no synthetic truth (pairing then reports without it)
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:raw_root}/truth/nearest_day.csv
+    save_args: {index: false}
   metadata: {kedro-viz: {layer: 01_raw}}
 
 synthetic_manifest:

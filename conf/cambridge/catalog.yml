@@ -6,9 +6,6 @@ raw_traversals:
 raw_metadata:
   type: MemoryDataset
   data: {}
-nearest_day_truth:
-  type: MemoryDataset
-  data: []
 raw_cameras:   # Cambridge frames carry no cameras.json: ingestion checks it for the raw layout only
   type: MemoryDataset
   data: {}

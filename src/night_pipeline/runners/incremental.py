@@ -42,7 +42,7 @@ from night_pipeline.incremental.codehash import function_fingerprint
 from night_pipeline.incremental.fingerprint import combine
 from night_pipeline.incremental.manifest import Manifest
 from night_pipeline.runners import _context
-from night_pipeline.runners._datasets import FILES, MEMORY, PARAMS, UNKNOWN, fingerprint, kind_of
+from night_pipeline.runners._datasets import FILES, MEMORY, PARAMS, UNKNOWN, fingerprint, get_dataset, kind_of
 
 if TYPE_CHECKING:
     from kedro.pipeline.node import Node
@@ -137,6 +137,8 @@ class IncrementalRunner(SequentialRunner):
                 fp = None if producer is None else "node:" + self._keys.get(producer.name, "?")
             elif kind == UNKNOWN:
                 fp = None
+            elif fp is None and getattr(get_dataset(catalog, name), "optional", False):
+                fp = combine(["absent", name])  # an optional input's absence is a state, not a gap
             out[name] = fp
         return out
 
