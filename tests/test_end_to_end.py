@@ -112,3 +112,37 @@ def test_the_notebook_runs_headless_on_the_test_profiles_outputs(test_run, monke
     assert "aligned_matches" in table_html and "patch_pix2pix" in table_html
     images = [o for c in code for o in c.outputs if "image/png" in o.get("data", {})]
     assert len(images) >= 2, "the patch grid and the drawn matches are shown"
+
+
+def _kedro(project: Path, *args: str) -> str:
+    import subprocess
+    import sys
+
+    env = {**os.environ, "KEDRO_DISABLE_TELEMETRY": "true"}
+    done = subprocess.run([sys.executable, "-m", "kedro", *args], cwd=project, capture_output=True, text=True,
+                          timeout=300, check=False, env=env)
+    assert done.returncode == 0, f"kedro {' '.join(args)}:\n{done.stderr[-3000:]}"
+    return done.stdout
+
+
+def _statuses(project: Path) -> set[str]:
+    timings = pd.read_csv(project / "data" / "test" / "08_reporting" / "run_timings.csv")
+    return set(timings["status"])
+
+
+def test_the_readme_commands_run_through_the_command_line(test_run):
+    """Kedro loads the pipelines a command names selectively, by module name: every registered
+    pipeline (composites included) and the README's node and tag filters must resolve that way.
+    On the finished test run each command has nothing left to do, so it checks the CLI alone."""
+    listed = _kedro(test_run, "registry", "list")
+    names = sorted(register_pipelines())
+    assert all(f"- {name}" in listed for name in names)
+    # the paper's two extra models would train here: their pipeline is listed, not run
+    described = _kedro(test_run, "registry", "describe", "paper")
+    assert "dynamic.train_segmentation_model" in described and "semantic.predict_instances" in described
+    filters = [["--pipelines", name] for name in names if name != "paper"] + [
+        ["--from-nodes", "build_frame_index"], ["--to-nodes", "pair_night_with_day"], ["--tags", "pairing"],
+        ["--pipeline", "from_ingestion", "--to-nodes", "split_frames_by_place"]]
+    for args in filters:
+        _kedro(test_run, "run", "--env", "test", *args)
+        assert _statuses(test_run) == {"skipped"}, args
