@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import os
 import re
+import tempfile
 from pathlib import Path
 
 logger = logging.getLogger(__name__)
@@ -41,3 +42,16 @@ def remove_stray_temporaries(root: str | os.PathLike) -> list[Path]:
     if removed:
         logger.warning("removed %d temporary file(s) a killed run left (e.g. %s)", len(removed), removed[0])
     return removed
+
+
+def temporary_beside(path: str | os.PathLike, prefix: str | None = None,
+                     suffix: str = ".tmp") -> tuple[int, str]:
+    """``(fd, name)`` of a new hidden temporary file in ``path``'s folder (one of the names above),
+    with the mode an ordinary file gets (``0666 & ~umask``, not ``mkstemp``'s ``0600``), so the
+    file renamed onto ``path`` is as readable as every other output."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=prefix or f".{path.name}.", suffix=suffix, dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)
+    return fd, tmp

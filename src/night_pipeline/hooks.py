@@ -26,7 +26,6 @@ import logging
 import os
 import re
 import resource
-import tempfile
 import threading
 import time
 from datetime import UTC, datetime
@@ -35,7 +34,7 @@ from typing import Any
 
 from kedro.framework.hooks import hook_impl
 
-from night_pipeline.atomic import remove_stray_temporaries
+from night_pipeline.atomic import remove_stray_temporaries, temporary_beside
 from night_pipeline.runners import _context
 
 logger = logging.getLogger(__name__)
@@ -283,7 +282,7 @@ def write_timings(path: str | os.PathLike, rows: list[dict[str, Any]]) -> None:
     """Write the rows atomically (temporary file in the same folder, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".run_timings-", suffix=".csv", dir=path.parent)
+    fd, tmp = temporary_beside(path, prefix=".run_timings-", suffix=".csv")
     try:
         with os.fdopen(fd, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=COLUMNS)

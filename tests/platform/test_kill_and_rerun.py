@@ -112,3 +112,16 @@ def test_a_killed_run_heals_to_identical_outputs(project, tmp_path, point):
     _kedro_run(project, "--pipelines", PIPES)
     assert _outputs(project) == reference
     assert _temporaries(project) == []
+
+
+def test_temporary_files_get_an_ordinary_files_mode(tmp_path):
+    """mkstemp makes 0600 files; renamed onto an output they would hide it from other users."""
+    from night_pipeline.atomic import temporary_beside
+
+    umask = os.umask(0o022)
+    try:
+        fd, name = temporary_beside(tmp_path / "out.json")
+        os.close(fd)
+    finally:
+        os.umask(umask)
+    assert TEMPORARY_NAME.match(Path(name).name) and (os.stat(name).st_mode & 0o777) == 0o644

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from night_pipeline.atomic import temporary_beside
 from night_pipeline.incremental.fingerprint import FileStatCache
 
 VERSION = 1
@@ -60,7 +60,7 @@ class Manifest:
     def save(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries}
-        fd, tmp = tempfile.mkstemp(prefix=".manifest-", suffix=".tmp", dir=self.path.parent)
+        fd, tmp = temporary_beside(self.path, prefix=".manifest-")
         try:
             with os.fdopen(fd, "w") as fh:
                 json.dump(payload, fh, separators=(",", ":"))

@@ -14,7 +14,6 @@ import copy
 import hashlib
 import json
 import os
-import tempfile
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -23,6 +22,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pandas as pd
 import torch
+
+from night_pipeline.atomic import temporary_beside
 
 META_FILE = "translator.json"
 Images = np.ndarray | Sequence[np.ndarray]
@@ -110,7 +111,7 @@ def fingerprint(*parts: Any) -> str:
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = temporary_beside(path)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
@@ -125,7 +126,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 def atomic_torch_save(obj: Any, path: Path) -> None:
     """``torch.save`` to a temporary file in the same folder, then ``os.replace`` onto ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = temporary_beside(path)
     os.close(fd)
     try:
         torch.save(obj, tmp)
