@@ -65,3 +65,17 @@ def test_misaligned_inputs_are_refused():
     records, _ = _records()
     with pytest.raises(ValueError, match="2 frames but 1 predictions"):
         evaluate_predictions(records, [_pred([], [], [])], ["sign"])
+
+
+def test_a_prediction_at_iou_0_6_counts_at_50_and_not_at_75():
+    """Per-class AP50 and AP75 read at their own IoU thresholds (a mix-up of the threshold
+    index gives the same answer on exact or disjoint predictions, not here)."""
+    records, (a, b, c) = _records()
+    off = np.roll(a, 2, axis=1)  # 10x10 shifted by 2 px: IoU 80 / 120 = 0.67
+    preds = [_pred([off, b], [1, 2], [0.9, 0.9]), _pred([np.roll(c, 2, axis=1)], [1], [0.9])]
+    out = evaluate_predictions(records, preds, ["sign", "lamp"])
+    for iou in ("bbox", "segm"):
+        sign = out["overall"][iou]["per_class"]["sign"]
+        assert sign["map_50"] == 1.0 and sign["map_75"] == 0.0
+        lamp = out["overall"][iou]["per_class"]["lamp"]
+        assert lamp["map_50"] == 1.0 and lamp["map_75"] == 1.0
