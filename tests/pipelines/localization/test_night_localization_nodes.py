@@ -40,6 +40,12 @@ def test_night_localization_table(toy, params, models):
     assert (table["median_translation_m_lo"] <= table["median_translation_m"]).all()
     assert set(errors["input"]) == set(table["input"]) and len(errors) == 21
     assert (errors.loc[errors["input"] == DAY, "traversal"] == "day_2").all()
+    # the converted frames are what the model saw: one constant image gives one pose for every
+    # frame, unlike the night frames themselves
+    pred = [f"pred_{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+    brightened = errors.loc[errors["input"] == "night → brighten", pred].to_numpy()
+    as_is = errors.loc[errors["input"] == AS_IS, pred].to_numpy()
+    assert np.ptp(brightened, axis=0).max() < 1e-4 < np.ptp(as_is, axis=0).max()
 
 
 def test_converted_frames_of_another_night_traversal_are_left_out(toy, params, models):
