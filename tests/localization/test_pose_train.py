@@ -47,15 +47,21 @@ def test_two_epoch_run_resumes_to_the_same_state(toy, tmp_path):
 
 
 def test_checkpoint_of_another_configuration_is_not_resumed(toy, tmp_path):
+    """A run of configuration B beside a half-finished checkpoint of A starts from epoch 0 and
+    ends exactly as B alone does (resuming A would carry A's first epoch into B's history)."""
+    a = TrainConfig(epochs=2, batch_size=4, steps_per_epoch=2, lr=1e-3, seed=5)
+    b = TrainConfig(epochs=2, batch_size=4, steps_per_epoch=2, lr=2e-4, seed=5)
     ds, model = _setup(toy)
-    train_regressor(
-        model, ds, TrainConfig(epochs=1, batch_size=4, steps_per_epoch=1), tmp_path, progress=False
-    )
+    train_regressor(model, ds, a, tmp_path / "shared", stop_after_epochs=1, progress=False)
     ds, model = _setup(toy)
-    _, _, hist = train_regressor(
-        model, ds, TrainConfig(epochs=1, batch_size=4, steps_per_epoch=1, lr=2e-4), tmp_path, progress=False
-    )
-    assert len(hist) == 1 and hist[0]["steps"] == 1  # trained, not skipped
+    alone, _, fresh = train_regressor(model, ds, b, tmp_path / "alone", progress=False)
+    ds, model = _setup(toy)
+    beside, _, hist = train_regressor(model, ds, b, tmp_path / "shared", progress=False)
+    assert [h["epoch"] for h in hist] == [1, 2]
+    assert [h["loss"] for h in hist] == [h["loss"] for h in fresh]
+    for key, value in alone.state_dict().items():
+        assert torch.equal(value, beside.state_dict()[key]), key
+
 
 
 def test_batchnorm_recalibration(toy):
