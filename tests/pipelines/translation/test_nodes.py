@@ -117,3 +117,40 @@ def test_fitting_without_training_patches_is_a_clear_error(tmp_path):
         fit_translators(
             patches.assign(split="test"), pairs, frame_pairs, frame_index, split, _params(tmp_path, ["clahe"])
         )
+
+
+class _Spy:
+    """A translator that records what ``fit`` received (night and day images, as numbers)."""
+
+    trainable = False
+
+    def __init__(self, seen, name):
+        self.seen, self.name = seen, name
+
+    def fit(self, night, day, **_):
+        self.seen[self.name] = ([float(np.mean(n)) for n in night], [float(np.mean(d)) for d in day])
+
+
+def test_each_method_is_fitted_on_training_data_only(tmp_path, monkeypatch):
+    """Frame methods get the train split's frames, patch methods its patches; a node fitting on
+    the test pairs would pass every other test here."""
+    from night_pipeline.translation import registry
+
+    patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
+    for i in range(4):  # frames told apart by their mean: n<i> is 10 * (i + 1), d<i> 100 + that
+        cv2.imwrite(str(tmp_path / f"n{i}.png"), np.full((64, 96), 10 * (i + 1), np.uint8))
+        cv2.imwrite(str(tmp_path / f"d{i}.png"), np.full((64, 96), 100 + 10 * (i + 1), np.uint8))
+    seen = {}
+    monkeypatch.setattr(registry, "build_translator", lambda name, *a, **k: _Spy(seen, name))
+    params = _params(tmp_path, ["global_pix2pix", "todaygan", "clahe"])
+    params["data"] = {"max_frame_pairs": None, "max_unpaired_frames": None}
+    fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
+    night, day = seen["global_pix2pix"]
+    assert night == [10.0, 20.0, 30.0] and day == [110.0, 120.0, 130.0]  # n3 / d3 are the test split
+    assert sorted(seen["todaygan"][0]) == [10.0, 20.0, 30.0] and sorted(seen["todaygan"][1]) == [
+        110,
+        120,
+        130,
+    ]
+    train_patches = patches.loc[patches["split"] == "train", "patch_id"]
+    assert len(seen["clahe"][0]) == len(train_patches) == 6
