@@ -78,6 +78,21 @@ def test_the_day_map_localizes_the_day_control_and_compares_every_night_input(te
         "every night input is scored on the same frames"
 
 
+def test_the_results_the_synthetic_truth_makes_checkable(test_run):
+    """Known answers of the tiny drive: pairing finds the true day frame far more often than the
+    nearest GPS fix; every method is scored; the regressor's night rows differ by input."""
+    reporting = test_run / "data" / "test" / "08_reporting"
+    truth = json.loads((reporting / "pairing_metrics.json").read_text())["truth"]
+    assert truth["pipeline"]["evaluated"] > 20
+    assert truth["pipeline"]["share"] >= 0.8 > 0.5 > truth["gps_baseline"]["share"]
+    table = pd.read_csv(reporting / "matching_table.csv")
+    assert table["ransac_inliers"].notna().all() and (table["patches"] > 0).all()
+    night = pd.read_csv(reporting / "night_localization.csv")
+    assert night["input"].nunique() == len(night) // night["backbone"].nunique()
+    assert night.groupby("backbone")["median_translation_m"].nunique().gt(1).all(), \
+        "the converted inputs reach the model: their errors differ"
+
+
 def test_a_second_default_run_skips_every_node(test_run):
     """Every artefact of the default pipeline can be fingerprinted, so nothing runs twice."""
     runner = IncrementalRunner()
