@@ -84,7 +84,7 @@ def test_the_results_the_synthetic_truth_makes_checkable(test_run):
     reporting = test_run / "data" / "test" / "08_reporting"
     truth = json.loads((reporting / "pairing_metrics.json").read_text())["truth"]
     assert truth["pipeline"]["evaluated"] > 20
-    assert truth["pipeline"]["share"] >= 0.8 > 0.5 > truth["gps_baseline"]["share"]
+    assert truth["pipeline"]["share"] >= 0.8 and truth["gps_baseline"]["share"] < 0.5
     table = pd.read_csv(reporting / "matching_table.csv")
     assert table["ransac_inliers"].notna().all() and (table["patches"] > 0).all()
     night = pd.read_csv(reporting / "night_localization.csv")
