@@ -93,7 +93,7 @@ def main() -> None:
                     runs[name]["heavy"] = probe["heavy"]
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=ROOT, check=False)
-    out = {"baseline": args.baseline, "head": head, "rounds": args.rounds, "cpus": os.cpu_count()}
+    out = {"baseline_commit": args.baseline, "head": head, "rounds": args.rounds, "cpus": os.cpu_count()}
     for name, r in runs.items():
         out[name] = {
             "registry_list_s": statistics.median(r["registry_list_s"]),
