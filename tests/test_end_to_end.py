@@ -156,7 +156,9 @@ def test_the_readme_commands_run_through_the_command_line(test_run):
     described = _kedro(test_run, "registry", "describe", "paper")
     assert "dynamic.train_segmentation_model" in described and "semantic.predict_instances" in described
     filters = [["--pipelines", name] for name in names if name != "paper"] + [
-        ["--from-nodes", "build_frame_index"], ["--to-nodes", "pair_night_with_day"], ["--tags", "pairing"],
+        # the README's own examples (the first starts at a node reading in-memory data)
+        ["--from-nodes", "render_synthetic_frames"], ["--to-nodes", "plan_synthetic_traversals"],
+        ["--tags", "evaluation"], ["--from-nodes", "build_frame_index"],
         ["--pipeline", "from_ingestion", "--to-nodes", "split_frames_by_place"]]
     for args in filters:
         _kedro(test_run, "run", "--env", "test", *args)

@@ -116,3 +116,27 @@ def test_the_manifest_lives_beside_the_data_and_is_valid_json(tiny):
     assert set(manifest["nodes"]) == set(ALL)
     assert manifest["nodes"]["split"]["outputs"]["parts"]
     assert not list(tiny.manifest.parent.glob("*.tmp"))
+
+
+def test_a_pipeline_cut_after_in_memory_data_plans_with_its_producer(tiny):
+    """``--from-nodes featurise``: featurise reads in-memory ``cleaned``; the runner takes its
+    producer from the pipeline the cut came from, runs it only when featurise must run."""
+    from kedro.framework.hooks.manager import _create_hook_manager
+
+    from night_pipeline.runners import IncrementalRunner
+
+    assert tiny.run() != []
+    full = tiny.pipeline()
+    cut = full.from_nodes("featurise")
+
+    def run_cut() -> list[str]:
+        runner = IncrementalRunner(
+            manifest_path=tiny.manifest, packages=(tiny.package,), source_pipeline=full
+        )
+        runner.run(cut, tiny.catalog(), hook_manager=_create_hook_manager())
+        return runner.last_plan.run_names
+
+    assert run_cut() == []  # up to date: featurise is not re-run for want of its in-memory input
+    (tiny.data / "features.json").unlink()
+    assert run_cut() == ["clean", "featurise", "split", "report"]
+    assert (tiny.data / "features.json").is_file()

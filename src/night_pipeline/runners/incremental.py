@@ -87,6 +87,8 @@ class IncrementalRunner(SequentialRunner):
         manifest_path: where the fingerprints live (default: ``<data_root>/.incremental/manifest.json``).
         packages: the packages whose source counts as the project's code (default: the Kedro
             project's package).
+        source_pipeline: where the producers of a cut pipeline's in-memory inputs are found
+            (default: the registered pipeline holding every node of the one run).
     """
 
     def __init__(
@@ -95,6 +97,7 @@ class IncrementalRunner(SequentialRunner):
         force: bool = False,
         manifest_path: str | os.PathLike | None = None,
         packages: tuple[str, ...] | list[str] | str | None = None,
+        source_pipeline: Pipeline | None = None,
     ):
         super().__init__(is_async=is_async)
         self.force = bool(force) if not isinstance(force, str) else force.lower() in {"1", "true", "yes"}
@@ -102,6 +105,7 @@ class IncrementalRunner(SequentialRunner):
         if isinstance(packages, str):
             packages = tuple(p for p in packages.split(",") if p)
         self.packages = tuple(packages) if packages else None
+        self.source_pipeline = source_pipeline
         self.last_plan: Plan | None = None
         self._manifest: Manifest | None = None
         self._keys: dict[str, str] = {}
@@ -221,6 +225,27 @@ class IncrementalRunner(SequentialRunner):
                 return f"output '{name}' changed since it was made"
         return ""
 
+    def _with_memory_producers(self, pipeline: Pipeline, catalog: Any) -> Pipeline:
+        """``pipeline`` with the nodes that make its free in-memory inputs, taken from the
+        registered pipeline it was cut from (``--from-nodes X`` where X reads in-memory data):
+        in-memory data does not outlive a run, so without them X could not even be planned.
+        The planner then runs those producers only if X runs."""
+        free = {d for d in pipeline.inputs() if kind_of(catalog, d) == MEMORY and not d.startswith("params:")}
+        if not free:
+            return pipeline
+        source = self.source_pipeline
+        if source is None:
+            try:
+                from kedro.framework.project import pipelines
+
+                names = {n.name for n in pipeline.nodes}
+                source = next((p for key in ("__default__", *sorted(pipelines)) if (p := pipelines.get(key))
+                               and names <= {n.name for n in p.nodes}), None)
+            except Exception:  # noqa: BLE001  (no project configured: nothing to complete from)
+                source = None
+        made = free & set(source.all_outputs()) if source is not None else set()
+        return pipeline + source.to_outputs(*made) if made else pipeline
+
     # ---------------------------------------------------------------- running
     def run(
         self,
@@ -232,6 +257,7 @@ class IncrementalRunner(SequentialRunner):
     ) -> dict[str, Any]:
         del only_missing_outputs  # subsumed: a missing output always makes its node run
         self._manifest = Manifest(self.manifest_path or default_manifest_path())
+        pipeline = self._with_memory_producers(pipeline, catalog)
         for ds in pipeline.datasets():  # materialise factory patterns before fingerprinting
             catalog.get(ds, fallback_to_runtime_pattern=True)
         plan = self.plan(pipeline, catalog)
