@@ -38,7 +38,7 @@ def test_two_epoch_run_resumes_to_the_same_state(toy, tmp_path):
     for k in sa:
         assert torch.equal(sa[k], sb[k]), k
     assert torch.equal(loss_a.s_x, loss_b.s_x) and torch.equal(loss_a.s_q, loss_b.s_q)
-    assert abs(float(loss_a.s_x) - 0.6) > 1e-4  # learned (float32 0.6 itself is 0.6000000238)
+    assert abs(float(loss_a.s_x.detach()) - 0.6) > 1e-4  # learned (float32 0.6 is 0.6000000238)
     assert hist_a[-1]["loss"] == hist_b[-1]["loss"]
     assert not straight.training
     pred, frac = predict_poses(straight, ds, batch_size=5)
