@@ -1,11 +1,18 @@
 """Project settings. See https://docs.kedro.org/en/stable/kedro_project_setup/settings.html."""
 
+import warnings
+
 from kedro.config import OmegaConfigLoader
 
 from night_pipeline.hooks import RunTimingsHooks
 
 # run_timings.csv per run; tells the incremental runner where data_root is (docs/platform.md)
 HOOKS = (RunTimingsHooks(),)
+
+# Kedro's own config loader registers its resolvers through an OmegaConf call OmegaConf now
+# deprecates: a warning box at every `kedro run` that no user of this project can act on
+warnings.filterwarnings("ignore", message=r"register_new_resolver\(\) is deprecated", category=UserWarning,
+                        module=r"kedro\.config\.omegaconf_config")
 
 CONFIG_LOADER_CLASS = OmegaConfigLoader
 CONFIG_LOADER_ARGS = {

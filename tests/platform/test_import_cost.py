@@ -60,3 +60,11 @@ def test_a_node_still_finds_its_library_when_it_runs():
         [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True
     )
     assert done.stdout.split() == ["cpu", "True"]
+
+
+def test_loading_the_config_shows_no_deprecation_box_of_kedros_own():
+    probe = ("import night_pipeline.settings; from kedro.config import OmegaConfigLoader; "
+             "OmegaConfigLoader(conf_source='conf', base_env='base', default_run_env='local')['parameters']")
+    done = subprocess.run([sys.executable, "-W", "default", "-c", probe], capture_output=True, text=True,
+                          timeout=120, check=True, cwd=PROJECT_ROOT)
+    assert "register_new_resolver" not in done.stderr
