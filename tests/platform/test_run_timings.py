@@ -12,6 +12,7 @@ from night_pipeline.hooks import COLUMNS, compare_with_budgets, parse_stage_budg
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 README = PROJECT_ROOT / "README.md"
 BASE_TIMINGS = PROJECT_ROOT / "data" / "08_reporting" / "run_timings.csv"
+COMMITTED_BASE_TIMINGS = PROJECT_ROOT / "docs" / "results" / "base_run" / "run_timings.csv"
 
 
 def test_the_readme_budget_table_parses():
@@ -75,6 +76,17 @@ def test_a_session_run_writes_the_timings_file(tmp_path, project_copier):
     render = next(r for r in rows if r["node"] == "render_synthetic_frames")
     assert float(render["wall_s"]) > 0 and float(render["peak_rss_mb"]) > 10 and float(render["cpu_s"]) > 0
     assert compare_with_budgets(rows, parse_stage_budgets(README.read_text()))[0]["stage"] == "synthetic"
+
+
+def test_the_committed_base_run_keeps_the_readme_budgets():
+    """The run whose figures the README's "measured" column quotes (docs/results/base_run): every
+    stage it ran in full is within its budget (this one never skips in a checkout)."""
+    with open(COMMITTED_BASE_TIMINGS) as fh:
+        rows = list(csv.DictReader(fh))
+    report = compare_with_budgets(rows, parse_stage_budgets(README.read_text()))
+    complete = {r["stage"] for r in report if r["complete"] and r["budget_s"] is not None}
+    assert {"synthetic", "segmentation", "translation", "evaluation", "localization"} <= complete
+    assert [r for r in report if r["stage"] in complete and not r["within"]] == []
 
 
 @pytest.mark.skipif(not BASE_TIMINGS.is_file(), reason="no conf/base run in data/ (run `kedro run --full`)")
