@@ -67,4 +67,4 @@ def test_loading_the_config_shows_no_deprecation_box_of_kedros_own():
              "OmegaConfigLoader(conf_source='conf', base_env='base', default_run_env='local')['parameters']")
     done = subprocess.run([sys.executable, "-W", "default", "-c", probe], capture_output=True, text=True,
                           timeout=120, check=True, cwd=PROJECT_ROOT)
-    assert "register_new_resolver" not in done.stderr
+    assert "register_new_resolver" not in done.stdout + done.stderr  # Kedro may log warnings to stdout
