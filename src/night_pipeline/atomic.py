@@ -20,6 +20,10 @@ logger = logging.getLogger(__name__)
 
 # .<name>.tmp, .<name>.<pid>.tmp, .<name>.<random>.tmp, .manifest-<random>.tmp
 # .<name>.tmp-<pid> (the synthetic writer), .run_timings-<random>.csv (the timings hook)
+# read once: os.umask can only be read by setting it, which would race with threads creating files
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
 TEMPORARY_NAME = re.compile(r"^\.(.+\.tmp|.+\.tmp-\d+|run_timings-.+\.csv)$")
 
 
@@ -51,7 +55,5 @@ def temporary_beside(path: str | os.PathLike, prefix: str | None = None,
     file renamed onto ``path`` is as readable as every other output."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=prefix or f".{path.name}.", suffix=suffix, dir=path.parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)
+    os.fchmod(fd, 0o666 & ~_UMASK)
     return fd, tmp

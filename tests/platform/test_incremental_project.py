@@ -150,14 +150,18 @@ def _raw(project: Path) -> Path:
     return project / "data" / "test" / "01_raw" / "synthetic_drive"
 
 
+def _report(project: Path) -> dict:
+    import json
+
+    return json.loads((project / "data/test/08_reporting/ingestion_report.json").read_text())
+
+
 def _night_frame(project: Path) -> Path:
     return sorted((_raw(project) / "night_1").rglob("*.png"))[3]
 
 
 def test_a_frame_changed_in_place_reruns_ingestion_and_is_quarantined(project):
     """The frames are an input of the catalog (raw_frames): their fingerprints cover every file."""
-    import json
-
     _session_run(project)
     frame = _night_frame(project)
     good = frame.read_bytes()
@@ -166,7 +170,7 @@ def test_a_frame_changed_in_place_reruns_ingestion_and_is_quarantined(project):
         runner, _ = _session_run(project)
         assert set(runner.last_plan.run_names) == INGESTION  # no synthetic node
         assert "raw_frames" in runner.last_plan.reasons["list_frames"]
-        report = json.loads((project / "data/test/08_reporting/ingestion_report.json").read_text())
+        report = _report(project)
         (bad,) = report["rejected_frames"]
         assert bad["path"].endswith(frame.name) and bad["reason"] == "undecodable"
     finally:
@@ -177,8 +181,6 @@ def test_a_frame_changed_in_place_reruns_ingestion_and_is_quarantined(project):
 
 
 def test_a_frame_added_or_deleted_reruns_ingestion(project):
-    import json
-
     _session_run(project)
     frame = _night_frame(project)
     extra = frame.with_name("stray_" + frame.name)
@@ -186,7 +188,7 @@ def test_a_frame_added_or_deleted_reruns_ingestion(project):
     try:
         runner, _ = _session_run(project)
         assert set(runner.last_plan.run_names) == INGESTION
-        report = json.loads((project / "data/test/08_reporting/ingestion_report.json").read_text())
+        report = _report(project)
         assert report["reasons"] == {"frame_without_metadata_row": 1}
     finally:
         extra.unlink()
@@ -195,7 +197,7 @@ def test_a_frame_added_or_deleted_reruns_ingestion(project):
     try:
         runner, _ = _session_run(project)
         assert set(runner.last_plan.run_names) == INGESTION
-        report = json.loads((project / "data/test/08_reporting/ingestion_report.json").read_text())
+        report = _report(project)
         assert report["reasons"] == {"missing_file": 1}
     finally:
         frame.write_bytes(good)

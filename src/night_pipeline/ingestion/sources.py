@@ -119,11 +119,11 @@ def _not_listed(path: Path) -> tuple[str, str]:
 
 
 def inside(root: Path, rel: str) -> bool:
-    """Whether ``root / rel`` resolves (symlinks followed, ``..`` applied) inside ``root``;
-    nothing is opened."""
+    """Whether ``root / rel`` resolves (symlinks followed, ``..`` applied) inside ``root``, itself
+    resolved already; nothing is opened."""
     if Path(rel).is_absolute():
         return False
-    return (root / rel).resolve().is_relative_to(root.resolve())
+    return (root / rel).resolve().is_relative_to(root)
 
 
 def list_raw_layout(traversals: pd.DataFrame, metadata: Mapping[str, pd.DataFrame | Callable],
@@ -140,6 +140,7 @@ def list_raw_layout(traversals: pd.DataFrame, metadata: Mapping[str, pd.DataFram
     ``ValueError`` naming the file and the column when a required column is missing.
     """
     root = Path(root)
+    resolved_root = root.resolve()
     files = set(list_image_files(root) if files is None else files)
     missing = [c for c in REQUIRED_TRAVERSAL_COLUMNS if c not in traversals.columns]
     if missing:
@@ -187,7 +188,7 @@ def list_raw_layout(traversals: pd.DataFrame, metadata: Mapping[str, pd.DataFram
                                         f"{name} row {i + 2}: frame_id already used"))
                 continue
             seen.add(fid)
-            if not allow_outside_root and not inside(root, rel):
+            if not allow_outside_root and not inside(resolved_root, rel):
                 rejected.append(_reject(trav, fid, rel, OUTSIDE,
                                         f"{name} row {i + 2}: {rel} resolves outside {root} "
                                         f"(ingestion.allow_outside_root is false)"))
@@ -224,6 +225,7 @@ def list_cambridge(root: Path) -> tuple[pd.DataFrame, list[dict], dict[str, str]
     traversal (``train`` / ``test``).
     """
     root = Path(root)
+    resolved_root = root.resolve()
     files = {split: root / name for split, name in CAMBRIDGE_FILES.items() if (root / name).is_file()}
     if not files:
         raise ValueError(f"{root}: no Cambridge Landmarks listing "
@@ -251,7 +253,7 @@ def list_cambridge(root: Path) -> tuple[pd.DataFrame, list[dict], dict[str, str]
                 rejected.append(_reject(trav, fid, rel, DUPLICATE_ID, f"{listing.name} line {lineno}"))
                 continue
             seen.add(fid)
-            if not inside(root, rel):
+            if not inside(resolved_root, rel):
                 rejected.append(_reject(trav, fid, rel, OUTSIDE,
                                         f"{listing.name} line {lineno}: resolves outside {root}"))
                 continue

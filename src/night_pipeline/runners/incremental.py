@@ -230,7 +230,7 @@ class IncrementalRunner(SequentialRunner):
         registered pipeline it was cut from (``--from-nodes X`` where X reads in-memory data):
         in-memory data does not outlive a run, so without them X could not even be planned.
         The planner then runs those producers only if X runs."""
-        free = {d for d in pipeline.inputs() if kind_of(catalog, d) == MEMORY and not d.startswith("params:")}
+        free = {d for d in pipeline.inputs() if kind_of(catalog, d) == MEMORY}
         if not free:
             return pipeline
         source = self.source_pipeline
