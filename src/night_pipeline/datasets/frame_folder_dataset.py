@@ -49,8 +49,12 @@ class FrameFolderDataset(PartitionedDataset):
     def load(self) -> dict[str, Any]:
         """``{relative path: loader}``; an empty dict when the folder holds no frame (the
         listing then reports every metadata row's file as missing)."""
-        self._invalidate_caches()
-        return super().load() if self._list_partitions() else {}
+        try:
+            return super().load()  # lists the folder once (it clears the cache first)
+        except DatasetError:
+            if self._cached_partitions:
+                raise
+            return {}
 
     def save(self, data: dict[str, Any]) -> None:
         raise DatasetError("raw frames are an input: FrameFolderDataset does not save")
