@@ -118,3 +118,10 @@ def ingest(traversals, metadata: dict, params: dict, cameras: dict | None = None
         }
         cameras = pinhole_cameras(sizes)
     return build_frame_index(inspection, cameras, params)
+
+
+def stage_plan_running_all() -> dict:
+    """A ``stage_plan`` in which every gated stage runs (a labelled, posed drive)."""
+    from night_pipeline.stages import GATES
+
+    return {gate: {"runs": True, "needs": needs, "reason": None} for gate, needs in GATES.items()}

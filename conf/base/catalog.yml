@@ -18,11 +18,14 @@ raw_frames:   # every image file under raw_root: fingerprinted by the runner, so
   path: ${globals:raw_root}
   metadata: {kedro-viz: {layer: 01_raw}}
 
-raw_annotations:
-  type: partitions.PartitionedDataset
-  path: ${globals:raw_root}
-  dataset: {type: json.JSONDataset}
-  filename_suffix: /instances_coco.json
+raw_annotations:                # optional: a user's drive may have no labels at all
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset
+  default: {}
+  dataset:
+    type: partitions.PartitionedDataset
+    path: ${globals:raw_root}
+    dataset: {type: json.JSONDataset}
+    filename_suffix: /instances_coco.json
   metadata: {kedro-viz: {layer: 01_raw}}
 
 raw_cameras:

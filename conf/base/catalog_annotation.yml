@@ -19,3 +19,9 @@ annotation_report:
   filepath: ${globals:data_root}/08_reporting/annotation_report.json
   save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}
+
+stage_plan:   # which label- and pose-dependent stages this drive can feed (night_pipeline.stages)
+  type: json.JSONDataset
+  filepath: ${globals:data_root}/08_reporting/stage_plan.json
+  save_args: {indent: 1}
+  metadata: {kedro-viz: {layer: 08_reporting}}

@@ -4,9 +4,11 @@ patch_scores:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 matching_table:
-  type: pandas.CSVDataset
-  filepath: ${globals:data_root}/08_reporting/matching_table.csv
-  save_args: {index: false}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:data_root}/08_reporting/matching_table.csv
+    save_args: {index: false}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 matching_table_md:
@@ -15,9 +17,11 @@ matching_table_md:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 matching_verdict:
-  type: json.JSONDataset
-  filepath: ${globals:data_root}/08_reporting/matching_verdict.json
-  save_args: {indent: 1}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: json.JSONDataset
+    filepath: ${globals:data_root}/08_reporting/matching_verdict.json
+    save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 frame_scores:
@@ -25,10 +29,12 @@ frame_scores:
   filepath: ${globals:data_root}/08_reporting/frame_scores.parquet
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-frame_matching_table:
-  type: pandas.CSVDataset
-  filepath: ${globals:data_root}/08_reporting/frame_matching_table.csv
-  save_args: {index: false}
+frame_matching_table:   # absent when no frame pair could be scored
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:data_root}/08_reporting/frame_matching_table.csv
+    save_args: {index: false}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 patch_grid_figure@plot:
@@ -38,8 +44,10 @@ patch_grid_figure@plot:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 patch_grid_figure@png:
-  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filepath: ${globals:data_root}/08_reporting/patch_grid.png
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filepath: ${globals:data_root}/08_reporting/patch_grid.png
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 verified_counts_figure@plot:
@@ -49,8 +57,10 @@ verified_counts_figure@plot:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 verified_counts_figure@png:
-  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filepath: ${globals:data_root}/08_reporting/verified_counts.png
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filepath: ${globals:data_root}/08_reporting/verified_counts.png
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 example_matches_figure@plot:
@@ -60,6 +70,8 @@ example_matches_figure@plot:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 example_matches_figure@png:
-  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filepath: ${globals:data_root}/08_reporting/example_matches.png
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filepath: ${globals:data_root}/08_reporting/example_matches.png
   metadata: {kedro-viz: {layer: 08_reporting}}

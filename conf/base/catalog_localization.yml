@@ -34,9 +34,11 @@ pose_errors:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 pose_table:
-  type: pandas.CSVDataset
-  filepath: ${globals:data_root}/08_reporting/pose_table.csv
-  save_args: {index: false, float_format: "%.4f"}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:data_root}/08_reporting/pose_table.csv
+    save_args: {index: false, float_format: "%.4f"}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 pose_errors_by_masked_fraction:
@@ -60,16 +62,20 @@ saliency_figures@plot:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 saliency_report:
-  type: json.JSONDataset
-  filepath: ${globals:data_root}/08_reporting/localization/saliency_report.json
-  save_args: {indent: 1}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: json.JSONDataset
+    filepath: ${globals:data_root}/08_reporting/localization/saliency_report.json
+    save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 # written by the night_localization pipeline once converted_frames (translation) exists
 night_localization:
-  type: pandas.CSVDataset
-  filepath: ${globals:data_root}/08_reporting/night_localization.csv
-  save_args: {index: false, float_format: "%.4f"}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:data_root}/08_reporting/night_localization.csv
+    save_args: {index: false, float_format: "%.4f"}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 night_localization_errors:
@@ -78,15 +84,19 @@ night_localization_errors:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 pose_error_figures@png:                 # the same files, read back as images by the report
-  type: partitions.PartitionedDataset
-  path: ${globals:data_root}/08_reporting/localization/figures
-  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filename_suffix: .png
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: partitions.PartitionedDataset
+    path: ${globals:data_root}/08_reporting/localization/figures
+    dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filename_suffix: .png
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 saliency_figures@png:                 # the same files, read back as images by the report
-  type: partitions.PartitionedDataset
-  path: ${globals:data_root}/08_reporting/localization/saliency
-  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filename_suffix: .png
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: partitions.PartitionedDataset
+    path: ${globals:data_root}/08_reporting/localization/saliency
+    dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filename_suffix: .png
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -5,9 +5,11 @@ sfm_map:
   metadata: {kedro-viz: {layer: 06_models}}
 
 map_report:
-  type: json.JSONDataset
-  filepath: ${globals:data_root}/08_reporting/map_report.json
-  save_args: {indent: 1}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: json.JSONDataset
+    filepath: ${globals:data_root}/08_reporting/map_report.json
+    save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 map_localization_errors:
@@ -16,9 +18,11 @@ map_localization_errors:
   metadata: {kedro-viz: {layer: 07_model_output}}
 
 map_localization:
-  type: pandas.CSVDataset
-  filepath: ${globals:data_root}/08_reporting/map_localization.csv
-  save_args: {index: false, float_format: "%.4f"}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:data_root}/08_reporting/map_localization.csv
+    save_args: {index: false, float_format: "%.4f"}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 map_localization_figure@plot:
@@ -28,6 +32,8 @@ map_localization_figure@plot:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 map_localization_figure@png:          # the same file, read back as an image by the report
-  type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filepath: ${globals:data_root}/08_reporting/map_localization_cdf.png
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filepath: ${globals:data_root}/08_reporting/map_localization_cdf.png
   metadata: {kedro-viz: {layer: 08_reporting}}

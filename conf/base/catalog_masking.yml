@@ -17,7 +17,9 @@ channel_statistics:
   metadata: {kedro-viz: {layer: 04_feature}}
 
 masking_metrics:
-  type: json.JSONDataset
-  filepath: ${globals:data_root}/08_reporting/masking_metrics.json
-  save_args: {indent: 1}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: json.JSONDataset
+    filepath: ${globals:data_root}/08_reporting/masking_metrics.json
+    save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -23,7 +23,9 @@ instances:
   metadata: {kedro-viz: {layer: 07_model_output}}
 
 segmentation_metrics:
-  type: json.JSONDataset
-  filepath: ${globals:data_root}/08_reporting/segmentation_metrics.json
-  save_args: {indent: 1}
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: json.JSONDataset
+    filepath: ${globals:data_root}/08_reporting/segmentation_metrics.json
+    save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -3,28 +3,37 @@ translators:
   path: ${globals:data_root}/06_models/translation/methods
   metadata: {kedro-viz: {layer: 06_models}}
 
-translation_losses:
-  type: partitions.PartitionedDataset
-  path: ${globals:data_root}/08_reporting/translation_losses
-  dataset: pandas.ParquetDataset
-  filename_suffix: .parquet
-  overwrite: true
+translation_losses:   # one table per learned method; none when every learned method was left out
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset
+  default: {}
+  dataset:
+    type: partitions.PartitionedDataset
+    path: ${globals:data_root}/08_reporting/translation_losses
+    dataset: pandas.ParquetDataset
+    filename_suffix: .parquet
+    overwrite: true
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-converted_patches:
-  type: partitions.PartitionedDataset
-  path: ${globals:data_root}/07_model_output/converted_patches
-  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filename_suffix: .png
-  overwrite: true
+converted_patches:   # none for a drive without labels (no patches to convert)
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset
+  default: {}
+  dataset:
+    type: partitions.PartitionedDataset
+    path: ${globals:data_root}/07_model_output/converted_patches
+    dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filename_suffix: .png
+    overwrite: true
   metadata: {kedro-viz: {layer: 07_model_output}}
 
-converted_frames:
-  type: partitions.PartitionedDataset
-  path: ${globals:data_root}/07_model_output/converted_frames
-  dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filename_suffix: .png
-  overwrite: true
+converted_frames:   # none when no night test frame has a verified day pair
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset
+  default: {}
+  dataset:
+    type: partitions.PartitionedDataset
+    path: ${globals:data_root}/07_model_output/converted_frames
+    dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
+    filename_suffix: .png
+    overwrite: true
   metadata: {kedro-viz: {layer: 07_model_output}}
 
 translation_loss_figure@plot:

@@ -88,3 +88,4 @@ translation:
     max_frame_pairs: 120         # aligned frame pairs for global pix2pix (thesis 1,200)
     max_unpaired_frames: 150     # frames per domain for the unpaired model (thesis 10,000)
     max_test_frames: 40          # night test frames converted whole, besides those with test patches
+    min_training_images: 4       # a learned method with fewer night training images is left out (logged)

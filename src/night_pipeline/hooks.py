@@ -231,8 +231,10 @@ class RunTimingsHooks:
             self._finish(node, "run")
 
     @hook_impl
-    def on_node_error(self, node: Any) -> None:
-        self._finish(node, "failed")
+    def on_node_error(self, error: Exception, node: Any) -> None:
+        from night_pipeline.stages import StageSkipped
+
+        self._finish(node, "left_out" if isinstance(error, StageSkipped) else "failed")
 
     # -- end of run
     @hook_impl

@@ -79,3 +79,22 @@ def test_bad_fractions_and_forced_method():
         split_by_place(frames, {"train": -1.0})
     with pytest.raises(ValueError, match="method 'pose' but frame_index has missing x/y"):
         split_by_place(frames, FRACTIONS, method="pose")
+
+
+def test_without_poses_a_traversal_too_short_for_every_split_is_cut_finer():
+    """Three night and five day frames (a real sample): blocks of 25 would put each traversal in
+    one split; blocks of one frame give the test split frames of both conditions."""
+    frames = pd.DataFrame(
+        {
+            "frame_id": [f"d{i}" for i in range(5)] + [f"n{i}" for i in range(3)],
+            "traversal": ["day"] * 5 + ["night"] * 3,
+            "camera": "cam0",
+            "condition": ["day"] * 5 + ["night"] * 3,
+        }
+    )
+    split, summary = split_by_place(frames, {"train": 0.62, "val": 0.05, "test": 0.33}, block_frames=25)
+    assert summary["method"] == "blocks" and summary["places"] == 8
+    test = set(split.loc[split["split"] == "test", "frame_id"])
+    assert any(f.startswith("n") for f in test) and any(f.startswith("d") for f in test)
+    long = pd.concat([frames.assign(frame_id=frames["frame_id"] + f"_{k}") for k in range(25)])
+    assert split_by_place(long, {"train": 0.62, "val": 0.05, "test": 0.33}, block_frames=25)[1]["places"] < 40

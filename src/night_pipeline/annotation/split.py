@@ -57,16 +57,26 @@ def _along_route(frames: pd.DataFrame, xy: np.ndarray) -> np.ndarray:
 
 
 def assign_places(
-    frames: pd.DataFrame, place_length_m: float = 25.0, block_frames: int = 25, method: str = "auto"
+    frames: pd.DataFrame,
+    place_length_m: float = 25.0,
+    block_frames: int = 25,
+    method: str = "auto",
+    min_blocks: int = 1,
 ) -> tuple[pd.Series, str]:
-    """``place_id`` per frame (index aligned with ``frames``) and the method used."""
+    """``place_id`` per frame (index aligned with ``frames``) and the method used. Without poses or
+    GPS, blocks of ``block_frames`` consecutive frames, smaller in a traversal too short for
+    ``min_blocks`` of them."""
     xy, used = _positions(frames, method)
     if xy is not None:
         s = _along_route(frames, xy)
         return pd.Series([f"place_{int(v // place_length_m):04d}" for v in s], index=frames.index), used
     seq = frames["seq"] if "seq" in frames else frames.groupby(["traversal", "camera"]).cumcount()
+    # a traversal shorter than min_blocks blocks is cut finer, so that each split can get some of it
+    length = frames.groupby("traversal")["traversal"].transform("size")
+    size = np.minimum(int(block_frames), np.maximum(1, length.to_numpy() // max(1, int(min_blocks))))
     ids = [
-        f"{t}/block_{int(q) // int(block_frames):04d}" for t, q in zip(frames["traversal"], seq, strict=True)
+        f"{t}/block_{int(q) // int(b):04d}"
+        for t, q, b in zip(frames["traversal"], seq, size, strict=True)
     ]
     return pd.Series(ids, index=frames.index), used
 
@@ -96,7 +106,8 @@ def split_by_place(
     fr = {k: v / total_fr for k, v in fr.items()}
     if frames.empty:
         return pd.DataFrame(columns=["frame_id", "split", "place_id"]), {"method": method, "places": 0}
-    places, used = assign_places(frames, place_length_m, block_frames, method)
+    places, used = assign_places(frames, place_length_m, block_frames, method,
+                                 min_blocks=sum(v > 0 for v in fr.values()))
     conditions = (
         frames["condition"].fillna("").astype(str)
         if "condition" in frames

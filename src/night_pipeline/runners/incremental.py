@@ -22,6 +22,13 @@ consumers to run.
 Before a node starts its record is removed from the manifest; it is written again, with the
 new fingerprints, only after every output is saved. ``force=True`` (``kedro run --full``)
 runs everything and records fresh fingerprints.
+
+A node that raises :class:`~night_pipeline.stages.StageSkipped` (its stage needs labels or poses
+the data lacks) is *left out*, not failed: the runner logs one line with the reason, records the
+decision (a rerun with the same inputs leaves it out again without running it), and leaves out
+every node that needs one of its outputs. A node tagged ``reads_absent_inputs`` whose input is an
+``OptionalDataset`` made by a left-out node runs and reads that input as absent (never a stale
+file of an earlier run).
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ from night_pipeline.incremental.fingerprint import combine
 from night_pipeline.incremental.manifest import Manifest
 from night_pipeline.runners import _context
 from night_pipeline.runners._datasets import FILES, MEMORY, PARAMS, UNKNOWN, fingerprint, get_dataset, kind_of
+from night_pipeline.stages import READS_ABSENT, StageSkipped
 
 if TYPE_CHECKING:
     from kedro.pipeline.node import Node
@@ -50,6 +58,18 @@ if TYPE_CHECKING:
 MANIFEST_NAME = os.path.join(".incremental", "manifest.json")
 
 logger = logging.getLogger(__name__)
+
+
+def _dataset_of(name: str) -> str:
+    """``x`` for a transcoded ``x@plot`` / ``x@png``: one dataset saved and read two ways."""
+    return name.split("@", 1)[0]
+
+
+def _not_a_left_out_stage(record: logging.LogRecord) -> bool:
+    """Kedro's node logs every exception as a failure; a left-out stage is logged by the runner."""
+    import sys
+
+    return not isinstance(sys.exc_info()[1], StageSkipped)
 
 
 def default_manifest_path() -> Path:
@@ -68,6 +88,7 @@ class Plan:
     run: list[Node] = field(default_factory=list)
     skip: list[Node] = field(default_factory=list)
     reasons: dict[str, str] = field(default_factory=dict)
+    left_out: dict[str, str] = field(default_factory=dict)  # node -> why its stage cannot run
 
     @property
     def run_names(self) -> list[str]:
@@ -111,6 +132,7 @@ class IncrementalRunner(SequentialRunner):
         self._keys: dict[str, str] = {}
         self._producers: dict[str, Node] = {}
         self._code: dict[str, str] = {}
+        self._unavailable: dict[str, str] = {}  # dataset -> the left-out node that would make it
 
     # ---------------------------------------------------------------- fingerprints
     def _packages(self) -> tuple[str, ...]:
@@ -135,6 +157,9 @@ class IncrementalRunner(SequentialRunner):
         cache = self._manifest.cache
         out: dict[str, str | None] = {}
         for name in node.inputs:
+            if _dataset_of(name) in self._unavailable:  # made by a left-out node: absent, whatever is on disk
+                out[name] = combine(["absent", name])
+                continue
             kind, fp = fingerprint(catalog, name, cache)
             if kind == MEMORY:
                 producer = self._producers.get(name)
@@ -151,6 +176,8 @@ class IncrementalRunner(SequentialRunner):
         out = {}
         for name in node.outputs:
             kind, fp = fingerprint(catalog, name, cache)
+            if fp is None and getattr(get_dataset(catalog, name), "optional", False):
+                fp = combine(["absent", name])  # saved as nothing (an empty partitioned dataset)
             out[name] = fp if kind in (FILES, UNKNOWN) else MEMORY
         return out
 
@@ -167,11 +194,24 @@ class IncrementalRunner(SequentialRunner):
         nodes = pipeline.nodes  # topological order
         self._producers = {out: n for n in nodes for out in n.outputs}
         self._keys = {}
+        self._unavailable = {}
         plan = Plan()
         dirty: set[str] = set()
         for node in nodes:
+            blocked = self._blocked_by(node, catalog)
+            if blocked:
+                self._leave_out(node, blocked, plan)
+                continue
             inputs = self._inputs_fp(node, catalog)
             self._keys[node.name] = self._key(node, inputs)
+            record = self._manifest.get(node.name) or {}
+            if (
+                "left_out" in record
+                and not self.force
+                and not self._reason(node, inputs, catalog, dirty, check_outputs=False)
+            ):
+                self._leave_out(node, record["left_out"], plan)  # same inputs: the same decision
+                continue
             reason = "full run requested" if self.force else self._reason(node, inputs, catalog, dirty)
             if reason:
                 dirty.add(node.name)
@@ -186,13 +226,31 @@ class IncrementalRunner(SequentialRunner):
                 if producer is not None and producer.name not in needed and kind_of(catalog, name) == MEMORY:
                     needed.add(producer.name)
                     plan.reasons[producer.name] = f"makes in-memory '{name}' that '{node.name}' needs"
-        plan.run = [n for n in nodes if n.name in needed]
-        plan.skip = [n for n in nodes if n.name not in needed]
+        plan.run = [n for n in nodes if n.name in needed and n.name not in plan.left_out]
+        plan.skip = [n for n in nodes if n.name not in needed and n.name not in plan.left_out]
         self.last_plan = plan
         return plan
 
+    def _blocked_by(self, node: Node, catalog: Any) -> str:
+        """Why ``node`` cannot run: an input a left-out node would make, unless ``node`` reads it as
+        absent (tagged ``reads_absent_inputs`` and the input an ``OptionalDataset``)."""
+        reads_absent = READS_ABSENT in node.tags
+        for name in node.inputs:
+            if _dataset_of(name) in self._unavailable and not (
+                reads_absent and getattr(get_dataset(catalog, name), "optional", False)
+            ):
+                return f"needs '{name}', which left-out '{self._unavailable[_dataset_of(name)]}' makes"
+        return ""
+
+    def _leave_out(self, node: Node, reason: str, plan: Plan | None = None) -> None:
+        if plan is not None:
+            plan.left_out[node.name] = reason
+        for name in node.outputs:
+            self._unavailable[_dataset_of(name)] = node.name
+
     def _reason(  # noqa: PLR0911  (one return per reason)
-        self, node: Node, inputs: dict[str, str | None], catalog: Any, dirty: set[str]
+        self, node: Node, inputs: dict[str, str | None], catalog: Any, dirty: set[str],
+        check_outputs: bool = True,
     ) -> str:
         record = self._manifest.get(node.name)
         if record is None:
@@ -217,6 +275,8 @@ class IncrementalRunner(SequentialRunner):
                 return f"{what} '{name}' changed"
         if set(old_inputs) != set(inputs):
             return "its inputs changed"
+        if not check_outputs:
+            return ""
         old_outputs = record.get("outputs", {})
         for name, fp in self._outputs_fp(node, catalog).items():
             if fp is None:
@@ -269,6 +329,8 @@ class IncrementalRunner(SequentialRunner):
             )
         for node in plan.run:
             self._logger.info("Will run %s: %s", node.name, plan.reasons[node.name])
+        for name, reason in plan.left_out.items():
+            self._logger.warning("Left out %s: %s", name, reason)
         self._manifest.cache.prune()
         self._manifest.save()  # keeps the freshly hashed stats
         if not plan.run:
@@ -276,28 +338,51 @@ class IncrementalRunner(SequentialRunner):
             return {}
         return super().run(pipeline.only_nodes(*plan.run_names), catalog, hook_manager, run_id)
 
-    def _record(self, node: Node, catalog: Any) -> None:
+    def _record(self, node: Node, catalog: Any, left_out: str | None = None) -> None:
         inputs = self._inputs_fp(node, catalog)
         self._keys[node.name] = self._key(node, inputs)
         record = {
             "code": self._code_fp(node),
             "inputs": inputs,
-            "outputs": self._outputs_fp(node, catalog),
+            "outputs": {} if left_out else self._outputs_fp(node, catalog),
             "key": self._keys[node.name],
         }
+        if left_out:
+            record["left_out"] = left_out
         self._manifest.record(node.name, record)
 
     def _run(
         self, pipeline: Pipeline, catalog: Any, hook_manager: Any = None, run_id: str | None = None
     ) -> None:
+        node_logger = logging.getLogger("kedro.pipeline.node")
+        node_logger.addFilter(_not_a_left_out_stage)
+        try:
+            self._run_nodes(pipeline, catalog, hook_manager, run_id)
+        finally:
+            node_logger.removeFilter(_not_a_left_out_stage)
+
+    def _run_nodes(self, pipeline: Pipeline, catalog: Any, hook_manager: Any, run_id: str | None) -> None:
         nodes = pipeline.nodes
         load_counts = Counter(chain.from_iterable(n.inputs for n in nodes))
         done: list[Node] = []
         for node in nodes:
+            blocked = self._blocked_by(node, catalog)
+            if blocked:
+                self._leave_out(node, blocked, self.last_plan)
+                self._logger.warning("Left out %s: %s", node.name, blocked)
+                continue
             self._manifest.invalidate(node.name)
+            for name in node.inputs:
+                if _dataset_of(name) in self._unavailable:  # optional (else blocked): read as absent
+                    get_dataset(catalog, name).treat_as_absent()
             try:
                 Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
                      run_id=run_id).execute()
+            except StageSkipped as skipped:
+                self._leave_out(node, skipped.reason, self.last_plan)
+                self._logger.warning("Left out %s: %s", node.name, skipped.reason)
+                self._record(node, catalog, left_out=skipped.reason)
+                continue
             except Exception:
                 self._suggest_resume_scenario(pipeline, done, catalog)
                 raise

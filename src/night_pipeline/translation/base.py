@@ -140,17 +140,31 @@ def atomic_write_json(path: Path, obj: Any) -> None:
     atomic_write_bytes(path, json.dumps(obj, indent=2, sort_keys=True, default=str).encode())
 
 
+FIT_DATA = ("patch_pairs", "frame_pairs", "unpaired_frames", "nothing")
+
+
 class Translator(ABC):
     """A night-to-day method.
 
-    Subclasses set ``name`` (the registry key), ``DEFAULTS`` (every parameter with its default) and
-    ``requires_pairs`` (True: ``fit`` needs pixel-aligned night/day pairs of equal count and size).
+    Subclasses set ``name`` (the registry key), ``DEFAULTS`` (every parameter with its default),
+    ``requires_pairs`` (True: ``fit`` needs pixel-aligned night/day pairs of equal count and size)
+    and ``fits_on``: the data it is fitted on, in order of preference, from :data:`FIT_DATA`
+    (``patch_pairs``: aligned night/day sign patches; ``frame_pairs``: whole night frames with the
+    paired day frame warped onto them; ``unpaired_frames``: night and day frames; ``nothing``:
+    no data needed). A method whose data a run lacks is left out of it; a method that never
+    fits on patches converts whole frames, and the test patches are cut from its frames.
     """
 
     name: ClassVar[str] = ""
     DEFAULTS: ClassVar[dict[str, Any]] = {}
     requires_pairs: ClassVar[bool] = True
     trainable: ClassVar[bool] = False
+    fits_on: ClassVar[tuple[str, ...]] = ("patch_pairs",)
+
+    @classmethod
+    def converts_frames(cls) -> bool:
+        """True for a method that sees whole frames only (test patches are cut from its output)."""
+        return "patch_pairs" not in cls.fits_on
 
     def __init__(
         self, params: Mapping[str, Any] | None = None, device: str | None = "auto", seed: int = 0

@@ -31,6 +31,7 @@ def apply_clahe(img: np.ndarray, clip_limit: float, tile_grid_size: tuple[int, i
 class Clahe(Translator):
     name: ClassVar[str] = "clahe"
     requires_pairs: ClassVar[bool] = False
+    fits_on: ClassVar[tuple[str, ...]] = ("patch_pairs", "nothing")  # pairs only to report an error
     DEFAULTS: ClassVar[dict[str, Any]] = {"clip_limit": 2.0, "tile_grid_size": [8, 8]}
 
     def __init__(self, params=None, device="auto", seed=0) -> None:

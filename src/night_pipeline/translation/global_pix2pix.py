@@ -48,6 +48,7 @@ def warp_day_onto_night(
 
 class GlobalPix2Pix(PatchPix2Pix):
     name: ClassVar[str] = "global_pix2pix"
+    fits_on: ClassVar[tuple[str, ...]] = ("frame_pairs",)
     DEFAULTS: ClassVar[dict[str, Any]] = {
         **{k: v for k, v in PatchPix2Pix.DEFAULTS.items() if k != "image_size"},
         "frame_size": [256, 256],  # [width, height] the frames are brought to; multiples of 2^depth

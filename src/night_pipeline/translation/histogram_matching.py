@@ -43,6 +43,7 @@ def least_squares_lut(night_px: np.ndarray, day_px: np.ndarray) -> np.ndarray:
 class HistogramMatching(Translator):
     name: ClassVar[str] = "histogram_matching"
     requires_pairs: ClassVar[bool] = True
+    fits_on: ClassVar[tuple[str, ...]] = ("patch_pairs", "frame_pairs")
     DEFAULTS: ClassVar[dict[str, Any]] = {"fit_mode": "cdf"}  # cdf | least_squares
 
     def __init__(self, params=None, device="auto", seed=0) -> None:

@@ -73,6 +73,7 @@ class ToDayGAN(Translator):
     name: ClassVar[str] = "todaygan"
     requires_pairs: ClassVar[bool] = False
     trainable: ClassVar[bool] = True
+    fits_on: ClassVar[tuple[str, ...]] = ("unpaired_frames",)
     DEFAULTS: ClassVar[dict[str, Any]] = {
         "frame_size": [256, 256],  # [width, height]; multiples of 4
         "channels": 1,

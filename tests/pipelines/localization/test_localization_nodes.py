@@ -4,6 +4,7 @@ import pytest
 import torch
 from kedro_datasets.partitions import PartitionedDataset
 from matplotlib.figure import Figure
+from tests.support import stage_plan_running_all
 
 from night_pipeline.localization.errors import pose_errors
 from night_pipeline.pipelines.localization.nodes import (
@@ -17,12 +18,14 @@ from night_pipeline.pipelines.localization.nodes import (
     train_pose_models_ut,
 )
 
+PLAN = stage_plan_running_all()
+
 COMBINATIONS = {"UT/UT", "UT/MT", "MT/UT", "MT/MT"}
 
 
 @pytest.fixture(scope="module")
 def frames(toy, params):
-    return select_pose_frames(toy["frame_index"], toy["mask_stats"], params)
+    return select_pose_frames(toy["frame_index"], toy["mask_stats"], PLAN, params)
 
 
 @pytest.fixture(scope="module")
@@ -49,11 +52,15 @@ def test_select_pose_frames(toy, params, frames):
     }
     assert frames["frame_masked_fraction"].between(0, 1).all()
     with pytest.raises(ValueError, match="not in frame_index"):
-        select_pose_frames(toy["frame_index"], toy["mask_stats"], {**params, "test_traversals": ["night_9"]})
+        select_pose_frames(
+            toy["frame_index"], toy["mask_stats"], PLAN, {**params, "test_traversals": ["night_9"]}
+        )
     with pytest.raises(ValueError, match="both train and test"):
-        select_pose_frames(toy["frame_index"], toy["mask_stats"], {**params, "test_traversals": ["day_1"]})
+        select_pose_frames(
+            toy["frame_index"], toy["mask_stats"], PLAN, {**params, "test_traversals": ["day_1"]}
+        )
     with pytest.raises(ValueError, match="no entry in mask_stats"):
-        select_pose_frames(toy["frame_index"], toy["mask_stats"].iloc[2:], params)
+        select_pose_frames(toy["frame_index"], toy["mask_stats"].iloc[2:], PLAN, params)
 
 
 def test_training_nodes_give_one_model_per_backbone(params, models, toy):

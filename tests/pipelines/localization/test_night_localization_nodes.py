@@ -1,15 +1,18 @@
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import stage_plan_running_all
 
 from night_pipeline.pipelines.localization.nodes import select_pose_frames, train_pose_models_ut
 from night_pipeline.pipelines.night_localization.nodes import AS_IS, DAY, evaluate_night_localization
 from night_pipeline.pipelines.night_localization.pipeline import create_pipeline
 
+PLAN = stage_plan_running_all()
+
 
 @pytest.fixture(scope="module")
 def models(toy, params):
-    frames = select_pose_frames(toy["frame_index"], toy["mask_stats"], params)
+    frames = select_pose_frames(toy["frame_index"], toy["mask_stats"], PLAN, params)
     return train_pose_models_ut(frames, toy["masks"], toy["channel_statistics"], params)
 
 

@@ -6,7 +6,9 @@ import re
 
 import numpy as np
 import pandas as pd
+from tests.support import stage_plan_running_all
 
+from night_pipeline import stages
 from night_pipeline.pipelines.report.nodes import build_report
 
 
@@ -38,6 +40,7 @@ def _inputs():
     )
     return {
         "params": {"profile": "quality", "raw_root": "data/01_raw/synthetic_drive"},
+        "stage_plan": stage_plan_running_all(),
         "ingestion_report": {"accepted": 1234, "rejected": 7, "reasons": {"truncated image": 7}},
         "pairing_metrics": {
             "reference_traversal": "day_1",
@@ -146,3 +149,28 @@ def test_a_winning_baseline_is_said_plainly():
         "proposed_verified_mean": 17.75,
     }
     assert "a baseline wins: clahe (19.0) beats the proposed method (17.75)" in build_report(**inputs)
+
+
+def test_a_drive_without_labels_or_poses_gets_each_left_out_section_with_its_reason():
+    plan = stages.plan_stages(
+        pd.DataFrame({"frame_id": ["n1", "d1"], "traversal": ["night", "day"]}),
+        {"images": [], "annotations": []},
+        pd.DataFrame({"frame_id": ["n1", "d1"], "split": ["test", "train"]}),
+        map_traversal="day",
+    )
+    inputs = _inputs()
+    inputs["stage_plan"] = plan
+    for name in ("segmentation_metrics", "masking_metrics", "patches_report", "matching_table",
+                 "matching_verdict", "patch_grid", "verified_counts", "example_matches", "pose_table",
+                 "night_localization", "map_report", "map_localization", "map_localization_figure",
+                 "pose_error_figures", "saliency_figures", "saliency_report"):
+        inputs[name] = None
+    inputs["translation_losses"] = {}
+    page = build_report(**inputs)
+    assert page.count("Left out — ") == 5  # segmentation, masking, patches, localization, the map
+    assert page.count("segmentation is left out: no instance label on a training frame") == 3
+    assert "pose_regression is left out: no frame has a camera pose (0 of 2)" in page
+    assert "mapping is left out: no frame has a camera pose (0 of 2)" in page
+    assert "<h2>Left out of this run</h2>" in page and "add camera poses in metadata.csv" in page
+    assert "88.5" in page  # the whole-frame table is still there
+    assert "evaluation ran on data/01_raw/synthetic_drive (profile quality) on whole frames only" in page

@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 import torch
 import yaml
+from tests.support import stage_plan_running_all
 
 from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.pipelines.segmentation import create_pipeline
@@ -19,6 +20,8 @@ from night_pipeline.pipelines.segmentation.nodes import (
     train_segmentation_model,
 )
 from night_pipeline.segmentation.records import INSTANCE_COLUMNS
+
+PLAN = stage_plan_running_all()
 
 PROJECT = Path(__file__).resolve().parents[3]
 
@@ -115,10 +118,10 @@ def drive(tmp_path):
 
 def test_train_evaluate_predict(drive):
     frames, annotations, split, shared, params = drive
-    model = train_segmentation_model(frames, annotations, split, shared, params)
+    model = train_segmentation_model(frames, annotations, split, PLAN, shared, params)
     assert (Path(shared["checkpoint_dir"]) / "detector" / "last.pt").exists()
     assert model.night_pipeline_metadata["train_frames"] == 5
-    metrics = evaluate_segmentation_model(model, frames, annotations, split, shared, params)
+    metrics = evaluate_segmentation_model(model, frames, annotations, split, PLAN, shared, params)
     assert metrics["train_iterations"] == 2 and metrics["overall"]["frames"] == 3
     assert set(metrics["per_condition"]) == {"day", "night"}
     assert 0.0 <= metrics["overall"]["segm"]["per_class"]["traffic_sign"]["map_50"] <= 1.0
@@ -176,7 +179,7 @@ def test_namespaced_instances_and_paper_config():
 def test_same_config_same_model(drive, tmp_path):
     frames, annotations, split, shared, params = drive
     runs = [{**shared, "checkpoint_dir": str(tmp_path / d)} for d in ("a", "b")]
-    a, b = (train_segmentation_model(frames, annotations, split, run, params) for run in runs)
+    a, b = (train_segmentation_model(frames, annotations, split, PLAN, run, params) for run in runs)
     for key, value in a.state_dict().items():
         assert torch.equal(b.state_dict()[key], value), key
 

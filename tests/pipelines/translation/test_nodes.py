@@ -154,3 +154,36 @@ def test_each_method_is_fitted_on_training_data_only(tmp_path, monkeypatch):
     ]
     train_patches = patches.loc[patches["split"] == "train", "patch_id"]
     assert len(seen["clahe"][0]) == len(train_patches) == 6
+
+
+def test_without_patches_each_method_fits_on_the_frames_it_can_use_or_is_left_out(tmp_path, caplog):
+    """A drive without labels has no patches: histogram matching falls back to the aligned frame
+    pairs, CLAHE needs nothing, patch pix2pix is left out with a line; whole frames are converted."""
+    _, _, frame_pairs, frame_index, split = _scene(tmp_path)
+    params = _params(tmp_path, ["patch_pix2pix", "global_pix2pix", "histogram_matching", "clahe"])
+    translators, losses = fit_translators(None, {}, frame_pairs, frame_index, split, params)
+    assert set(translators) == {"global_pix2pix", "histogram_matching", "clahe"}
+    assert set(losses) == {"global_pix2pix"}
+    assert "translation: patch_pix2pix left out: it fits on patch_pairs and this run has none" in caplog.text
+    cp, cf = convert_test_set(translators, None, {}, frame_pairs, frame_index, split, params)
+    assert cp == {} and set(cf) == {f"{m}/n3" for m in translators}
+    night = cv2.imread(str(tmp_path / "n3.png"), cv2.IMREAD_GRAYSCALE)
+    # fitted on night frames that are a quarter of their day frame: the curve brightens n3
+    assert cf["histogram_matching/n3"].mean() > 2 * night.mean()
+
+
+def test_a_learned_method_with_too_few_training_frames_is_left_out_and_the_others_run(tmp_path, caplog):
+    patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
+    params = _params(tmp_path, ["global_pix2pix", "clahe"])
+    params["data"] = {**params["data"], "max_frame_pairs": None, "min_training_images": 4}
+    translators, losses = fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
+    assert set(translators) == {"clahe"} and losses == {}
+    assert (
+        "global_pix2pix left out: 3 night training image(s) of frame_pairs, fewer than "
+        "translation.data.min_training_images (4)" in caplog.text
+    )
+    params["data"]["min_training_images"] = 3
+    assert set(fit_translators(patches, pairs, frame_pairs, frame_index, split, params)[0]) == {
+        "global_pix2pix",
+        "clahe",
+    }

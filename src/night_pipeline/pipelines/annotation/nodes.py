@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from night_pipeline import stages
 from night_pipeline.annotation.canonical import build_canonical
 from night_pipeline.annotation.classmap import ClassMap
 from night_pipeline.annotation.importers import ParsedFile, load_partition, read_coco, read_labels
@@ -41,10 +42,7 @@ def import_annotations(raw_annotations: dict, frame_index: pd.DataFrame, params:
             path = Path(params["raw_root"]) / partition / "instances_coco.json"
             parsed.append(read_coco(path, load_partition(raw_annotations[partition], path)))
     parsed.extend(read_labels(fmt, path) for fmt, path in _source_files(params))
-    if not parsed:
-        raise ValueError(
-            "annotation: no labels — set use_raw_annotations or list files in annotation.sources"
-        )
+    # no label file at all is a drive without labels (stage_plan leaves out what needs them)
     class_map = ClassMap.from_params(params["class_map"])
     return build_canonical(parsed, frame_index, class_map, int(params.get("min_area_px", 1)))
 
@@ -76,6 +74,13 @@ def transfer_day_labels(annotations: dict, frame_pairs: pd.DataFrame, params: di
         int(cfg.get("min_area_px", 4)),
         float(cfg.get("iou_threshold", 0.5)),
     )
+
+
+def plan_stages(
+    frame_index: pd.DataFrame, annotations: dict, data_split: pd.DataFrame, map_traversal: str
+) -> dict:
+    """``stage_plan.json``: which label- and pose-dependent stages this drive can feed, and why not."""
+    return stages.plan_stages(frame_index, annotations, data_split, map_traversal=map_traversal)
 
 
 def report_annotations(import_report: dict, split_summary: dict, transfer_report: dict) -> dict:

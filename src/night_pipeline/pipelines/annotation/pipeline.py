@@ -4,6 +4,7 @@ from kedro.pipeline import Node, Pipeline
 
 from night_pipeline.pipelines.annotation.nodes import (
     import_annotations,
+    plan_stages,
     report_annotations,
     split_frames,
     transfer_day_labels,
@@ -30,6 +31,12 @@ def create_pipeline(**kwargs) -> Pipeline:
                 ["annotations", "frame_pairs", "params:annotation"],
                 ["transferred_annotations", "label_transfer_report"],
                 name="transfer_day_labels",
+            ),
+            Node(
+                plan_stages,
+                ["frame_index", "annotations", "data_split", "params:mapping.traversal"],
+                "stage_plan",
+                name="plan_stages",
             ),
             Node(
                 report_annotations,

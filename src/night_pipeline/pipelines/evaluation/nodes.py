@@ -23,6 +23,7 @@ from night_pipeline.evaluation.matching import (
 )
 from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
 from night_pipeline.parallel import ordered_map
+from night_pipeline.stages import StageSkipped
 from night_pipeline.translation.compose import by_method
 
 if TYPE_CHECKING:
@@ -260,7 +261,8 @@ def score_frames(
     converted_frames: dict, frame_pairs: pd.DataFrame, frame_index: pd.DataFrame, params: dict
 ) -> pd.DataFrame:
     """Whole frames, the thesis's first claim: counts, SSIM and PSNR between each method's
-    converted night test frame and the day frame warped onto it by the pair homography."""
+    converted night test frame and the day frame warped onto it by the pair homography. Left out
+    (``StageSkipped``) when no test frame has a verified pair to score against."""
     import pathlib
 
     root = pathlib.Path(params["raw_root"])
@@ -268,6 +270,13 @@ def score_frames(
     pairs = frame_pairs.set_index("night_frame_id")
     methods = by_method(converted_frames, "converted_frames", "frame_id")
     frame_ids = sorted(set.intersection(*[set(v) for v in methods.values()])) if methods else []
+    if not frame_ids:  # the data's answer, not a fault: the report says so
+        verified = int((frame_pairs["status"] == "verified").sum())
+        raise StageSkipped(
+            "frame_matching",
+            f"no converted night test frame with a verified day pair ({verified} of {len(frame_pairs)} "
+            "night frames verified by pairing; see pairing_metrics.json)",
+        )
     jobs = (
         (fid, str(root / paths[fid]), str(root / paths[pairs.loc[fid, "day_frame_id"]]),
          np.asarray(pairs.loc[fid, "homography"], float).reshape(3, 3),

@@ -25,6 +25,7 @@ from night_pipeline.localization.errors import BENCHMARK_THRESHOLDS, pose_errors
 from night_pipeline.localization.plots import box_figure, cdf_figure, fraction_bins_figure, saliency_figure
 from night_pipeline.localization.stats import summarise_errors
 from night_pipeline.masking.masks import FRACTION_BINS, fraction_bin
+from night_pipeline.stages import require
 
 if TYPE_CHECKING:
     from torch import nn
@@ -140,13 +141,17 @@ def _label(backbone: str, train_masking: str, test_masking: str) -> str:
 
 
 # ----------------------------------------------------------------------------------------- nodes
-def select_pose_frames(frame_index: pd.DataFrame, mask_stats: pd.DataFrame, params: dict) -> pd.DataFrame:
+def select_pose_frames(
+    frame_index: pd.DataFrame, mask_stats: pd.DataFrame, stage_plan: dict, params: dict
+) -> pd.DataFrame:
     """Frames of the training and test traversals (``localization.train_traversals`` /
     ``test_traversals``) with a ``role`` column (train | test) and the whole-frame masked fraction.
+    Left out for a drive without poses.
 
     ``localization.test_stride`` keeps every n-th frame of each test traversal (1: all). Fails
     naming the traversal when one is absent, and the frames when a pose or a mask is missing.
     """
+    require(stage_plan, "pose_regression")
     train, test = list(params["train_traversals"]), list(params["test_traversals"])
     if set(train) & set(test):
         raise ValueError(

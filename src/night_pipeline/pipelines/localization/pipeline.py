@@ -22,7 +22,7 @@ def create_pipeline(**kwargs) -> Pipeline:
         [
             Node(
                 select_pose_frames,
-                ["frame_index", "mask_stats", "params:localization"],
+                ["frame_index", "mask_stats", "stage_plan", "params:localization"],
                 "pose_frames",
                 name="select_pose_frames",
             ),

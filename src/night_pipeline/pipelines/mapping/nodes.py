@@ -8,11 +8,16 @@ import tempfile
 import pandas as pd
 
 from night_pipeline.mapping.sfm_map import SfMMap, build_map, map_camera
+from night_pipeline.stages import require
 
 
-def build_day_map(frame_index: pd.DataFrame, raw_cameras: dict, params: dict) -> tuple[SfMMap, dict]:
+def build_day_map(
+    frame_index: pd.DataFrame, raw_cameras: dict, stage_plan: dict, params: dict
+) -> tuple[SfMMap, dict]:
     """The 3-D map of the reference day traversal (every ``stride``-th frame) from its known poses;
-    the map is built in a temporary folder that the catalog's dataset moves into place."""
+    the map is built in a temporary folder that the catalog's dataset moves into place. Left out
+    for a drive without poses."""
+    require(stage_plan, "mapping")
     traversal = params["traversal"]
     frames = frame_index[frame_index["traversal"] == traversal].sort_values("frame_id")
     if not len(frames):

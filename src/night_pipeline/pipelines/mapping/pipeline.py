@@ -11,7 +11,7 @@ def create_pipeline(**kwargs) -> Pipeline:
         [
             Node(
                 build_day_map,
-                ["frame_index", "raw_cameras", "params:mapping"],
+                ["frame_index", "raw_cameras", "stage_plan", "params:mapping"],
                 ["sfm_map", "map_report"],
                 name="build_day_map",
             ),

@@ -3,6 +3,7 @@
 from kedro.pipeline import Node, Pipeline
 
 from night_pipeline.pipelines.report.nodes import build_report
+from night_pipeline.stages import READS_ABSENT
 
 
 def create_pipeline(**kwargs) -> Pipeline:
@@ -12,6 +13,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                 build_report,
                 {
                     "params": "params:report",
+                    "stage_plan": "stage_plan",
                     "ingestion_report": "ingestion_report",
                     "pairing_metrics": "pairing_metrics",
                     "annotation_report": "annotation_report",
@@ -37,6 +39,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                 },
                 "report_html",
                 name="build_report",
+                tags=[READS_ABSENT],  # a left-out stage's section says why
             )
         ],
         tags=["report"],

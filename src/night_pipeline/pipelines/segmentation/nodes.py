@@ -15,6 +15,7 @@ import pandas as pd
 
 from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.segmentation.records import INSTANCE_COLUMNS, FrameRecord
+from night_pipeline.stages import require
 
 if TYPE_CHECKING:
     from torch import nn
@@ -89,13 +90,19 @@ def _input_scale(frame_index: pd.DataFrame, model_params: dict) -> float:
 
 
 def train_segmentation_model(
-    frame_index: pd.DataFrame, annotations: dict, data_split: pd.DataFrame, shared: dict, params: dict
+    frame_index: pd.DataFrame,
+    annotations: dict,
+    data_split: pd.DataFrame,
+    stage_plan: dict,
+    shared: dict,
+    params: dict,
 ) -> nn.Module:
     """Build the Mask R-CNN of ``params['model']`` and train it on the labelled train frames.
 
     Checkpoints go to ``<shared.checkpoint_dir>/<params.name>/last.pt`` after every epoch; a rerun
-    with the same configuration resumes there.
+    with the same configuration resumes there. Left out (``StageSkipped``) for a drive without labels.
     """
+    require(stage_plan, "segmentation")
     import torch
 
     from night_pipeline.segmentation.data import FrameDataset
@@ -140,11 +147,13 @@ def evaluate_segmentation_model(
     frame_index: pd.DataFrame,
     annotations: dict,
     data_split: pd.DataFrame,
+    stage_plan: dict,
     shared: dict,
     params: dict,
 ) -> dict:
     """mAP, AP50, AP75 (bbox, segm) overall, per class and per condition on the test split (every
-    ``eval_every[condition]``-th frame of it)."""
+    ``eval_every[condition]``-th frame of it); left out when no test frame is labelled."""
+    require(stage_plan, "segmentation_metrics")
     from night_pipeline.segmentation.evaluate import evaluate_stream
     from night_pipeline.segmentation.inference import predict
 

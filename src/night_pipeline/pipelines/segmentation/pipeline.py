@@ -17,7 +17,7 @@ from night_pipeline.pipelines.segmentation.nodes import (
     train_segmentation_model,
 )
 
-SHARED_INPUTS = {"frame_index", "annotations", "data_split"}
+SHARED_INPUTS = {"frame_index", "annotations", "data_split", "stage_plan"}
 DEFAULT_NAMESPACES = ("detector",)
 
 
@@ -28,7 +28,14 @@ def model_pipeline() -> Pipeline:
         [
             Node(
                 train_segmentation_model,
-                ["frame_index", "annotations", "data_split", "params:segmentation", "params:model"],
+                [
+                    "frame_index",
+                    "annotations",
+                    "data_split",
+                    "stage_plan",
+                    "params:segmentation",
+                    "params:model",
+                ],
                 "segmentation_model",
                 name="train_segmentation_model",
             ),
@@ -39,6 +46,7 @@ def model_pipeline() -> Pipeline:
                     "frame_index",
                     "annotations",
                     "data_split",
+                    "stage_plan",
                     "params:segmentation",
                     "params:model",
                 ],

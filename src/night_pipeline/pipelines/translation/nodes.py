@@ -4,6 +4,7 @@ convert the test patches and the night test frames, and plot the loss curves. Th
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -11,12 +12,14 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from night_pipeline.translation.base import Translator
 
-FRAME_METHODS = ("global_pix2pix", "todaygan")  # convert whole frames; patches are cut from them
+logger = logging.getLogger(__name__)
 
 
 def _gray(path: Path) -> np.ndarray:
@@ -52,62 +55,102 @@ def _frame_pairs(
     return verified[verified["split"] == split].sort_values("night_frame_id")
 
 
+def _training_data(  # noqa: PLR0913  (every source a method may fit on)
+    kind: str,
+    patches: pd.DataFrame | None,
+    patch_pairs: dict,
+    frame_pairs: pd.DataFrame,
+    frame_index: pd.DataFrame,
+    data_split: pd.DataFrame,
+    root: Path,
+    data: dict,
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Night and day training images of one kind of ``Translator.fits_on`` (empty when the run has none)."""
+    from night_pipeline.translation.global_pix2pix import warp_day_onto_night
+
+    paths = frame_index.set_index("frame_id")["path"]
+    if kind == "patch_pairs":
+        if patches is None:
+            return [], []
+        return _halves(patch_pairs, patches.loc[patches["split"] == "train", "patch_id"].tolist())
+    if kind == "frame_pairs":
+        rows = _spread(list(_frame_pairs(frame_pairs, frame_index, data_split, "train").itertuples()),
+                       data.get("max_frame_pairs"))
+        night, day = [], []
+        for r in rows:
+            n = _gray(root / paths[r.night_frame_id])
+            d, valid = warp_day_onto_night(_gray(root / paths[r.day_frame_id]), r.homography, n.shape)
+            night.append(np.where(valid, n, 0).astype(np.uint8))
+            day.append(d)
+        return night, day
+    if kind == "unpaired_frames":
+        splits = data_split.set_index("frame_id")["split"]
+        train = frame_index[frame_index["frame_id"].map(splits) == "train"]
+        cap = data.get("max_unpaired_frames")
+        return tuple(
+            [_gray(root / p) for p in _spread(list(train.loc[train["condition"] == c, "path"]), cap)]
+            for c in ("night", "day")
+        )
+    return [], []  # "nothing"
+
+
 def fit_translators(
-    patches: pd.DataFrame,
+    patches: pd.DataFrame | None,
     patch_pairs: dict,
     frame_pairs: pd.DataFrame,
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
     params: dict,
 ) -> tuple[dict[str, Translator], dict[str, pd.DataFrame]]:
-    """Fit each enabled method on the data it needs: paired training patches (patch pix2pix and
-    the methods without a GAN), whole aligned frame pairs (global pix2pix), unpaired day and
-    night frames (ToDayGAN-style). Returns the fitted methods and their per-epoch loss tables."""
-    from night_pipeline.translation.global_pix2pix import warp_day_onto_night
+    """Fit each enabled method on the first kind of data it fits on (``Translator.fits_on``) that
+    this run has: paired training patches, whole aligned frame pairs, unpaired frames, or none.
+
+    ``patches`` is ``None`` for a drive without labels (no patches were cut). A method whose data
+    the run lacks, or a learned one with fewer than ``data.min_training_images`` night training
+    images, is left out with a log line (its name in ``left_out`` of the loss table's methods).
+    Returns the fitted methods and their per-epoch loss tables.
+    """
     from night_pipeline.translation.registry import build_translator, get_translator_class
 
     root = Path(params["raw_root"])
     data = params.get("data", {})
-    paths = frame_index.set_index("frame_id")["path"]
-    train_ids = patches.loc[patches["split"] == "train", "patch_id"].tolist()
-    if not train_ids:
+    minimum = checks.integer("translation.data.min_training_images", data.get("min_training_images", 1), 1)
+    if patches is not None and not (patches["split"] == "train").any():
         raise ValueError("patches holds no training patch: nothing to fit (see patches_report.json)")
-    night_p, day_p = _halves(patch_pairs, train_ids)
+    cache: dict[str, tuple[list, list]] = {}
     translators, losses = {}, {}
     for name in params["enabled"]:
         cls = get_translator_class(name)
+        kinds = [k for k in cls.fits_on if k == "nothing" or _has_kind(k, patches)]
+        for kind in kinds:
+            if kind not in cache:
+                cache[kind] = _training_data(kind, patches, patch_pairs, frame_pairs, frame_index,
+                                             data_split, root, data)
+            if kind == "nothing" or cache[kind][0]:
+                break
+        else:
+            logger.warning("translation: %s left out: it fits on %s and this run has none", name,
+                           " or ".join(cls.fits_on))
+            continue
+        night, day = cache[kind]
+        if cls.trainable and len(night) < minimum:
+            logger.warning("translation: %s left out: %d night training image(s) of %s, fewer than "
+                           "translation.data.min_training_images (%d)", name, len(night), kind, minimum)
+            continue
         translator = build_translator(
             name, params["methods"].get(name, {}), params.get("device", "auto"), int(params["seed"])
         )
-        if name == "global_pix2pix":
-            rows = _spread(
-                list(_frame_pairs(frame_pairs, frame_index, data_split, "train").itertuples()),
-                data.get("max_frame_pairs"),
-            )
-            night, day = [], []
-            for r in rows:
-                n = _gray(root / paths[r.night_frame_id])
-                d, valid = warp_day_onto_night(_gray(root / paths[r.day_frame_id]), r.homography, n.shape)
-                night.append(np.where(valid, n, 0).astype(np.uint8))
-                day.append(d)
-        elif name == "todaygan":
-            splits = data_split.set_index("frame_id")["split"]
-            train = frame_index[frame_index["frame_id"].map(splits) == "train"]
-            cap = data.get("max_unpaired_frames")
-            night = [
-                _gray(root / p) for p in _spread(list(train.loc[train["condition"] == "night", "path"]), cap)
-            ]
-            day = [
-                _gray(root / p) for p in _spread(list(train.loc[train["condition"] == "day", "path"]), cap)
-            ]
-        else:
-            night, day = night_p, day_p
         ckpt = Path(params["checkpoint_dir"]) / name if cls.trainable else None
-        table = translator.fit(night, day, checkpoint_dir=ckpt, progress=bool(params.get("progress", True)))
+        table = translator.fit(night, day if kind != "nothing" else None, checkpoint_dir=ckpt,
+                               progress=bool(params.get("progress", True)))
         translators[name] = translator
         if cls.trainable and table is not None and len(table):
             losses[name] = table.assign(method=name)
     return translators, losses
+
+
+def _has_kind(kind: str, patches: pd.DataFrame | None) -> bool:
+    return kind != "patch_pairs" or patches is not None
 
 
 def convert_test_set(
@@ -125,8 +168,14 @@ def convert_test_set(
     is compared on identical pixels; patch methods convert the patches, and their converted frame
     is the night frame with each traffic-sign patch replaced by its converted patch.
     """
+    from night_pipeline.translation.registry import get_translator_class
+
     root = Path(params["raw_root"])
     paths = frame_index.set_index("frame_id")["path"]
+    if patches is None:  # a drive without labels: whole frames only
+        patches = pd.DataFrame(
+            columns=["patch_id", "split", "night_frame_id", "patch_x0", "patch_y0", "size"]
+        )
     test = patches[patches["split"] == "test"].sort_values("patch_id")
     with_patches = sorted(test["night_frame_id"].unique())
     others = [
@@ -138,7 +187,7 @@ def convert_test_set(
     night_patches, _ = _halves(patch_pairs, test["patch_id"])
     converted_patches, converted_frames = {}, {}
     for name, translator in translators.items():
-        if name in FRAME_METHODS:
+        if get_translator_class(name).converts_frames():
             out_frames = {}
             for fid in frames:
                 out_frames[fid] = translator.convert([_gray(root / paths[fid])])[0]

@@ -7,6 +7,7 @@ from night_pipeline.pipelines.translation.nodes import (
     fit_translators,
     plot_translation_losses,
 )
+from night_pipeline.stages import READS_ABSENT
 
 
 def create_pipeline(**kwargs) -> Pipeline:
@@ -17,6 +18,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                 ["patches", "patch_pairs", "frame_pairs", "frame_index", "data_split", "params:translation"],
                 ["translators", "translation_losses"],
                 name="fit_translators",
+                tags=[READS_ABSENT],  # patches are absent for a drive without labels
             ),
             Node(
                 convert_test_set,
@@ -31,6 +33,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                 ],
                 ["converted_patches", "converted_frames"],
                 name="convert_test_set",
+                tags=[READS_ABSENT],  # patches are absent for a drive without labels
             ),
             Node(
                 plot_translation_losses,

@@ -1,0 +1,134 @@
+"""Which stages a dataset can feed: instance labels and camera poses are optional inputs.
+
+A user's own drive often has frames and metadata only. The stages that need more — instance
+labels for segmentation and everything cut from its
+instances, camera poses for pose regression and the map — are *left out* for such a drive,
+each with one reason and what to add, instead of failing. :func:`plan_stages` decides from
+the data once (the ``stage_plan`` artefact); the first node of a gated stage calls
+:func:`require`, which raises :class:`StageSkipped`; the incremental runner leaves that node
+and everything that needs its outputs out of the run — except the nodes tagged
+:data:`READS_ABSENT`, which read such an input (an ``OptionalDataset``) as absent — and the
+report says why.
+
+A stage that is *enabled* (its requirement is met) but gets zero usable inputs still fails,
+as every bad input does: leaving out is for what the dataset does not claim to have.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from night_pipeline.ingestion.sources import POSE_COLUMNS
+
+# gate -> (what it needs, what to add when it is missing)
+ADD_LABELS = (
+    "instance labels in one of the three formats (annotation.sources: coco | labelme | cvat, "
+    "or <traversal>/instances_coco.json)"
+)
+ADD_POSES = "camera poses in metadata.csv (x, y, z, qw, qx, qy, qz)"
+
+# the tag of a node that reads an optional input as absent when the stage making it is left out
+# (the report, translation without patches); any other consumer is left out with that stage
+READS_ABSENT = "reads_absent_inputs"
+
+GATES = {
+    "segmentation": "instance labels on training frames",
+    "segmentation_metrics": "instance labels on test frames",
+    "pose_regression": "camera poses",
+    "mapping": "camera poses of the map traversal",
+}
+
+
+class StageSkipped(Exception):  # noqa: N818  (a decision, not an error: the runner leaves the stage out)
+    """Raised by a node whose stage the data cannot feed; ``reason`` says why and what to add."""
+
+    def __init__(self, gate: str, reason: str) -> None:
+        super().__init__(
+            f"{gate} left out: {reason}. The default `kedro run` (the incremental runner) leaves "
+            f"such stages out and runs the rest; with another runner, name the stages that can run "
+            f"(--pipelines)."
+        )
+        self.gate = gate
+        self.reason = reason
+
+
+def _labelled_frames(annotations: dict) -> set[str]:
+    by_image = {im["id"]: im.get("frame_id") for im in annotations.get("images", [])}
+    return {by_image[a["image_id"]] for a in annotations.get("annotations", []) if a["image_id"] in by_image}
+
+
+def _posed(frame_index: pd.DataFrame) -> pd.Series:
+    """Per frame: every pose column present and finite."""
+    if not set(POSE_COLUMNS) <= set(frame_index.columns):
+        return pd.Series(False, index=frame_index.index)
+    values = frame_index[POSE_COLUMNS].apply(pd.to_numeric, errors="coerce").to_numpy(float)
+    return pd.Series(np.isfinite(values).all(axis=1), index=frame_index.index)
+
+
+def plan_stages(
+    frame_index: pd.DataFrame,
+    annotations: dict,
+    data_split: pd.DataFrame,
+    *,
+    map_traversal: str | None = None,
+) -> dict[str, dict]:
+    """``{gate: {"runs": bool, "needs": str, "reason": str | None}}`` for every gate in :data:`GATES`.
+
+    Args:
+        frame_index: the ingested frames (poses are NaN where the metadata has none).
+        annotations: the canonical label set (possibly without any annotation).
+        data_split: ``frame_id`` -> ``split`` (train / val / test).
+        map_traversal: the traversal the map is built from (its frames need poses).
+    """
+    labelled = _labelled_frames(annotations)
+    split = data_split.set_index("frame_id")["split"] if len(data_split) else pd.Series(dtype=str)
+    train_labelled = sum(split.get(f) == "train" for f in labelled)
+    test_labelled = sum(split.get(f) == "test" for f in labelled)
+    posed = _posed(frame_index)
+    n_posed = int(posed.sum())
+
+    def no(why: str, add: str) -> tuple[bool, str]:
+        return False, f"{why}; add {add}"
+
+    decisions = {
+        "segmentation": (True, None)
+        if train_labelled
+        else no(
+            f"no instance label on a training frame ({len(labelled)} labelled frames in all)", ADD_LABELS
+        ),
+        "segmentation_metrics": (True, None)
+        if test_labelled
+        else no(f"no instance label on a test frame ({len(labelled)} labelled frames in all)", ADD_LABELS),
+        "pose_regression": (True, None)
+        if n_posed
+        else no(f"no frame has a camera pose (0 of {len(frame_index)})", ADD_POSES),
+    }
+    in_map = frame_index["traversal"] == map_traversal
+    if not n_posed:
+        decisions["mapping"] = no(f"no frame has a camera pose (0 of {len(frame_index)})", ADD_POSES)
+    elif in_map.any() and not (posed & in_map).any():
+        decisions["mapping"] = no(
+            f"no frame of the map traversal {map_traversal!r} has a camera pose (0 of {int(in_map.sum())})",
+            ADD_POSES,
+        )
+    else:  # posed (a map traversal that does not exist fails in mapping, naming it)
+        decisions["mapping"] = (True, None)
+    return {
+        gate: {"runs": bool(runs), "needs": GATES[gate], "reason": reason}
+        for gate, (runs, reason) in decisions.items()
+    }
+
+
+def require(stage_plan: dict, gate: str) -> None:
+    """Raise :class:`StageSkipped` when ``stage_plan`` leaves ``gate`` out."""
+    if gate not in stage_plan:
+        raise KeyError(f"stage_plan has no gate {gate!r} (it has {sorted(stage_plan)})")
+    decision = stage_plan[gate]
+    if not decision["runs"]:
+        raise StageSkipped(gate, decision["reason"])
+
+
+def left_out(stage_plan: dict | None) -> dict[str, str]:
+    """``{gate: reason}`` of every gate ``stage_plan`` leaves out (none without a plan)."""
+    return {g: d["reason"] for g, d in (stage_plan or {}).items() if not d["runs"]}
