@@ -2,9 +2,9 @@
 
 Per frame: median and 95th-percentile luminance (0..1), a noise estimate (Immerkær's: the
 mean absolute response to a mask that cancels linear image structure, in 0..255 grey levels),
-sharpness (variance of the Laplacian), ORB keypoints per megapixel; per day/night pair of the same place: ORB matches that pass Lowe's
-ratio test and a RANSAC homography (the pairing's verification), on the frames as they are and
-after CLAHE. Every frame is read as 8-bit grey at its own size.
+sharpness (variance of the Laplacian), ORB keypoints per megapixel; per day/night pair of the
+same place: ORB matches that pass Lowe's ratio test and a RANSAC homography (the pairing's
+verification), on the frames as they are and after CLAHE. Every frame is read as 8-bit grey at its own size.
 
     python docs/results/realdata/frame_statistics.py --synthetic <p>/data/01_raw/synthetic_drive \\
         --pairs <p>/data/03_primary/frame_pairs.parquet --index <p>/data/03_primary/frame_index.parquet
