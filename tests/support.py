@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import cv2
@@ -97,6 +98,34 @@ def pinhole_cameras(frames: dict[str, tuple[int, int]], hfov_deg: float = 60.0) 
         cam: {"model": "PINHOLE", **dataclasses.asdict(Intrinsics.from_fov(w, h, hfov_deg))}
         for cam, (w, h) in frames.items()
     }
+
+
+REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"  # ../shared/realdata
+
+
+def sample_layout(root: Path, sample: Path, day_prefix: str) -> None:
+    """A folder of bare real frames (``../shared/realdata/<sample>``) in the raw layout: day frames
+    are those named ``<day_prefix>*``; metadata without GPS or poses; one camera per traversal
+    (the Aachen sample's day and night frames differ in size)."""
+    import shutil
+
+    rows = {"day": [], "night": []}
+    for path in sorted(sample.glob("*.jpg")):
+        trav = "day" if path.name.startswith(day_prefix) else "night"
+        rel = f"{trav}/cam_{trav}/{path.name}"
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, root / rel)
+        rows[trav].append({"frame_id": f"{trav}_{path.stem}", "camera": f"cam_{trav}", "file": rel})
+    for trav, table in rows.items():
+        pd.DataFrame(table).to_csv(root / trav / "metadata.csv", index=False)
+    pd.DataFrame({"traversal": ["day", "night"], "condition": ["day", "night"]}).to_csv(
+        root / "traversals.csv", index=False
+    )
+    sizes = {}
+    for trav in rows:
+        h, w = cv2.imread(str(root / rows[trav][0]["file"])).shape[:2]
+        sizes[f"cam_{trav}"] = (w, h)
+    (root / "cameras.json").write_text(json.dumps(pinhole_cameras(sizes)))
 
 
 def ingest(traversals, metadata: dict, params: dict, cameras: dict | None = None):

@@ -7,46 +7,21 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pandas as pd
 import pytest
-from tests.support import pinhole_cameras
+from tests.support import REALDATA, sample_layout
 
-REAL = Path(__file__).resolve().parents[3] / "shared" / "realdata"
-SAMPLE = REAL / "robotcar_sample"
-AACHEN = REAL / "aachen_sample"
+SAMPLE = REALDATA / "robotcar_sample"
+AACHEN = REALDATA / "aachen_sample"
 
 pytestmark = pytest.mark.skipif(not SAMPLE.is_dir() or not AACHEN.is_dir(), reason="shared real data absent")
 
 TRAINING_FREE = {"night_input", "histogram_matching", "clahe", "gamma_clahe"}
-
-
-def _layout(root: Path, sample: Path = SAMPLE, day_prefix: str = "db") -> None:
-    """The sample's day and night frames in the raw layout; metadata without GPS or poses; one
-    camera per traversal (the Aachen sample's day and night frames differ in size)."""
-    rows = {"day": [], "night": []}
-    for path in sorted(sample.glob("*.jpg")):
-        trav = "day" if path.name.startswith(day_prefix) else "night"
-        rel = f"{trav}/cam_{trav}/{path.name}"
-        (root / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy(path, root / rel)
-        rows[trav].append({"frame_id": f"{trav}_{path.stem}", "camera": f"cam_{trav}", "file": rel})
-    for trav, table in rows.items():
-        pd.DataFrame(table).to_csv(root / trav / "metadata.csv", index=False)
-    pd.DataFrame({"traversal": ["day", "night"], "condition": ["day", "night"]}).to_csv(
-        root / "traversals.csv", index=False
-    )
-    sizes = {}
-    for trav in rows:
-        h, w = cv2.imread(str(root / rows[trav][0]["file"])).shape[:2]
-        sizes[f"cam_{trav}"] = (w, h)
-    (root / "cameras.json").write_text(json.dumps(pinhole_cameras(sizes)))
 
 
 def _kedro_run(project: Path, *args: str) -> subprocess.CompletedProcess:
@@ -65,7 +40,7 @@ def _kedro_run(project: Path, *args: str) -> subprocess.CompletedProcess:
 def _own_drive(tmp_path, project_copier, sample=SAMPLE, day_prefix="db", local_parameters=""):
     project = project_copier(tmp_path / "project")
     raw = tmp_path / "my_drive"
-    _layout(raw, sample, day_prefix)
+    sample_layout(raw, sample, day_prefix)
     (project / "conf" / "local" / "globals.yml").write_text(f"raw_root: {raw}\n")
     if local_parameters:
         (project / "conf" / "local" / "parameters.yml").write_text(local_parameters)
