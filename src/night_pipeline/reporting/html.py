@@ -16,6 +16,9 @@ body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; 
 h1 { border-bottom: 2px solid #4878a8; } h2 { margin-top: 2em; border-bottom: 1px solid #ccc; }
 p.ran { background: #eef3f8; padding: .4em .7em; border-left: 4px solid #4878a8; }
 table { border-collapse: collapse; font-size: 12px; margin: .5em 0; }
+div.wide { max-width: 100%; overflow-x: auto; }  /* a wide table scrolls inside the page */
+h4 { margin: .8em 0 .2em; font-size: 13px; color: #555; }
+ul.findings li { margin: .3em 0; }
 td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
 th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
 img { max-width: 100%; border: 1px solid #ddd; margin: .3em 0; }
@@ -36,36 +39,53 @@ def fmt(value) -> str:
     return html.escape(str(value))
 
 
-def flatten(metrics: Mapping, prefix: str = "", max_list: int = 12) -> list[tuple[str, object]]:
-    """Nested metrics as ``(dotted.key, value)`` rows; long lists are shortened."""
-    rows: list[tuple[str, object]] = []
-    for key, value in metrics.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            rows.extend(flatten(value, f"{name}.", max_list))
-        elif isinstance(value, list | tuple):
-            if value and all(isinstance(v, Mapping) for v in value):
-                for i, v in enumerate(value[:max_list]):
-                    rows.extend(flatten(v, f"{name}[{i}].", max_list))
-                if len(value) > max_list:
-                    rows.append((f"{name}", f"… {len(value) - max_list} more"))
-            else:
-                shown = ", ".join(fmt(v) for v in value[:max_list])
-                rows.append((name, shown + (f", … ({len(value)} in all)" if len(value) > max_list else "")))
-        else:
-            rows.append((name, value))
-    return rows
-
-
-def metrics_table(metrics: Mapping, max_rows: int = 400) -> str:
-    """All numbers of a metrics dict, one row per key."""
-    rows = flatten(metrics)[:max_rows]
-    body = "".join(
-        f"<tr><td>{html.escape(k)}</td><td>{v if isinstance(v, str) and v.startswith('…') else fmt(v)}"
-        "</td></tr>"
-        for k, v in rows
+def _scalar(value) -> bool:
+    return not isinstance(value, Mapping | list | tuple) or (
+        isinstance(value, list | tuple) and all(not isinstance(v, Mapping | list | tuple) for v in value)
     )
-    return f"<table><tr><th>metric</th><th>value</th></tr>{body}</table>"
+
+
+def _text(value, max_list: int = 12) -> str:
+    if isinstance(value, list | tuple):
+        shown = ", ".join(fmt(v) for v in value[:max_list])
+        return shown + (f", … ({len(value)} in all)" if len(value) > max_list else "")
+    return fmt(value)
+
+
+def _label(key) -> str:
+    return html.escape(str(key).replace("_", " "))
+
+
+def metrics_table(metrics: Mapping, max_rows: int = 60, depth: int = 0) -> str:
+    """A metrics dict laid out as tables, never as dotted keys: its plain values as one
+    ``name | value`` table; a mapping whose entries are mappings of plain values (per traversal,
+    per class, per method) as one table with a row per entry; a list of such mappings likewise;
+    any other mapping under its own heading, recursively."""
+    plain = [(k, v) for k, v in metrics.items() if _scalar(v)]
+    parts = []
+    if plain:
+        body = "".join(f"<tr><td>{_label(k)}</td><td>{_text(v)}</td></tr>" for k, v in plain[:max_rows])
+        parts.append(f'<div class="wide"><table>{body}</table></div>')
+    for key, value in metrics.items():
+        if _scalar(value) or not value:
+            continue
+        rows = list(value.items()) if isinstance(value, Mapping) else list(enumerate(value))
+        if all(isinstance(v, Mapping) and all(_scalar(x) for x in v.values()) for _, v in rows):
+            columns = list(dict.fromkeys(c for _, v in rows for c in v))
+            head = "<th></th>" + "".join(f"<th>{_label(c)}</th>" for c in columns)
+            body = "".join(
+                f"<tr><td>{_label(k)}</td>" + "".join(f"<td>{_text(v.get(c, ''))}</td>" for c in columns)
+                + "</tr>"
+                for k, v in rows[:max_rows]
+            )
+            more = f"<p>… {len(rows) - max_rows} more</p>" if len(rows) > max_rows else ""
+            table = f'<div class="wide"><table><tr>{head}</tr>{body}</table></div>'
+            parts.append(f"<h4>{_label(key)}</h4>{table}{more}")
+        elif isinstance(value, Mapping):
+            parts.append(f"<h4>{_label(key)}</h4>" + metrics_table(value, max_rows, depth + 1))
+        else:  # a list mixing mappings and plain values
+            parts.append(f"<h4>{_label(key)}</h4><p>{html.escape(str(value)[:500])}</p>")
+    return "".join(parts)
 
 
 def frame_table(df: pd.DataFrame, columns: Iterable[str] | None = None, max_rows: int = 60) -> str:
@@ -77,7 +97,7 @@ def frame_table(df: pd.DataFrame, columns: Iterable[str] | None = None, max_rows
         "<tr>" + "".join(f"<td>{fmt(v)}</td>" for v in row) + "</tr>"
         for row in df.head(max_rows).itertuples(index=False)
     )
-    return f"<table><tr>{head}</tr>{body}</table>"
+    return f'<div class="wide"><table><tr>{head}</tr>{body}</table></div>'
 
 
 def image_tag(image: np.ndarray, alt: str) -> str:

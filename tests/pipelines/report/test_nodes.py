@@ -44,12 +44,26 @@ def _inputs():
         "ingestion_report": {"accepted": 1234, "rejected": 7, "reasons": {"truncated image": 7}},
         "pairing_metrics": {
             "reference_traversal": "day_1",
-            "truth": {"pipeline": {"share": 0.9731}, "gps_baseline": {"share": 0.4117}},
+            "truth": {"pipeline": {"share": 0.9731, "evaluated": 301}, "gps_baseline": {"share": 0.4117}},
         },
         "annotation_report": {"import": {"annotations": 5555, "images": 900}, "split": {"method": "pose"}},
         "segmentation_metrics": {
             "instances_source": "predicted",
-            "models": {"detector": {"per_class": {"traffic_sign": {"night": {"ap50": 0.6123}}}}},
+            "models": {
+                "detector": {
+                    "per_condition": {
+                        "night": {
+                            "frames": 195,
+                            "bbox": {
+                                "per_class": {
+                                    "traffic_sign": {"map": 0.1886, "map_50": 0.6123},
+                                    "car": {"map": 0.336, "map_50": 0.7897},
+                                }
+                            },
+                        }
+                    }
+                }
+            },
         },
         "masking_metrics": {"instance_source": ["predicted"], "mean_masked_fraction": 0.0314},
         "patches_report": {"pairs_per_split": {"train": 1024, "test": 64}},
@@ -76,14 +90,31 @@ def _inputs():
             ]
         ),
         "night_localization": pd.DataFrame(
-            [{"input": "night → patch_pix2pix", "median_translation_m": 31.0625}]
+            [
+                {"input": "night → patch_pix2pix", "median_translation_m": 31.0625},
+                {"input": "day, same places", "median_translation_m": 5.0},  # a control, not a night input
+            ]
         ),
-        "map_report": {"traversal": "day_1", "registered_frames": 305, "points3D": 9539,
-                       "mean_track_length": 6.09, "mean_reprojection_error_px": 0.52},
+        "map_report": {
+            "traversal": "day_1",
+            "registered_frames": 305,
+            "points3D": 9539,
+            "mean_track_length": 6.09,
+            "mean_reprojection_error_px": 0.52,
+        },
         "map_localization": pd.DataFrame(
-            [{"traversal": "night_1", "retrieval": "global", "input": "night → clahe", "frames": 47,
-              "median_translation_m": 0.0271, "within_0.5m_5deg": 0.8125, "vs_night_as_is_difference": 0.6875,
-              "keypoints": 99}]
+            [
+                {
+                    "traversal": "night_1",
+                    "retrieval": "global",
+                    "input": "night → clahe",
+                    "frames": 47,
+                    "median_translation_m": 0.0271,
+                    "within_0.5m_5deg": 0.8125,
+                    "vs_night_as_is_difference": 0.6875,
+                    "keypoints": 99,
+                }
+            ]
         ),
         "map_localization_figure": img,
         "pose_error_figures": {"cdf_translation": lambda: img},
@@ -107,8 +138,8 @@ def test_every_section_opens_with_what_ran_and_carries_the_numbers():
         "Map localization",
     ):
         assert f"<h2>{title}</h2>" in page
-    assert page.count('class="ran"') == 10
-    assert page.count("(profile quality)") == 10
+    assert page.count('class="ran"') == 11  # and the findings
+    assert page.count("(profile quality)") == 11
     for number in (
         "1234",
         "0.9731",
@@ -160,10 +191,24 @@ def test_a_drive_without_labels_or_poses_gets_each_left_out_section_with_its_rea
     )
     inputs = _inputs()
     inputs["stage_plan"] = plan
-    for name in ("segmentation_metrics", "masking_metrics", "patches_report", "matching_table",
-                 "matching_verdict", "patch_grid", "verified_counts", "example_matches", "pose_table",
-                 "night_localization", "map_report", "map_localization", "map_localization_figure",
-                 "pose_error_figures", "saliency_figures", "saliency_report"):
+    for name in (
+        "segmentation_metrics",
+        "masking_metrics",
+        "patches_report",
+        "matching_table",
+        "matching_verdict",
+        "patch_grid",
+        "verified_counts",
+        "example_matches",
+        "pose_table",
+        "night_localization",
+        "map_report",
+        "map_localization",
+        "map_localization_figure",
+        "pose_error_figures",
+        "saliency_figures",
+        "saliency_report",
+    ):
         inputs[name] = None
     inputs["translation_losses"] = {}
     page = build_report(**inputs)
@@ -174,3 +219,22 @@ def test_a_drive_without_labels_or_poses_gets_each_left_out_section_with_its_rea
     assert "<h2>Left out of this run</h2>" in page and "add camera poses in metadata.csv" in page
     assert "88.5" in page  # the whole-frame table is still there
     assert "evaluation ran on data/01_raw/synthetic_drive (profile quality) on whole frames only" in page
+
+
+def test_the_page_opens_with_its_findings_rounded_and_holds_no_dotted_keys():
+    page = build_report(**_inputs())
+    findings = page[page.index("<h2>Findings</h2>") : page.index("<h2>Ingestion</h2>")]
+    for said in (
+        "Pairing finds the true day frame for 97 % of the 301 night frames (GPS alone: 41 %).",
+        "night traffic sign AP50 (boxes, 195 night test frames): detector 0.61.",
+        "per test patch (50 patches), patch pix2pix wins with 17.8 [15.0, 20.5], "
+        "ahead of night input (3.25).",
+        "On verified matches per test frame (40 frames), global pix2pix wins with 88.5.",
+        "within (0.5 m, 5°), the best night input: night_1: night → clahe 0.81.",
+        "best night input is night → patch_pix2pix, at a median 31.1 m (day, same places: 5.00 m).",
+    ):
+        assert said in findings.replace("&#x27;", "'"), said
+    text = re.sub(r"<[^>]+>", " ", re.sub(r"<style.*?</style>", "", page, flags=re.S))
+    assert not re.findall(r"\b[a-z_]+\.[a-z_]+\.[a-z_]+\b", text)  # nested metrics are tables
+    # a mapping of per-entry mappings is one table with a row per entry
+    assert "<th></th><th>share</th><th>evaluated</th>" in page

@@ -7,6 +7,7 @@ import html
 import pandas as pd
 
 from night_pipeline import stages
+from night_pipeline.reporting import summary
 from night_pipeline.reporting.html import frame_table, image_tag, metrics_table, page, section
 
 MATCHING_COLUMNS = [
@@ -116,6 +117,17 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
             metrics_table(annotation_report),
         ),
     ]
+    findings = [
+        summary.pairing_finding(pairing_metrics),
+        summary.detector_finding(segmentation_metrics),
+        summary.matching_finding(matching_table, "patch", "patches"),
+        summary.matching_finding(frame_matching_table, "frame", "frames"),
+        summary.map_finding(map_localization),
+        summary.regressor_finding(night_localization),
+    ]
+    said = "".join(f"<li>{html.escape(f)}</li>" for f in findings if f)
+    if stages.left_out(stage_plan):
+        said += f"<li>Left out for what this drive lacks: {', '.join(stages.left_out(stage_plan))}.</li>"
     if stages.left_out(stage_plan):
         items = "".join(f"<li><b>{html.escape(g)}</b> (needs {html.escape(stage_plan[g]['needs'])}): "
                         f"{html.escape(r)}</li>" for g, r in stages.left_out(stage_plan).items())
@@ -124,6 +136,8 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
             "This drive cannot feed every stage; each left out below says what to add.",
             f"<ul>{items}</ul>",
         ))
+    sections.insert(0, section("Findings", f"what this run measured {on}",
+                               f'<ul class="findings">{said}</ul>'))
     sections.append(
         section(
             "Segmentation",
