@@ -37,6 +37,10 @@ segmentation:
         box_detections_per_img: 100
         box_score_thresh: 0.05  # low for mAP; score_threshold filters the instances table
         pretrained_weights: null   # local torchvision checkpoint (.pth), loaded with weights_only=True
+        pretrained_label_set: null # coco: pretrained_weights is torchvision's COCO maskrcnn_resnet50_fpn,
+                                   # used as it is for inference (no labels needed; person, bicycle,
+                                   # car, and the stop sign as traffic_sign); the settings above are unused
+        coco_version: v1           # v1 | v2 (maskrcnn_resnet50_fpn_v2), with pretrained_label_set: coco
       train:
         epochs: 4
         steps_per_epoch: 50     # an epoch is this many batches (null: one pass over the train frames)

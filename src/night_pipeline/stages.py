@@ -26,6 +26,10 @@ ADD_LABELS = (
     "instance labels in one of the three formats (annotation.sources: coco | labelme | cvat, "
     "or <traversal>/instances_coco.json)"
 )
+ADD_DETECTOR = (
+    "or a local COCO Mask R-CNN checkpoint (segmentation.models.<model>.model.pretrained_weights "
+    "with pretrained_label_set: coco, used for inference only)"
+)
 ADD_POSES = "camera poses in metadata.csv (x, y, z, qw, qx, qy, qz)"
 
 # the tag of a node that reads an optional input as absent when the stage making it is left out
@@ -33,7 +37,7 @@ ADD_POSES = "camera poses in metadata.csv (x, y, z, qw, qx, qy, qz)"
 READS_ABSENT = "reads_absent_inputs"
 
 GATES = {
-    "segmentation": "instance labels on training frames",
+    "segmentation": "instance labels on training frames, or a COCO checkpoint for every model",
     "segmentation_metrics": "instance labels on test frames",
     "pose_regression": "camera poses",
     "mapping": "camera poses of the map traversal",
@@ -66,12 +70,18 @@ def _posed(frame_index: pd.DataFrame) -> pd.Series:
     return pd.Series(np.isfinite(values).all(axis=1), index=frame_index.index)
 
 
+def _inference_ready(model: dict) -> bool:
+    """A model block naming a COCO checkpoint to use as it is (no training, so no labels)."""
+    return model.get("pretrained_label_set") == "coco" and bool(model.get("pretrained_weights"))
+
+
 def plan_stages(
     frame_index: pd.DataFrame,
     annotations: dict,
     data_split: pd.DataFrame,
     *,
     map_traversal: str | None = None,
+    segmentation_models: dict | None = None,
 ) -> dict[str, dict]:
     """``{gate: {"runs": bool, "needs": str, "reason": str | None}}`` for every gate in :data:`GATES`.
 
@@ -80,11 +90,15 @@ def plan_stages(
         annotations: the canonical label set (possibly without any annotation).
         data_split: ``frame_id`` -> ``split`` (train / val / test).
         map_traversal: the traversal the map is built from (its frames need poses).
+        segmentation_models: ``segmentation.models``; a model whose ``model`` block names a local
+            ``pretrained_weights`` with ``pretrained_label_set: coco`` needs no labels (inference only).
     """
     labelled = _labelled_frames(annotations)
     split = data_split.set_index("frame_id")["split"] if len(data_split) else pd.Series(dtype=str)
     train_labelled = sum(split.get(f) == "train" for f in labelled)
     test_labelled = sum(split.get(f) == "test" for f in labelled)
+    models = segmentation_models or {}
+    checkpoints = bool(models) and all(_inference_ready(m.get("model") or {}) for m in models.values())
     posed = _posed(frame_index)
     n_posed = int(posed.sum())
 
@@ -93,9 +107,10 @@ def plan_stages(
 
     decisions = {
         "segmentation": (True, None)
-        if train_labelled
+        if train_labelled or checkpoints
         else no(
-            f"no instance label on a training frame ({len(labelled)} labelled frames in all)", ADD_LABELS
+            f"no instance label on a training frame ({len(labelled)} labelled frames in all)",
+            f"{ADD_LABELS}, {ADD_DETECTOR}",
         ),
         "segmentation_metrics": (True, None)
         if test_labelled

@@ -47,23 +47,26 @@ def predict(
 def prediction_rows(
     record: FrameRecord,
     prediction: dict,
-    class_names: list[str],
+    class_names: list[str | None],
     model_name: str,
     score_threshold: float = 0.0,
 ) -> list[dict]:
-    """Rows of the ``instances`` table for one frame (``source='predicted'``)."""
+    """Rows of the ``instances`` table for one frame (``source='predicted'``); label ``i`` is
+    ``class_names[i - 1]``, and a label whose name is ``None`` (a COCO category the project does
+    not use) is dropped."""
     rows = []
     masks = prediction["masks"].numpy().astype(np.uint8)
     height, width = masks.shape[1:] if masks.ndim == 3 and len(masks) else (None, None)
     for i, score in enumerate(prediction["scores"].tolist()):
-        if score < score_threshold:
+        name = class_names[int(prediction["labels"][i]) - 1]
+        if score < score_threshold or name is None:
             continue
         x0, y0, x1, y1 = (float(v) for v in prediction["boxes"][i].tolist())
         rle = encode_rle(masks[i])
         rows.append(
             {
                 "frame_id": record.frame_id,
-                "class": class_names[int(prediction["labels"][i]) - 1],
+                "class": name,
                 "score": float(score),
                 "x0": x0,
                 "y0": y0,
@@ -77,3 +80,17 @@ def prediction_rows(
             }
         )
     return rows
+
+
+def class_labels(
+    record: FrameRecord, prediction: dict, label_names: list[str | None], classes: list[str]
+) -> tuple[FrameRecord, dict]:
+    """A prediction of a model with its own label set (``label_names[label - 1]``) renumbered as
+    ``classes`` (label ``i`` is ``classes[i - 1]``); detections of other classes are dropped."""
+    index = {c: i + 1 for i, c in enumerate(classes)}
+    mapped = [index.get(label_names[int(label) - 1]) if label_names[int(label) - 1] else None
+              for label in prediction["labels"].tolist()]
+    keep = torch.tensor([m is not None for m in mapped], dtype=torch.bool)
+    out = {k: v[keep] for k, v in prediction.items()}
+    out["labels"] = torch.tensor([m for m in mapped if m is not None], dtype=torch.int64)
+    return record, out

@@ -211,6 +211,70 @@ def load_pretrained(model: MaskRCNN, path: str | Path) -> None:
     )
 
 
+COCO_BUILDER = "night_pipeline.segmentation.model.build_coco_maskrcnn"
+# torchvision's COCO category ids (the 91-slot numbering its detection models predict) of the
+# classes this project uses; COCO has no street lamp, and its one traffic sign is the stop sign
+COCO_CATEGORY_IDS = {"person": 1, "bicycle": 2, "car": 3, "traffic_sign": 13}
+COCO_VERSIONS = ("v1", "v2")
+
+
+def build_coco_maskrcnn(
+    class_names: list[str],
+    pretrained_weights: str | None = None,
+    version: str = "v1",
+    min_size: int = 800,
+    max_size: int = 1333,
+    box_score_thresh: float = 0.05,
+    box_detections_per_img: int = 100,
+) -> MaskRCNN:
+    """torchvision's COCO Mask R-CNN (ResNet-50 FPN, ``version`` v1 or v2) from a user's local
+    checkpoint, for inference: its predictions are read as ``class_names`` through their COCO
+    categories (:data:`COCO_CATEGORY_IDS`; other categories are dropped). Nothing is downloaded.
+
+    ``model.night_pipeline_label_names[label - 1]`` is the class of a predicted label (``None``
+    for a COCO category this project does not use), as ``class_names[label - 1]`` is for the
+    project's own models. ``pretrained_weights`` must hold the whole model's
+    ``state_dict`` (strictly: a checkpoint of another architecture fails naming the file).
+    """
+    from torchvision.models.detection import maskrcnn_resnet50_fpn, maskrcnn_resnet50_fpn_v2
+
+    if version not in COCO_VERSIONS:
+        raise ValueError(f"segmentation model: COCO version must be one of {COCO_VERSIONS}, got {version!r}")
+    unknown = sorted(set(class_names) - set(COCO_CATEGORY_IDS))
+    builder = maskrcnn_resnet50_fpn if version == "v1" else maskrcnn_resnet50_fpn_v2
+    model = builder(weights=None, weights_backbone=None, num_classes=91, min_size=int(min_size),
+                    max_size=int(max_size), box_score_thresh=float(box_score_thresh),
+                    box_detections_per_img=int(box_detections_per_img))
+    if pretrained_weights:
+        path = Path(pretrained_weights)
+        if not path.is_file():
+            raise FileNotFoundError(f"segmentation model: pretrained_weights {str(path)!r} is not a file")
+        state: Any = torch.load(path, map_location="cpu", weights_only=True)
+        if isinstance(state, dict) and "state_dict" in state:
+            state = state["state_dict"]
+        try:
+            model.load_state_dict(state)
+        except RuntimeError as exc:
+            raise ValueError(
+                f"segmentation model: {str(path)!r} is not a COCO checkpoint of torchvision's "
+                f"maskrcnn_resnet50_fpn{'' if version == 'v1' else '_v2'}: {str(exc)[:300]}"
+            ) from exc
+    names: list[str | None] = [None] * 90
+    for name in class_names:
+        if name in COCO_CATEGORY_IDS:
+            names[COCO_CATEGORY_IDS[name] - 1] = name
+    model.night_pipeline_label_names = names
+    if unknown:
+        log.info("COCO checkpoint: no COCO category for %s; they are not predicted", unknown)
+    model.night_pipeline_config = {
+        "builder": COCO_BUILDER,
+        "kwargs": {"class_names": list(class_names), "pretrained_weights": None, "version": version,
+                   "min_size": min_size, "max_size": max_size, "box_score_thresh": box_score_thresh,
+                   "box_detections_per_img": box_detections_per_img},
+    }
+    return model
+
+
 def rebuild(config: dict) -> MaskRCNN:
     """Rebuild a model from its ``night_pipeline_config`` (as stored in the model artefact)."""
     if config.get("builder") != BUILDER:

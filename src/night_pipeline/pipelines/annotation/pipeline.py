@@ -34,7 +34,13 @@ def create_pipeline(**kwargs) -> Pipeline:
             ),
             Node(
                 plan_stages,
-                ["frame_index", "annotations", "data_split", "params:mapping.traversal"],
+                [
+                    "frame_index",
+                    "annotations",
+                    "data_split",
+                    "params:mapping.traversal",
+                    "params:segmentation.models",
+                ],
                 "stage_plan",
                 name="plan_stages",
             ),

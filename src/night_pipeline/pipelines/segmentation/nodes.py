@@ -106,12 +106,24 @@ def train_segmentation_model(
     import torch
 
     from night_pipeline.segmentation.data import FrameDataset
-    from night_pipeline.segmentation.model import build_maskrcnn
+    from night_pipeline.segmentation.model import build_coco_maskrcnn, build_maskrcnn
     from night_pipeline.segmentation.train import TrainConfig, train_detector
 
     classes = list(params["classes"])
+    model_params = dict(params["model"])
+    label_set = model_params.pop("pretrained_label_set", None)
+    version = model_params.pop("coco_version", "v1")
+    if label_set == "coco":  # a user's COCO checkpoint, used as it is: inference only
+        return build_coco_maskrcnn(
+            classes, model_params.get("pretrained_weights"), version=version,
+            box_score_thresh=model_params.get("box_score_thresh", 0.05),
+            box_detections_per_img=model_params.get("box_detections_per_img", 100),
+        ).eval()
+    if label_set is not None:
+        raise ValueError(f"segmentation.models.{params['name']}.model.pretrained_label_set must be null or "
+                         f"'coco', got {label_set!r}")
     torch.manual_seed(int(params["train"].get("seed", 0)))  # the initial weights are part of the config
-    model = build_maskrcnn(classes, **params["model"])
+    model = build_maskrcnn(classes, **model_params)
     train_cfg = dict(params["train"])
     crop = train_cfg.pop("crop", None)
     object_bias = float(train_cfg.pop("object_bias", 0.75))
@@ -155,7 +167,7 @@ def evaluate_segmentation_model(
     ``eval_every[condition]``-th frame of it); left out when no test frame is labelled."""
     require(stage_plan, "segmentation_metrics")
     from night_pipeline.segmentation.evaluate import evaluate_stream
-    from night_pipeline.segmentation.inference import predict
+    from night_pipeline.segmentation.inference import class_labels, predict
 
     classes = list(params["classes"])
     split = params.get("eval_split", "test")
@@ -169,6 +181,9 @@ def evaluate_segmentation_model(
         device=_device(shared),
         progress=bool(shared.get("progress", True)),
     )
+    names = getattr(model, "night_pipeline_label_names", None)
+    if names:  # a COCO checkpoint's labels, renumbered as the configured classes
+        predictions = (class_labels(r, p, names, classes) for r, p in predictions)
     metrics = evaluate_stream(predictions, classes) if records else {"overall": {"frames": 0}}
     meta = getattr(model, "night_pipeline_metadata", {})
     history = meta.get("history", [])
@@ -192,7 +207,7 @@ def predict_instances(
         return pd.DataFrame(columns=INSTANCE_COLUMNS)
     from night_pipeline.segmentation.inference import predict, prediction_rows
 
-    classes = list(params["classes"])
+    names = getattr(model, "night_pipeline_label_names", None) or list(params["classes"])
     threshold = float(params.get("score_threshold", 0.6))
     records = [
         FrameRecord(str(r.frame_id), str(Path(shared["raw_root"]) / r.path), str(r.condition))
@@ -210,7 +225,7 @@ def predict_instances(
             device=_device(shared),
             progress=bool(shared.get("progress", True)),
         ):
-            rows.extend(prediction_rows(record, pred, classes, params["name"], threshold))
+            rows.extend(prediction_rows(record, pred, names, params["name"], threshold))
     finally:
         model.roi_heads.score_thresh = model_threshold
     return pd.DataFrame(rows, columns=INSTANCE_COLUMNS)
