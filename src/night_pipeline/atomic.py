@@ -57,3 +57,22 @@ def temporary_beside(path: str | os.PathLike, prefix: str | None = None,
     fd, tmp = tempfile.mkstemp(prefix=prefix or f".{path.name}.", suffix=suffix, dir=path.parent)
     os.fchmod(fd, 0o666 & ~_UMASK)
     return fd, tmp
+
+
+def write_bytes(path: str | os.PathLike, data: bytes, fsync: bool = True) -> None:
+    """Write ``data`` to ``path`` through a temporary name beside it, then rename: a reader sees
+    the old file or the new one. ``fsync=False`` for bulk files a rerun re-derives (frames,
+    features), where a flush per file would cost more than a crash can."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = temporary_beside(path)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            if fsync:
+                f.flush()
+                os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

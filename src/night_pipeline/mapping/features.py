@@ -19,8 +19,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from night_pipeline.atomic import write_bytes
 from night_pipeline.pairing.features import to_gray8
-from night_pipeline.synthetic.writer import write_atomic
 
 CONFS: dict[str, dict] = {
     "sift": {"detector": "sift", "max_keypoints": 4000, "contrast_threshold": 0.04, "edge_threshold": 10},
@@ -94,7 +94,7 @@ def save_features(path: str | os.PathLike, features: LocalFeatures) -> None:
     """Write features to an ``.npz`` under a temporary name, then rename: never half-written."""
     buf = io.BytesIO()
     np.savez(buf, points=features.points, descriptors=features.descriptors)
-    write_atomic(Path(path), buf.getvalue())
+    write_bytes(Path(path), buf.getvalue(), fsync=False)
 
 
 def load_features(path: str | os.PathLike) -> LocalFeatures:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import multiprocessing as mp
-import os
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -21,6 +20,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from night_pipeline.annotation.masks import encode_rle
+from night_pipeline.atomic import write_bytes
 from night_pipeline.geometry import Intrinsics
 from night_pipeline.synthetic import textures as tx
 from night_pipeline.synthetic.drive import pose_of
@@ -79,15 +79,6 @@ def _render_job(job: tuple) -> tuple[str, bytes, list[dict]]:
     return row["frame_id"], buf.tobytes(), anns
 
 
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary name, so readers never see half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-    os.replace(tmp, path)
-
-
 def _jobs(metadata: dict[str, pd.DataFrame], conditions: dict[str, str]) -> Iterator[tuple]:
     for trav, frame in metadata.items():
         for i, row in enumerate(frame[["frame_id", "x", "y", "z", "qw", "qx", "qy", "qz"]]
@@ -125,7 +116,7 @@ def render_drive(world: World, movers: dict[str, list[Mover]], metadata: dict[st
         for frame_id, png, anns in _run(state, _jobs(metadata, conditions), workers):
             trav = frame_trav[frame_id]
             rel = files[trav][frame_id]
-            write_atomic(root / rel, png)
+            write_bytes(root / rel, png, fsync=False)
             manifest[rel] = hashlib.sha256(png).hexdigest()
             doc = coco[trav]
             image_id = len(doc["images"]) + 1

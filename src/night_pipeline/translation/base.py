@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from night_pipeline.atomic import temporary_beside
+from night_pipeline.atomic import temporary_beside, write_bytes
 
 META_FILE = "translator.json"
 Images = np.ndarray | Sequence[np.ndarray]
@@ -109,20 +109,6 @@ def fingerprint(*parts: Any) -> str:
     return h.hexdigest()
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = temporary_beside(path)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def atomic_torch_save(obj: Any, path: Path) -> None:
     """``torch.save`` to a temporary file in the same folder, then ``os.replace`` onto ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -137,7 +123,7 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
 
 
 def atomic_write_json(path: Path, obj: Any) -> None:
-    atomic_write_bytes(path, json.dumps(obj, indent=2, sort_keys=True, default=str).encode())
+    write_bytes(path, json.dumps(obj, indent=2, sort_keys=True, default=str).encode())
 
 
 FIT_DATA = ("patch_pairs", "frame_pairs", "unpaired_frames", "nothing")

@@ -10,13 +10,14 @@ import numpy as np
 import pandas as pd
 
 from night_pipeline import checks
+from night_pipeline.atomic import write_bytes
 from night_pipeline.geometry import Intrinsics
 from night_pipeline.synthetic import spec
 from night_pipeline.synthetic.drive import nearest_day_truth, plan_traversal
 from night_pipeline.synthetic.dynamics import place_dynamic_objects
 from night_pipeline.synthetic.render import Lighting
 from night_pipeline.synthetic.world import ANNOTATED_CLASSES, World, build_world
-from night_pipeline.synthetic.writer import MANIFEST_NAME, render_drive, write_atomic
+from night_pipeline.synthetic.writer import MANIFEST_NAME, render_drive
 
 
 def _load_partitions(partitions: dict, order: list[str]) -> dict[str, pd.DataFrame]:
@@ -87,7 +88,7 @@ def render_synthetic_frames(params: dict, world: World, plan: dict) -> tuple[pd.
     old = json.loads(manifest_path.read_text())["frames"] if manifest_path.exists() else {}
     planned = {rel: "" for m in metadata.values() for rel in m["file"]}
     # claim the planned files first, so an interrupted run leaves nothing unowned behind
-    write_atomic(manifest_path, json.dumps({"status": "rendering", "frames": {**old, **planned}},
+    write_bytes(manifest_path, json.dumps({"status": "rendering", "frames": {**old, **planned}},
                                            indent=1, sort_keys=True).encode())
     known = {f.name for f in fields(Lighting)}
     lighting = Lighting(**{k: v for k, v in (params.get("lighting") or {}).items() if k in known})
