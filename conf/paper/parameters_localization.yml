@@ -3,24 +3,27 @@
 # output. The study does not state its epoch count; set epochs to your budget. It initialised the
 # backbones from ImageNet: put local torchvision weights under `checkpoints` (nothing is downloaded).
 localization:
-  backbones: [resnet152, googlenet]
-  checkpoints: {}              # e.g. {resnet152: data/06_models/imagenet/resnet152.pth}
-  num_threads: null
-  test_stride: 1
-  model:
-    init_output_to_mean_pose: false
-    scale_output_to_training_spread: false
-  input:
-    resize_height: 256
-    crop: 224
-  train:
-    epochs: 200
-    batch_size: 64
-    steps_per_epoch: null
-  eval:
-    batch_size: 64
-  bootstrap:
-    n_boot: 10000
+  frames:
+    test_stride: 1
+  regressor:
+    backbones: [resnet152, googlenet]
+    checkpoints: {}            # e.g. {resnet152: data/06_models/imagenet/resnet152.pth}
+    num_threads: null
+    model:
+      init_output_to_mean_pose: false
+      scale_output_to_training_spread: false
+    input:
+      resize_height: 256
+      crop: 224
+    train:
+      epochs: 200
+      batch_size: 64
+      steps_per_epoch: null
+    eval:
+      batch_size: 64
+  evaluation:
+    bootstrap:
+      n_boot: 10000
   saliency:
     frames: 4
     n_steps: 40

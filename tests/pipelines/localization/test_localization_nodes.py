@@ -30,19 +30,23 @@ def frames(toy, params):
 
 @pytest.fixture(scope="module")
 def models(toy, params, frames):
-    ut = train_pose_models_ut(frames, toy["masks"], toy["channel_statistics"], params)
-    mt = train_pose_models_mt(frames, toy["masks"], toy["channel_statistics"], params)
+    ut = train_pose_models_ut(frames, toy["masks"], toy["channel_statistics"], params, params["image_root"])
+    mt = train_pose_models_mt(frames, toy["masks"], toy["channel_statistics"], params, params["image_root"])
     return ut, mt
 
 
 @pytest.fixture(scope="module")
 def predictions(toy, params, frames, models):
-    return predict_test_poses(*models, frames, toy["masks"], toy["channel_statistics"], params)
+    return predict_test_poses(
+        *models, frames, toy["masks"], toy["channel_statistics"], params, params["image_root"]
+    )
 
 
 @pytest.fixture(scope="module")
 def evaluated(params, frames, predictions):
-    return evaluate_poses(predictions, predict_baseline_poses(frames, params), frames, params)
+    return evaluate_poses(
+        predictions, predict_baseline_poses(frames, params["baselines"], params["image_root"]), frames, params
+    )
 
 
 def test_select_pose_frames(toy, params, frames):
@@ -83,8 +87,12 @@ def test_models_round_trip_through_the_catalog_dataset(tmp_path, models, frames,
     )
     ds.save(models[0])
     loaded = {k: v() for k, v in ds.load().items()}
-    a = predict_test_poses(models[0], {}, frames, toy["masks"], toy["channel_statistics"], params)
-    b = predict_test_poses(loaded, {}, frames, toy["masks"], toy["channel_statistics"], params)
+    a = predict_test_poses(
+        models[0], {}, frames, toy["masks"], toy["channel_statistics"], params, params["image_root"]
+    )
+    b = predict_test_poses(
+        loaded, {}, frames, toy["masks"], toy["channel_statistics"], params, params["image_root"]
+    )
     np.testing.assert_allclose(
         a.filter(like="pred_").to_numpy(), b.filter(like="pred_").to_numpy(), atol=1e-5
     )
@@ -104,7 +112,7 @@ def test_predict_test_poses_covers_the_four_combinations(predictions, frames):
 
 
 def test_baselines_node(frames, params):
-    base = predict_baseline_poses(frames, params)
+    base = predict_baseline_poses(frames, params["baselines"], params["image_root"])
     mean = base[base["method"] == "mean pose"]
     train = frames[frames["role"] == "train"]
     np.testing.assert_allclose(mean["pred_x"], train["x"].mean())
@@ -146,7 +154,15 @@ def test_plot_pose_errors(evaluated, params):
 
 
 def test_compute_saliency(models, frames, toy, params):
-    figures, report = compute_saliency(*models, frames, toy["masks"], toy["channel_statistics"], params)
+    figures, report = compute_saliency(
+        *models,
+        frames,
+        toy["masks"],
+        toy["channel_statistics"],
+        params,
+        params["saliency"],
+        params["image_root"],
+    )
     assert len(figures) == 2 and all(k.startswith("day_2_") for k in figures)
     assert len(report["maps"]) == 4  # UT and MT model, position and rotation, one frame
     assert {m["target"] for m in report["maps"]} == {"position", "rotation"}

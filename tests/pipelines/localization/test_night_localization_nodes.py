@@ -10,10 +10,17 @@ from night_pipeline.pipelines.night_localization.pipeline import create_pipeline
 PLAN = stage_plan_running_all()
 
 
+def _night(models, converted, frame_index, stats, params):
+    """The node with its blocks taken from the flat test parameters."""
+    return evaluate_night_localization(
+        models, converted, frame_index, stats, params, params, params["night"], params["image_root"]
+    )
+
+
 @pytest.fixture(scope="module")
 def models(toy, params):
     frames = select_pose_frames(toy["frame_index"], toy["mask_stats"], PLAN, params)
-    return train_pose_models_ut(frames, toy["masks"], toy["channel_statistics"], params)
+    return train_pose_models_ut(frames, toy["masks"], toy["channel_statistics"], params, params["image_root"])
 
 
 def _converted(toy):
@@ -28,9 +35,7 @@ def _converted(toy):
 
 
 def test_night_localization_table(toy, params, models):
-    table, errors = evaluate_night_localization(
-        models, _converted(toy), toy["frame_index"], toy["channel_statistics"], params
-    )
+    table, errors = _night(models, _converted(toy), toy["frame_index"], toy["channel_statistics"], params)
     assert table["input"].tolist() == [AS_IS, "night → brighten", "night → colour", DAY]
     assert table.set_index("input")["frames"].to_dict() == {
         AS_IS: 6,
@@ -59,24 +64,24 @@ def test_converted_frames_of_another_night_traversal_are_left_out(toy, params, m
     night_2["frame_id"] = "x" + night_2["frame_id"]
     both = pd.concat([fi, night_2], ignore_index=True)
     stats = toy["channel_statistics"]
-    table, _ = evaluate_night_localization(models, {**converted, **other}, both, stats, params)
+    table, _ = _night(models, {**converted, **other}, both, stats, params)
     assert table.set_index("input")["frames"].to_dict()["night → brighten"] == 6
     ghost = {**converted, "brighten/ghost": next(iter(converted.values()))}
     with pytest.raises(ValueError, match="1 frame\\(s\\) not in frame_index, e.g. \\['ghost'\\]"):
-        evaluate_night_localization(models, ghost, fi, stats, params)
+        _night(models, ghost, fi, stats, params)
     with pytest.raises(ValueError, match="no frame of night traversal 'night_1'"):
-        evaluate_night_localization(models, other, both, toy["channel_statistics"], params)
+        _night(models, other, both, toy["channel_statistics"], params)
 
 
 def test_night_localization_without_conversions_and_bad_keys(toy, params, models):
-    table, _ = evaluate_night_localization(models, {}, toy["frame_index"], toy["channel_statistics"], params)
+    table, _ = _night(models, {}, toy["frame_index"], toy["channel_statistics"], params)
     assert table["input"].tolist() == [AS_IS, DAY]
     with pytest.raises(ValueError, match="<method>/<frame_id>"):
-        evaluate_night_localization(
+        _night(
             models, {"nomethod": np.zeros((40, 48))}, toy["frame_index"], toy["channel_statistics"], params
         )
     with pytest.raises(ValueError, match="absent from converted_frames"):
-        evaluate_night_localization(
+        _night(
             models,
             _converted(toy),
             toy["frame_index"],
@@ -93,5 +98,8 @@ def test_the_pipeline_reads_the_converted_frames():
         "converted_frames",
         "frame_index",
         "channel_statistics",
-        "params:localization",
+        "params:localization.regressor",
+        "params:localization.evaluation",
+        "params:localization.night",
+        "params:localization.image_root",
     }

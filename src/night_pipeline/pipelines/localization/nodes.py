@@ -9,10 +9,8 @@ registering the pipelines (every ``kedro`` command) imports none of them.
 
 from __future__ import annotations
 
-import functools
 import logging
 from collections.abc import Callable, Mapping
-from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,8 +19,18 @@ import pandas as pd
 
 from night_pipeline.ingestion.sources import POSE_COLUMNS
 from night_pipeline.localization.baselines import global_descriptor, mean_pose, nearest_neighbour
-from night_pipeline.localization.errors import BENCHMARK_THRESHOLDS, pose_errors, pose_targets
+from night_pipeline.localization.errors import pose_errors, pose_targets
 from night_pipeline.localization.plots import box_figure, cdf_figure, fraction_bins_figure, saliency_figure
+from night_pipeline.localization.settings import (
+    bootstrap_settings,
+    lazy,
+    load_models,
+    pose_dataset,
+    regressor_params,
+    thresholds,
+    torch_threads,
+    train_config,
+)
 from night_pipeline.localization.stats import summarise_errors
 from night_pipeline.masking.masks import FRACTION_BINS, fraction_bin
 from night_pipeline.stages import require
@@ -30,110 +38,11 @@ from night_pipeline.stages import require
 if TYPE_CHECKING:
     from torch import nn
 
-    from night_pipeline.localization.data import PoseFrameDataset
-    from night_pipeline.localization.train import TrainConfig
 
 log = logging.getLogger(__name__)
 MASKINGS = ("UT", "MT")
 PRED_COLUMNS = [f"pred_{c}" for c in POSE_COLUMNS]
 BASELINES = ("mean pose", "nearest neighbour")
-
-
-# --------------------------------------------------------------------------------------- helpers
-def _stats(channel_statistics: dict) -> tuple[list[float], list[float]]:
-    if "mean" not in channel_statistics or "std" not in channel_statistics:
-        raise ValueError("channel_statistics must hold 'mean' and 'std' lists (masking pipeline output)")
-    return list(channel_statistics["mean"]), list(channel_statistics["std"])
-
-
-def _dataset(
-    frames: pd.DataFrame,
-    params: dict,
-    channel_statistics: dict,
-    train: bool,
-    masked: bool,
-    masks: Mapping | None,
-    images: Mapping | None = None,
-) -> PoseFrameDataset:
-    from night_pipeline.localization.data import PoseFrameDataset
-
-    mean, std = _stats(channel_statistics)
-    inp = params["input"]
-    return PoseFrameDataset(
-        frames,
-        params.get("image_root"),
-        mean,
-        std,
-        int(inp["resize_height"]),
-        int(inp["crop"]),
-        train=train,
-        masked=masked,
-        masks=masks,
-        images=images,
-        seed=int(params.get("seed", 0)),
-    )
-
-
-def _train_config(params: dict) -> TrainConfig:
-    from night_pipeline.localization.train import TrainConfig
-
-    t = dict(params["train"])
-    if "betas" in t:
-        t["betas"] = tuple(float(b) for b in t["betas"])
-    t.setdefault("seed", int(params.get("seed", 0)))
-    return TrainConfig(**t)
-
-
-def _thresholds(params: dict) -> list[tuple[float, float]]:
-    return [tuple(map(float, t)) for t in params.get("thresholds", BENCHMARK_THRESHOLDS)]
-
-
-def _bootstrap(params: dict) -> dict:
-    b = params.get("bootstrap", {})
-    return {
-        "n_boot": int(b.get("n_boot", 1000)),
-        "confidence": float(b.get("confidence", 0.95)),
-        "seed": int(params.get("seed", 0)),
-    }
-
-
-def _models(partitions: Mapping[str, Callable | nn.Module]) -> dict[str, nn.Module]:
-    from torch import nn
-
-    return {
-        k: (v() if callable(v) and not isinstance(v, nn.Module) else v) for k, v in sorted(partitions.items())
-    }
-
-
-@contextmanager
-def _threads(params: dict):
-    """``localization.num_threads``: torch CPU threads inside a node (null: torch's default), restored
-    afterwards. One thread is much faster than two on a CPU other processes keep busy."""
-    import torch
-
-    before = torch.get_num_threads()
-    if params.get("num_threads"):
-        torch.set_num_threads(int(params["num_threads"]))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
-def _with_threads(fn):
-    """Run a node (its last argument: the params) under ``_threads``."""
-
-    @functools.wraps(fn)
-    def node(*args):
-        with _threads(args[-1]):
-            return fn(*args)
-
-    return node
-
-
-def _lazy(model: nn.Module) -> Callable[[], nn.Module]:
-    """A saver for ``PartitionedDataset`` (it calls callables, and a module is callable)."""
-    return lambda: model
 
 
 def _label(backbone: str, train_masking: str, test_masking: str) -> str:
@@ -144,11 +53,11 @@ def _label(backbone: str, train_masking: str, test_masking: str) -> str:
 def select_pose_frames(
     frame_index: pd.DataFrame, mask_stats: pd.DataFrame, stage_plan: dict, params: dict
 ) -> pd.DataFrame:
-    """Frames of the training and test traversals (``localization.train_traversals`` /
+    """Frames of the training and test traversals (``localization.frames.train_traversals`` /
     ``test_traversals``) with a ``role`` column (train | test) and the whole-frame masked fraction.
     Left out for a drive without poses.
 
-    ``localization.test_stride`` keeps every n-th frame of each test traversal (1: all). Fails
+    ``localization.frames.test_stride`` keeps every n-th frame of each test traversal (1: all). Fails
     naming the traversal when one is absent, and the frames when a pose or a mask is missing.
     """
     require(stage_plan, "pose_regression")
@@ -199,10 +108,10 @@ def select_pose_frames(
     return frames
 
 
-def train_pose_models(
+def train_poseload_models(
     pose_frames: pd.DataFrame, dynamic_masks: Mapping, channel_statistics: dict, params: dict, masked: bool
 ) -> dict[str, Callable[[], nn.Module]]:
-    """One regressor per ``localization.backbones`` trained on the training frames, unmasked
+    """One regressor per ``localization.regressor.backbones`` trained on the training frames, unmasked
     (UT) or masked (MT). Checkpoints every epoch under ``checkpoint_dir/<backbone>_<UT|MT>``.
     Returns ``{backbone: loader}`` for the partitioned model dataset."""
     import torch
@@ -212,8 +121,8 @@ def train_pose_models(
 
     tag = "MT" if masked else "UT"
     train = pose_frames[pose_frames["role"] == "train"]
-    dataset = _dataset(train, params, channel_statistics, train=True, masked=masked, masks=dynamic_masks)
-    config = _train_config(params)
+    dataset = pose_dataset(train, params, channel_statistics, train=True, masked=masked, masks=dynamic_masks)
+    config = train_config(params)
     m = params.get("model", {})
     offset = mean_pose(dataset.poses).tolist() if m.get("init_output_to_mean_pose", True) else None
     scale = None
@@ -256,28 +165,69 @@ def train_pose_models(
             "s_q": float(loss_fn.s_q.detach()),
             "train_frames": len(dataset),
         }
-        models[backbone] = _lazy(model)
+        models[backbone] = lazy(model)
     return models
 
 
-@_with_threads
 def train_pose_models_ut(
-    pose_frames: pd.DataFrame, dynamic_masks: Mapping, channel_statistics: dict, params: dict
+    pose_frames: pd.DataFrame,
+    dynamic_masks: Mapping,
+    channel_statistics: dict,
+    regressor: dict,
+    image_root: str,
 ) -> dict[str, Callable[[], nn.Module]]:
     """The UT regressors: trained on unmasked frames."""
-    return train_pose_models(pose_frames, dynamic_masks, channel_statistics, params, masked=False)
+    with torch_threads(regressor):
+        return train_poseload_models(
+            pose_frames,
+            dynamic_masks,
+            channel_statistics,
+            regressor_params(regressor, image_root),
+            masked=False,
+        )
 
 
-@_with_threads
 def train_pose_models_mt(
-    pose_frames: pd.DataFrame, dynamic_masks: Mapping, channel_statistics: dict, params: dict
+    pose_frames: pd.DataFrame,
+    dynamic_masks: Mapping,
+    channel_statistics: dict,
+    regressor: dict,
+    image_root: str,
 ) -> dict[str, Callable[[], nn.Module]]:
     """The MT regressors: trained on frames whose dynamic objects are zeroed after standardisation."""
-    return train_pose_models(pose_frames, dynamic_masks, channel_statistics, params, masked=True)
+    with torch_threads(regressor):
+        return train_poseload_models(
+            pose_frames,
+            dynamic_masks,
+            channel_statistics,
+            regressor_params(regressor, image_root),
+            masked=True,
+        )
 
 
-@_with_threads
-def predict_test_poses(
+def predict_test_poses(  # noqa: PLR0913  (the two model sets, the frames, masks and statistics)
+    pose_models_ut: Mapping,
+    pose_models_mt: Mapping,
+    pose_frames: pd.DataFrame,
+    dynamic_masks: Mapping,
+    channel_statistics: dict,
+    regressor: dict,
+    image_root: str,
+) -> pd.DataFrame:
+    """Poses of every test frame for the four combinations of every backbone, with the masked
+    fraction of the central input crop."""
+    with torch_threads(regressor):
+        return _predict_test_poses(
+            pose_models_ut,
+            pose_models_mt,
+            pose_frames,
+            dynamic_masks,
+            channel_statistics,
+            regressor_params(regressor, image_root),
+        )
+
+
+def _predict_test_poses(
     pose_models_ut: Mapping,
     pose_models_mt: Mapping,
     pose_frames: pd.DataFrame,
@@ -285,19 +235,17 @@ def predict_test_poses(
     channel_statistics: dict,
     params: dict,
 ) -> pd.DataFrame:
-    """Poses of every test frame for the four combinations of every backbone, with the masked
-    fraction of the central input crop."""
     from night_pipeline.localization.train import predict_poses
 
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
     bs = int(params.get("eval", {}).get("batch_size", 32))
     device = params.get("device", "auto")
     rows = []
-    dataset = _dataset(test, params, channel_statistics, train=False, masked=False, masks=dynamic_masks)
+    dataset = pose_dataset(test, params, channel_statistics, train=False, masked=False, masks=dynamic_masks)
     for test_tag in MASKINGS:
         dataset.masked = test_tag == "MT"  # one dataset: the resized frames are cached once
         for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
-            for backbone, model in _models(partitions).items():
+            for backbone, model in load_models(partitions).items():
                 pred, frac = predict_poses(
                     model,
                     dataset,
@@ -318,10 +266,12 @@ def predict_test_poses(
     return pd.concat(rows, ignore_index=True)
 
 
-def predict_baseline_poses(pose_frames: pd.DataFrame, params: dict) -> pd.DataFrame:
+def predict_baseline_poses(pose_frames: pd.DataFrame, baselines: dict, image_root: str) -> pd.DataFrame:
     """The mean training pose, and the pose of the nearest training frame (global descriptor), for
     every test frame."""
     from night_pipeline.localization.data import PoseFrameDataset
+
+    params = {"baselines": baselines, "image_root": image_root}
 
     train = pose_frames[pose_frames["role"] == "train"].reset_index(drop=True)
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
@@ -380,7 +330,7 @@ def evaluate_poses(
     t, r = pose_errors(errors[PRED_COLUMNS].to_numpy(float), gt)
     errors["translation_error_m"], errors["rotation_error_deg"] = t, r
     errors["fraction_bin"] = [fraction_bin(f) if np.isfinite(f) else None for f in errors["masked_fraction"]]
-    boot, thr = _bootstrap(params), _thresholds(params)
+    boot, thr = bootstrap_settings(params), thresholds(params)
     rows, bins = [], []
     keys = [
         "traversal",
@@ -457,8 +407,31 @@ def _saliency_frames(test: pd.DataFrame, n: int, prefer: str | None) -> pd.DataF
     return pool.iloc[picks]
 
 
-@_with_threads
-def compute_saliency(
+def compute_saliency(  # noqa: PLR0913  (the two model sets, the frames, masks, statistics, settings)
+    pose_models_ut: Mapping,
+    pose_models_mt: Mapping,
+    pose_frames: pd.DataFrame,
+    dynamic_masks: Mapping,
+    channel_statistics: dict,
+    regressor: dict,
+    saliency: dict,
+    image_root: str,
+) -> tuple[dict, dict]:
+    """Integrated Gradients + SmoothGrad maps (position and rotation) of the UT and MT models for
+    ``saliency.frames`` test frames, each model seeing its own kind of input (UT: unmasked,
+    MT: masked). Returns the figures and a report with the convergence deltas."""
+    with torch_threads(regressor):
+        return _compute_saliency(
+            pose_models_ut,
+            pose_models_mt,
+            pose_frames,
+            dynamic_masks,
+            channel_statistics,
+            regressor_params(regressor, image_root, saliency=saliency),
+        )
+
+
+def _compute_saliency(
     pose_models_ut: Mapping,
     pose_models_mt: Mapping,
     pose_frames: pd.DataFrame,
@@ -466,9 +439,6 @@ def compute_saliency(
     channel_statistics: dict,
     params: dict,
 ) -> tuple[dict, dict]:
-    """Integrated Gradients + SmoothGrad maps (position and rotation) of the UT and MT models for
-    ``saliency.frames`` test frames, each model seeing its own kind of input (UT: unmasked,
-    MT: masked). Returns the figures and a report with the convergence deltas."""
     from night_pipeline.localization.saliency import TARGETS, attribute
 
     s = params.get("saliency", {})
@@ -490,10 +460,10 @@ def compute_saliency(
         },
     )
     for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
-        dataset = _dataset(
+        dataset = pose_dataset(
             chosen, params, channel_statistics, train=False, masked=train_tag == "MT", masks=dynamic_masks
         )
-        for backbone, model in _models(partitions).items():
+        for backbone, model in load_models(partitions).items():
             for i in range(len(dataset)):
                 item = dataset[i]
                 fid = dataset.frame_ids[i]

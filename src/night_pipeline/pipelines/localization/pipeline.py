@@ -14,7 +14,9 @@ from night_pipeline.pipelines.localization.nodes import (
     train_pose_models_ut,
 )
 
-DATA = ["dynamic_masks", "channel_statistics", "params:localization"]
+# narrow parameter inputs: a change to one block re-runs only the nodes that read it
+REGRESSOR = ["params:localization.regressor", "params:localization.image_root"]
+DATA = ["dynamic_masks", "channel_statistics", *REGRESSOR]
 
 
 def create_pipeline(**kwargs) -> Pipeline:
@@ -22,7 +24,7 @@ def create_pipeline(**kwargs) -> Pipeline:
         [
             Node(
                 select_pose_frames,
-                ["frame_index", "mask_stats", "stage_plan", "params:localization"],
+                ["frame_index", "mask_stats", "stage_plan", "params:localization.frames"],
                 "pose_frames",
                 name="select_pose_frames",
             ),
@@ -36,25 +38,39 @@ def create_pipeline(**kwargs) -> Pipeline:
             ),
             Node(
                 predict_baseline_poses,
-                ["pose_frames", "params:localization"],
+                ["pose_frames", "params:localization.baselines", "params:localization.image_root"],
                 "pose_baseline_predictions",
                 name="predict_baseline_poses",
             ),
             Node(
                 evaluate_poses,
-                ["pose_predictions", "pose_baseline_predictions", "pose_frames", "params:localization"],
+                [
+                    "pose_predictions",
+                    "pose_baseline_predictions",
+                    "pose_frames",
+                    "params:localization.evaluation",
+                ],
                 ["pose_errors", "pose_table", "pose_errors_by_masked_fraction"],
                 name="evaluate_poses",
             ),
             Node(
                 plot_pose_errors,
-                ["pose_errors", "pose_errors_by_masked_fraction", "params:localization"],
+                ["pose_errors", "pose_errors_by_masked_fraction", "params:localization.evaluation"],
                 "pose_error_figures@plot",
                 name="plot_pose_errors",
             ),
             Node(
                 compute_saliency,
-                ["pose_models_ut", "pose_models_mt", "pose_frames", *DATA],
+                [
+                    "pose_models_ut",
+                    "pose_models_mt",
+                    "pose_frames",
+                    "dynamic_masks",
+                    "channel_statistics",
+                    "params:localization.regressor",
+                    "params:localization.saliency",
+                    "params:localization.image_root",
+                ],
                 ["saliency_figures@plot", "saliency_report"],
                 name="compute_saliency",
             ),

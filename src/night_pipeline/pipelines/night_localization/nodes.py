@@ -9,14 +9,15 @@ import pandas as pd
 
 from night_pipeline.ingestion.sources import POSE_COLUMNS
 from night_pipeline.localization.errors import pose_errors, pose_targets
-from night_pipeline.localization.stats import summarise_errors
-from night_pipeline.pipelines.localization.nodes import (
-    _bootstrap,
-    _dataset,
-    _models,
-    _thresholds,
-    _with_threads,
+from night_pipeline.localization.settings import (
+    bootstrap_settings,
+    load_models,
+    pose_dataset,
+    regressor_params,
+    thresholds,
+    torch_threads,
 )
+from night_pipeline.localization.stats import summarise_errors
 from night_pipeline.translation.compose import by_method
 
 AS_IS = "night as is"
@@ -35,19 +36,39 @@ def _converted_by_method(converted_frames: Mapping, methods: list[str] | None) -
     return dict(sorted(out.items()))
 
 
-@_with_threads
-def evaluate_night_localization(
+def evaluate_night_localization(  # noqa: PLR0913  (models, frames, statistics and their settings)
     pose_models_ut: Mapping,
     converted_frames: Mapping,
     frame_index: pd.DataFrame,
     channel_statistics: dict,
-    params: dict,
+    regressor: dict,
+    evaluation: dict,
+    night: dict,
+    image_root: str,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The UT regressors tested on the night traversal's frames as they are, as each translation
     method converted them, and on the day test traversal's frames nearest (by true position) to
     those night frames, for reference. Returns the table (median/mean errors with bootstrap
     intervals and the share of frames within (0.25 m, 2 deg), (0.5 m, 5 deg), (5 m, 10 deg)) and
     the per-frame errors."""
+    params = regressor_params(
+        regressor,
+        image_root,
+        night=night,
+        bootstrap=evaluation.get("bootstrap", {}),
+        thresholds=evaluation.get("thresholds"),
+    )
+    with torch_threads(regressor):
+        return _evaluate(pose_models_ut, converted_frames, frame_index, channel_statistics, params)
+
+
+def _evaluate(
+    pose_models_ut: Mapping,
+    converted_frames: Mapping,
+    frame_index: pd.DataFrame,
+    channel_statistics: dict,
+    params: dict,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     from scipy.spatial import cKDTree
 
     from night_pipeline.localization.train import predict_poses
@@ -72,8 +93,10 @@ def evaluate_night_localization(
     # other night traversals' converted frames (e.g. conf/quality's night_2) are not tested here
     night = night[night["frame_id"].isin(converted_ids)].reset_index(drop=True)
     if not len(night):
-        raise ValueError(f"converted_frames holds no frame of night traversal {night_trav!r} "
-                         "(localization.night.night_traversal)")
+        raise ValueError(
+            f"converted_frames holds no frame of night traversal {night_trav!r} "
+            "(localization.night.night_traversal)"
+        )
     tree = cKDTree(pose_targets(day)[:, :3])
     _, nearest = tree.query(pose_targets(night)[:, :3])
     day_ref = day.iloc[np.unique(nearest)].reset_index(drop=True)
@@ -82,11 +105,11 @@ def evaluate_night_localization(
         frames = night[night["frame_id"].isin(images)].reset_index(drop=True)
         sets.insert(-1, (f"night → {method}", method, night_trav, frames, images))
     bs = int(params.get("eval", {}).get("batch_size", 32))
-    boot, thr = _bootstrap(params), _thresholds(params)
+    boot, thr = bootstrap_settings(params), thresholds(params)
     rows, per_frame = [], []
-    for backbone, model in _models(pose_models_ut).items():
+    for backbone, model in load_models(pose_models_ut).items():
         for name, method, trav, frames, images in sets:
-            ds = _dataset(
+            ds = pose_dataset(
                 frames, params, channel_statistics, train=False, masked=False, masks=None, images=images
             )
             pred, _ = predict_poses(model, ds, bs, params.get("device", "auto"))

@@ -1,0 +1,111 @@
+"""The localization nodes' settings as the domain functions read them: datasets, training
+configuration, bootstrap and thresholds, torch threads (no Kedro). Shared by the ``localization``
+and ``night_localization`` pipelines, and usable from a notebook or a study script."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from contextlib import contextmanager
+from typing import TYPE_CHECKING
+
+import pandas as pd
+
+from night_pipeline.localization.errors import BENCHMARK_THRESHOLDS
+
+if TYPE_CHECKING:
+    from torch import nn
+
+    from night_pipeline.localization.data import PoseFrameDataset
+    from night_pipeline.localization.train import TrainConfig
+
+
+def channel_stats(channel_statistics: dict) -> tuple[list[float], list[float]]:
+    if "mean" not in channel_statistics or "std" not in channel_statistics:
+        raise ValueError("channel_statistics must hold 'mean' and 'std' lists (masking pipeline output)")
+    return list(channel_statistics["mean"]), list(channel_statistics["std"])
+
+
+def pose_dataset(
+    frames: pd.DataFrame,
+    params: dict,
+    channel_statistics: dict,
+    train: bool,
+    masked: bool,
+    masks: Mapping | None,
+    images: Mapping | None = None,
+) -> PoseFrameDataset:
+    from night_pipeline.localization.data import PoseFrameDataset
+
+    mean, std = channel_stats(channel_statistics)
+    inp = params["input"]
+    return PoseFrameDataset(
+        frames,
+        params.get("image_root"),
+        mean,
+        std,
+        int(inp["resize_height"]),
+        int(inp["crop"]),
+        train=train,
+        masked=masked,
+        masks=masks,
+        images=images,
+        seed=int(params.get("seed", 0)),
+    )
+
+
+def train_config(params: dict) -> TrainConfig:
+    from night_pipeline.localization.train import TrainConfig
+
+    t = dict(params["train"])
+    if "betas" in t:
+        t["betas"] = tuple(float(b) for b in t["betas"])
+    t.setdefault("seed", int(params.get("seed", 0)))
+    return TrainConfig(**t)
+
+
+def thresholds(params: dict) -> list[tuple[float, float]]:
+    return [tuple(map(float, t)) for t in params.get("thresholds", BENCHMARK_THRESHOLDS)]
+
+
+def bootstrap_settings(params: dict) -> dict:
+    b = params.get("bootstrap", {})
+    return {
+        "n_boot": int(b.get("n_boot", 1000)),
+        "confidence": float(b.get("confidence", 0.95)),
+        "seed": int(params.get("seed", 0)),
+    }
+
+
+def load_models(partitions: Mapping[str, Callable | nn.Module]) -> dict[str, nn.Module]:
+    from torch import nn
+
+    return {
+        k: (v() if callable(v) and not isinstance(v, nn.Module) else v) for k, v in sorted(partitions.items())
+    }
+
+
+@contextmanager
+def torch_threads(params: dict):
+    """``localization.regressor.num_threads``: torch CPU threads inside a node (null: torch's
+    default), restored afterwards. One thread is much faster than two on a CPU other processes keep busy."""
+    import torch
+
+    before = torch.get_num_threads()
+    if params.get("num_threads"):
+        torch.set_num_threads(int(params["num_threads"]))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def regressor_params(regressor: dict, image_root: str | None, **blocks) -> dict:
+    """The one dict the helpers read: ``localization.regressor`` with the frames' root and the
+    other blocks a node takes (``saliency``, ``night``, ...). The nodes take the narrow
+    ``params:localization.<block>`` inputs, so a change to one block re-runs only its readers."""
+    return {**regressor, "image_root": image_root, **blocks}
+
+
+def lazy(model: nn.Module) -> Callable[[], nn.Module]:
+    """A saver for ``PartitionedDataset`` (it calls callables, and a module is callable)."""
+    return lambda: model
