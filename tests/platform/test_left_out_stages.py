@@ -107,3 +107,12 @@ def test_another_runner_stops_at_the_stage_and_says_how_to_go_on(tmp_path):
     (tmp_path / "raw.json").write_text(json.dumps({"n": 4}))
     with pytest.raises(StageSkipped, match=r"segmentation left out: no labels; add labels\. The default "):
         SequentialRunner().run(PIPELINE, _catalog(tmp_path, labels=False))
+
+
+def test_a_parameter_the_configuration_lacks_is_named(tmp_path):
+    """Kedro's empty MemoryDataset would say only "Data for MemoryDataset has not been saved yet"."""
+    pipeline = Pipeline([Node(frames_only, "params:frames.block", "frames", name="frames_only")])
+    catalog = DataCatalog({"frames": JSONDataset(filepath=str(tmp_path / "frames.json"))})
+    runner = IncrementalRunner(manifest_path=tmp_path / "manifest.json", packages=("tests",))
+    with pytest.raises(ValueError, match=r"parameter 'frames.block', an input of the pipeline, is not in the"):
+        runner.run(pipeline, catalog)

@@ -98,7 +98,15 @@ def fingerprint(catalog: Any, name: str, cache: FileStatCache) -> tuple[str, str
     """``(kind, fingerprint)`` of a dataset as it is now (memory: no fingerprint of its own)."""
     kind = kind_of(catalog, name)
     if kind == PARAMS:
-        return kind, value_fingerprint(get_dataset(catalog, name).load())
+        dataset = get_dataset(catalog, name)
+        try:
+            value = dataset.load()
+        except Exception as exc:  # noqa: BLE001  (Kedro's own message names no parameter)
+            raise ValueError(
+                f"parameter {name.removeprefix('params:')!r}, an input of the pipeline, is not in the "
+                "configuration (conf/<env>/parameters*.yml)"
+            ) from exc
+        return kind, value_fingerprint(value)
     if kind == FILES:
         return kind, files_fingerprint(get_dataset(catalog, name), cache)
     if kind == UNKNOWN:
