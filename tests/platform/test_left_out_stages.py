@@ -114,5 +114,5 @@ def test_a_parameter_the_configuration_lacks_is_named(tmp_path):
     pipeline = Pipeline([Node(frames_only, "params:frames.block", "frames", name="frames_only")])
     catalog = DataCatalog({"frames": JSONDataset(filepath=str(tmp_path / "frames.json"))})
     runner = IncrementalRunner(manifest_path=tmp_path / "manifest.json", packages=("tests",))
-    with pytest.raises(ValueError, match=r"parameter 'frames.block', an input of the pipeline, is not in the"):
+    with pytest.raises(ValueError, match=r"parameter 'frames.block', an input of the pipeline, is not"):
         runner.run(pipeline, catalog)

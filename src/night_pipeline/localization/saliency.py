@@ -32,7 +32,7 @@ import torch
 from captum.attr import IntegratedGradients, NoiseTunnel
 from torch import nn
 
-from night_pipeline.localization.train import resolve_device
+from night_pipeline.training import resolve_device
 
 TARGETS = ("position", "rotation")
 

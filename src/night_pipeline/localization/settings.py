@@ -5,7 +5,6 @@ and ``night_localization`` pipelines, and usable from a notebook or a study scri
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 import pandas as pd
@@ -84,19 +83,13 @@ def load_models(partitions: Mapping[str, Callable | nn.Module]) -> dict[str, nn.
     }
 
 
-@contextmanager
 def torch_threads(params: dict):
     """``localization.regressor.num_threads``: torch CPU threads inside a node (null: torch's
-    default), restored afterwards. One thread is much faster than two on a CPU other processes keep busy."""
-    import torch
+    default), restored afterwards. One thread is much faster than two on a CPU other processes
+    keep busy."""
+    from night_pipeline.training import torch_threads as threads
 
-    before = torch.get_num_threads()
-    if params.get("num_threads"):
-        torch.set_num_threads(int(params["num_threads"]))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
+    return threads(params.get("num_threads"))
 
 
 def regressor_params(regressor: dict, image_root: str | None, **blocks) -> dict:

@@ -12,8 +12,6 @@ import hashlib
 import json
 import logging
 import math
-import os
-import random
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -25,6 +23,7 @@ from tqdm.auto import tqdm
 
 from night_pipeline.localization.data import PoseFrameDataset, collate
 from night_pipeline.localization.loss import HomoscedasticPoseLoss
+from night_pipeline.training import epoch_batches, resolve_device, rng_state, save_atomic, set_rng_state
 
 log = logging.getLogger(__name__)
 CHECKPOINT_NAME = "last.pt"
@@ -54,12 +53,6 @@ class TrainConfig:
             raise ValueError("localization training: lr must be > 0")
 
 
-def resolve_device(device: str | None) -> torch.device:
-    if device in (None, "auto"):
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
-
-
 def fingerprint(config: TrainConfig, model_config: dict, masked: bool, data: dict) -> str:
     blob = json.dumps(
         {"train": asdict(config), "model": model_config, "masked": masked, "data": data},
@@ -67,40 +60,6 @@ def fingerprint(config: TrainConfig, model_config: dict, masked: bool, data: dic
         default=str,
     )
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def _rng_state() -> dict:
-    return {
-        "torch": torch.get_rng_state(),
-        "numpy": np.random.get_state(),  # noqa: NPY002
-        "python": random.getstate(),
-        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
-    }
-
-
-def _set_rng_state(state: dict) -> None:
-    torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])  # noqa: NPY002
-    random.setstate(state["python"])
-    if state.get("cuda") and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda"])
-
-
-def save_atomic(obj, path: Path) -> None:
-    """``torch.save`` to a temporary name in the same folder, then rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def epoch_batches(n: int, steps: int, batch_size: int, seed: int, epoch: int) -> list[list[int]]:
-    """Full batches of one epoch from seeded permutations of the frames."""
-    gen = torch.Generator().manual_seed(seed * 1000003 + epoch)
-    order: list[int] = []
-    while len(order) < steps * batch_size:
-        order.extend(torch.randperm(n, generator=gen).tolist())
-    return [order[i * batch_size : (i + 1) * batch_size] for i in range(steps)]
 
 
 def train_regressor(
@@ -153,7 +112,7 @@ def train_regressor(
             model.load_state_dict(state["model"])
             loss_fn.load_state_dict(state["loss"])
             optimiser.load_state_dict(state["optimiser"])
-            _set_rng_state(state["rng"])
+            set_rng_state(state["rng"])
             start, history = int(state["epoch"]) + 1, list(state["history"])
             log.info("%s: resuming from %s after epoch %d", name, ckpt, start)
         else:
@@ -217,7 +176,7 @@ def train_regressor(
                     "model": model.state_dict(),
                     "loss": loss_fn.state_dict(),
                     "optimiser": optimiser.state_dict(),
-                    "rng": _rng_state(),
+                    "rng": rng_state(),
                     "history": history,
                 },
                 ckpt,

@@ -6,19 +6,17 @@ import hashlib
 import json
 import logging
 import math
-import os
-import random
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 from tqdm.auto import tqdm
 
 from night_pipeline.segmentation.data import FrameDataset, collate
+from night_pipeline.training import epoch_batches, rng_state, save_atomic, set_rng_state
 
 log = logging.getLogger(__name__)
 
@@ -91,37 +89,6 @@ def make_scheduler(optimizer: torch.optim.Optimizer, config: TrainConfig, total_
     return torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
 
 
-def _rng_state() -> dict:
-    return {
-        "torch": torch.get_rng_state(),
-        "numpy": np.random.get_state(),  # noqa: NPY002
-        "python": random.getstate(),
-    }
-
-
-def _set_rng_state(state: dict) -> None:
-    torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])  # noqa: NPY002
-    random.setstate(state["python"])
-
-
-def save_atomic(obj, path: Path) -> None:
-    """``torch.save`` to a temporary name in the same folder, then rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def epoch_indices(n: int, steps: int, batch_size: int, seed: int, epoch: int) -> list[list[int]]:
-    """Batches of one epoch: seeded permutations of the frames, repeated to ``steps * batch_size``."""
-    gen = torch.Generator().manual_seed(seed * 1000003 + epoch)
-    order: list[int] = []
-    while len(order) < steps * batch_size:
-        order.extend(torch.randperm(n, generator=gen).tolist())
-    return [order[i * batch_size : (i + 1) * batch_size] for i in range(steps)]
-
-
 def train_detector(
     model: nn.Module,
     dataset: FrameDataset,
@@ -162,7 +129,7 @@ def train_detector(
             model.load_state_dict(state["model"])
             optimizer.load_state_dict(state["optimizer"])
             scheduler.load_state_dict(state["scheduler"])
-            _set_rng_state(state["rng"])
+            set_rng_state(state["rng"])
             start_epoch, history = int(state["epoch"]) + 1, list(state["history"])
             log.info("resuming segmentation training from %s after epoch %d", ckpt_path, start_epoch)
         else:
@@ -173,7 +140,7 @@ def train_detector(
             break
         model.train()
         dataset.epoch = epoch
-        batches = epoch_indices(len(dataset), steps, config.batch_size, config.seed, epoch)
+        batches = epoch_batches(len(dataset), steps, config.batch_size, config.seed, epoch)
         running, sums, t0 = None, {}, time.perf_counter()
         bar = tqdm(
             batches, desc=f"mask r-cnn epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False
@@ -227,7 +194,7 @@ def train_detector(
                     "model": model.state_dict(),
                     "optimizer": optimizer.state_dict(),
                     "scheduler": scheduler.state_dict(),
-                    "rng": _rng_state(),
+                    "rng": rng_state(),
                     "history": history,
                     "model_config": model_config,
                 },

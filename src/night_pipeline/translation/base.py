@@ -13,7 +13,6 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-import os
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -23,17 +22,11 @@ import numpy as np
 import pandas as pd
 import torch
 
-from night_pipeline.atomic import temporary_beside, write_bytes
+from night_pipeline.atomic import write_bytes
+from night_pipeline.training import resolve_device
 
 META_FILE = "translator.json"
 Images = np.ndarray | Sequence[np.ndarray]
-
-
-def resolve_device(name: str | None = "auto") -> torch.device:
-    """``'auto'`` (or None): ``cuda`` when available, else CPU; any other string is passed to torch."""
-    if name in (None, "auto"):
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
 
 
 def merge_params(defaults: Mapping[str, Any], params: Mapping[str, Any] | None, where: str) -> dict[str, Any]:
@@ -107,19 +100,6 @@ def fingerprint(*parts: Any) -> str:
         else:
             h.update(json.dumps(part, sort_keys=True, default=str).encode())
     return h.hexdigest()
-
-
-def atomic_torch_save(obj: Any, path: Path) -> None:
-    """``torch.save`` to a temporary file in the same folder, then ``os.replace`` onto ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = temporary_beside(path)
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def atomic_write_json(path: Path, obj: Any) -> None:

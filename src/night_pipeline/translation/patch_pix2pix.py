@@ -12,8 +12,6 @@ default the translator's seed) makes the output repeatable, and the model's stat
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -22,11 +20,11 @@ import pandas as pd
 import torch
 
 from night_pipeline.models import UnetGenerator, check_unet_input_size, unet_depth_for
+from night_pipeline.training import save_atomic, torch_threads
 from night_pipeline.translation.base import (
     Images,
     Translator,
     as_image_list,
-    atomic_torch_save,
     channels_of,
     fingerprint,
     from_tensor,
@@ -36,20 +34,6 @@ from night_pipeline.translation.base import (
 from night_pipeline.translation.pix2pix_trainer import Pix2PixTrainer, fork_devices
 
 WEIGHTS_FILE = "generator.pt"
-
-
-@contextlib.contextmanager
-def torch_threads(n: int | None) -> Iterator[None]:
-    """Temporarily set torch's intra-op thread count (None: leave it)."""
-    if not n:
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(int(n))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 class PatchPix2Pix(Translator):
@@ -243,7 +227,7 @@ class PatchPix2Pix(Translator):
         self._require_fitted()
         assert self.generator is not None
         state = {k: v.detach().cpu().contiguous() for k, v in self.generator.state_dict().items()}
-        atomic_torch_save(state, path / WEIGHTS_FILE)
+        save_atomic(state, path / WEIGHTS_FILE)
 
     def _load_state(self, path: Path, state: dict[str, Any]) -> None:
         c = self.params["channels"]

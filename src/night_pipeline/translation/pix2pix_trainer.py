@@ -30,8 +30,8 @@ import torch.nn.functional as F
 from tqdm.auto import tqdm
 
 from night_pipeline.models import PatchGANDiscriminator, UnetGenerator, init_weights
+from night_pipeline.training import rng_state, save_atomic, set_rng_state
 from night_pipeline.translation.augment import jitter_flip_pairs
-from night_pipeline.translation.base import atomic_torch_save
 from night_pipeline.translation.schedule import make_scheduler
 
 logger = logging.getLogger(__name__)
@@ -49,19 +49,6 @@ LOSS_COLUMNS = [
     "steps",
     "seconds",
 ]
-
-
-def rng_state(device: torch.device) -> dict[str, Any]:
-    state: dict[str, Any] = {"torch": torch.get_rng_state()}
-    if device.type == "cuda":
-        state["cuda"] = torch.cuda.get_rng_state(device)
-    return state
-
-
-def set_rng_state(state: dict[str, Any], device: torch.device) -> None:
-    torch.set_rng_state(state["torch"])
-    if device.type == "cuda" and "cuda" in state:
-        torch.cuda.set_rng_state(state["cuda"], device)
 
 
 def fork_devices(device: torch.device) -> list[int]:
@@ -228,7 +215,7 @@ class Pix2PixTrainer:
             data_gen = torch.Generator()
             if resumed is not None:
                 self.load_state_dict(resumed["trainer"])
-                set_rng_state(resumed["rng"], self.device)
+                set_rng_state(resumed["rng"])
                 data_gen.set_state(resumed["rng"]["data"])
                 logger.info("Resuming pix2pix from %s after epoch %d of %d", ckpt_path, self.epoch, n_total)
             else:
@@ -266,8 +253,8 @@ class Pix2PixTrainer:
                 self.epoch = epoch + 1
                 bar.set_postfix(loss_G_L1=f"{row['loss_G_L1']:.3f}", loss_D=f"{row['loss_D']:.3f}")
                 if ckpt_path is not None:
-                    rng = {**rng_state(self.device), "data": data_gen.get_state()}
-                    atomic_torch_save(
+                    rng = {**rng_state(), "data": data_gen.get_state()}
+                    save_atomic(
                         {"fingerprint": fingerprint, "trainer": self.state_dict(), "rng": rng}, ckpt_path
                     )
         return self.loss_table()

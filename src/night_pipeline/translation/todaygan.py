@@ -26,12 +26,12 @@ from tqdm.auto import tqdm
 
 from night_pipeline.models import LuminanceGradientDiscriminator, TwoDomainGenerator, init_weights
 from night_pipeline.models.todaygan_generator import DAY, NIGHT
+from night_pipeline.training import rng_state, save_atomic, set_rng_state, torch_threads
 from night_pipeline.translation.augment import jitter_flip_pairs
 from night_pipeline.translation.base import (
     Images,
     Translator,
     as_image_list,
-    atomic_torch_save,
     channels_of,
     fingerprint,
     from_tensor,
@@ -40,8 +40,7 @@ from night_pipeline.translation.base import (
 )
 from night_pipeline.translation.image_pool import ImagePool
 from night_pipeline.translation.losses import cycle_loss, relativistic_lsgan_d_loss, relativistic_lsgan_g_loss
-from night_pipeline.translation.patch_pix2pix import torch_threads
-from night_pipeline.translation.pix2pix_trainer import CHECKPOINT_FILE, fork_devices, rng_state, set_rng_state
+from night_pipeline.translation.pix2pix_trainer import CHECKPOINT_FILE, fork_devices
 from night_pipeline.translation.schedule import make_scheduler
 
 logger = logging.getLogger(__name__)
@@ -214,7 +213,7 @@ class ToDayGAN(Translator):
                     sched_d.load_state_dict(state["sched_D"])
                     for pool, ps in zip(pools, state["pools"], strict=True):
                         pool.load_state_dict(ps, self.device)
-                    set_rng_state(state["rng"], self.device)
+                    set_rng_state(state["rng"])
                     data_gen.set_state(state["rng"]["data"])
                     start_epoch, self.history = state["epoch"], list(state["history"])
                     logger.info("Resuming ToDayGAN from %s after epoch %d of %d", ckpt, start_epoch, n_total)
@@ -261,7 +260,7 @@ class ToDayGAN(Translator):
                 self.history.append(row)
                 bar.set_postfix(loss_cycle=f"{row['loss_cycle']:.3f}")
                 if ckpt is not None:
-                    atomic_torch_save(
+                    save_atomic(
                         {
                             "fingerprint": fp,
                             "epoch": epoch + 1,
@@ -273,7 +272,7 @@ class ToDayGAN(Translator):
                             "sched_G": sched_g.state_dict(),
                             "sched_D": sched_d.state_dict(),
                             "pools": [pool.state_dict() for pool in pools],
-                            "rng": {**rng_state(self.device), "data": data_gen.get_state()},
+                            "rng": {**rng_state(), "data": data_gen.get_state()},
                         },
                         ckpt,
                     )
@@ -321,7 +320,7 @@ class ToDayGAN(Translator):
     def _save_state(self, path: Path) -> None:
         self._require_fitted()
         assert self.G is not None
-        atomic_torch_save({k: v.detach().cpu() for k, v in self.G.state_dict().items()}, path / WEIGHTS_FILE)
+        save_atomic({k: v.detach().cpu() for k, v in self.G.state_dict().items()}, path / WEIGHTS_FILE)
 
     def _load_state(self, path: Path, state: dict[str, Any]) -> None:
         self.G = self._build_generator()

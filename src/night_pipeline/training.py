@@ -1,0 +1,89 @@
+"""One scaffold for the project's resumable training loops (Mask R-CNN, the pose regressor,
+pix2pix, ToDayGAN): the device, torch's thread count, the RNG state a checkpoint carries, the
+atomic checkpoint write, and the seeded batches of an epoch. Imports torch: only the training
+modules import it."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import random
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from night_pipeline.atomic import temporary_beside
+
+
+def resolve_device(name: str | torch.device | None = "auto") -> torch.device:
+    """``'auto'`` (or None): ``cuda`` when available, else CPU; any other name is torch's."""
+    if name in (None, "auto"):
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+@contextlib.contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    """Torch's intra-op thread count set to ``n`` inside the block (None or 0: left as it is)."""
+    if not n:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def rng_state() -> dict[str, Any]:
+    """Every global generator a loop may draw from: torch's, each CUDA device's, numpy's, Python's."""
+    return {
+        "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+        "numpy": np.random.get_state(),  # noqa: NPY002  (the global generator is what is saved)
+        "python": random.getstate(),
+    }
+
+
+def set_rng_state(state: dict[str, Any]) -> None:
+    """Restore what :func:`rng_state` saved (a checkpoint of an older format may lack some keys)."""
+    torch.set_rng_state(state["torch"])
+    cuda = state.get("cuda")
+    if cuda is not None and len(cuda) and torch.cuda.is_available():
+        if isinstance(cuda, torch.Tensor):  # one device's state (the translators' older checkpoints)
+            torch.cuda.set_rng_state(cuda)
+        else:
+            torch.cuda.set_rng_state_all(cuda)
+    if "numpy" in state:
+        np.random.set_state(state["numpy"])  # noqa: NPY002
+    if "python" in state:
+        random.setstate(state["python"])
+
+
+def save_atomic(obj: Any, path: str | os.PathLike) -> None:
+    """``torch.save`` to a temporary name beside ``path``, then rename: a checkpoint is whole or absent."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = temporary_beside(path)
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def epoch_batches(n: int, steps: int, batch_size: int, seed: int, epoch: int) -> list[list[int]]:
+    """``steps`` full batches of one epoch from seeded permutations of ``n`` items (repeated as
+    needed): the same seed and epoch give the same batches, so a resumed run sees what an
+    uninterrupted one would."""
+    gen = torch.Generator().manual_seed(seed * 1000003 + epoch)
+    order: list[int] = []
+    while len(order) < steps * batch_size:
+        order.extend(torch.randperm(n, generator=gen).tolist())
+    return [order[i * batch_size : (i + 1) * batch_size] for i in range(steps)]
