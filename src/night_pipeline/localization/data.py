@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from night_pipeline.frames import read_frame
 from night_pipeline.localization.errors import pose_targets
 from night_pipeline.masking.masks import masked_standardise
 
@@ -124,9 +125,7 @@ class PoseFrameDataset(torch.utils.data.Dataset):
             if self.root is None:
                 raise ValueError("localization: no image root and no image mapping")
             where = str(self.root / self.records.at[i, "path"])
-            image = cv2.imread(where, cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise FileNotFoundError(f"localization: frame {where} cannot be read")
+            image = read_frame(where)
         return match_channels(image, self.channels)
 
     def load_resized(self, i: int) -> tuple[np.ndarray, np.ndarray | None]:

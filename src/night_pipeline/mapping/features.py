@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from night_pipeline.atomic import write_bytes
-from night_pipeline.pairing.features import to_gray8
+from night_pipeline.frames import to_gray8
 
 CONFS: dict[str, dict] = {
     "sift": {"detector": "sift", "max_keypoints": 4000, "contrast_threshold": 0.04, "edge_threshold": 10},

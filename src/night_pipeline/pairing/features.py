@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from night_pipeline.ingestion.decode import to_gray
+from night_pipeline.frames import to_gray8
 
 
 @dataclass(frozen=True)
@@ -25,15 +25,6 @@ class Features:
     width: int
     height: int
     scale: float  # working image = original * scale
-
-
-def to_gray8(img: np.ndarray) -> np.ndarray:
-    """8-bit grayscale of an image of any depth and channel count."""
-    img = to_gray(img)
-    if img.dtype != np.uint8:
-        top = float(np.iinfo(img.dtype).max) if np.issubdtype(img.dtype, np.integer) else 1.0
-        img = np.clip(img.astype(np.float32) * (255.0 / top), 0, 255).astype(np.uint8)
-    return img
 
 
 def normalise(img: np.ndarray, *, max_side: int = 640, clahe_clip: float = 3.0,

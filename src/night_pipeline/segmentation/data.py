@@ -4,34 +4,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
 from night_pipeline.annotation.masks import decode_rle
+from night_pipeline.frames import read_frame
 from night_pipeline.segmentation.records import FrameRecord
-
-
-def read_gray_as_rgb(path: str | Path) -> np.ndarray:
-    """Read an 8- or 16-bit grayscale or colour frame -> float32 ``(H, W, 3)`` in 0..1 (gray repeated)."""
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise FileNotFoundError(f"segmentation: cannot read frame {str(path)!r}")
-    scale = 65535.0 if image.dtype == np.uint16 else 255.0
-    image = image.astype(np.float32) / scale
-    if image.ndim == 2:
-        image = np.repeat(image[:, :, None], 3, axis=2)
-    elif image.shape[2] == 4:
-        image = cv2.cvtColor(image, cv2.COLOR_BGRA2RGB)
-    else:
-        image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
-    return image
 
 
 def image_tensor(path: str | Path) -> torch.Tensor:
     """A frame as a ``(3, H, W)`` float tensor."""
-    return torch.from_numpy(np.ascontiguousarray(read_gray_as_rgb(path).transpose(2, 0, 1)))
+    return torch.from_numpy(np.ascontiguousarray(read_frame(path, "rgb01").transpose(2, 0, 1)))
 
 
 def target_tensors(record: FrameRecord, height: int, width: int) -> dict[str, torch.Tensor]:

@@ -112,7 +112,7 @@ def _shape(record: FrameRecord) -> tuple[int, int]:
     if record.rles:
         h, w = record.rles[0]["size"]
         return int(h), int(w)
-    from night_pipeline.segmentation.data import read_gray_as_rgb
+    from night_pipeline.frames import read_frame
 
-    image = read_gray_as_rgb(record.path)
+    image = read_frame(record.path, "rgb01")
     return image.shape[0], image.shape[1]

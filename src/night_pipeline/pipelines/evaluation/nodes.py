@@ -22,6 +22,7 @@ from night_pipeline.evaluation.matching import (
     make_orb,
 )
 from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
+from night_pipeline.frames import read_frame
 from night_pipeline.parallel import ordered_map
 from night_pipeline.stages import StageSkipped
 from night_pipeline.translation.compose import by_method
@@ -298,8 +299,7 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
     day frame warped onto it (outside the warped day frame, both are blanked)."""
     fid, night_path, day_path, h, converted = job
     orb = make_orb(params["frame_orb"])
-    night = cv2.imread(night_path, cv2.IMREAD_GRAYSCALE)
-    day = cv2.imread(day_path, cv2.IMREAD_GRAYSCALE)
+    night, day = read_frame(night_path, "gray8"), read_frame(day_path, "gray8")
     aligned_day = cv2.warpPerspective(day, h, night.shape[::-1])
     valid = cv2.warpPerspective(np.ones_like(day), h, night.shape[::-1]) > 0
     ys, xs = np.nonzero(valid)

@@ -7,13 +7,13 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
 from night_pipeline import checks
 from night_pipeline.annotation.masks import decode_rle as decode_coco_rle
+from night_pipeline.frames import read_frame
 from night_pipeline.masking.masks import (
     FRACTION_BINS,
     ChannelStatistics,
@@ -143,10 +143,7 @@ def compute_channel_statistics(frame_index: pd.DataFrame, params: dict) -> dict:
     frames = frame_index.iloc[::stride]
     stats = ChannelStatistics()
     for rel in tqdm(frames["path"], desc="channel statistics", unit="frame"):
-        img = cv2.imread(str(root / rel), cv2.IMREAD_UNCHANGED)
-        if img is None:
-            raise FileNotFoundError(f"frame {root / rel} listed in frame_index cannot be read")
-        stats.add(img)
+        stats.add(read_frame(root / rel))
     return {**stats.result(), "frames": int(len(frames)), "stride": stride}
 
 

@@ -8,15 +8,14 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
 from night_pipeline import checks
+from night_pipeline.frames import read_frame
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
 from night_pipeline.masking.masks import decode_rle
-from night_pipeline.pairing.features import to_gray8
 from night_pipeline.parallel import ordered_map
 from night_pipeline.patches.align import align_object, centred_window, cut_pair
 from night_pipeline.patches.objects import match_to_truth, objects_from_coco, objects_from_instances
@@ -108,12 +107,7 @@ def collect_semantic_objects(
 
 
 def _load(root: Path, rel: str) -> np.ndarray:
-    img = cv2.imread(str(root / rel), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise FileNotFoundError(f"frame {root / rel} cannot be read")
-    # the dtype's range, as pairing reads the same frames: a stretch to each frame's own maximum
-    # would brighten every 16-bit night frame by a different factor
-    return to_gray8(img)
+    return read_frame(root / rel, "gray8")
 
 
 def _object_splits(objects: pd.DataFrame) -> pd.Series:

@@ -8,11 +8,11 @@ import logging
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 import pandas as pd
 
 from night_pipeline import checks
+from night_pipeline.frames import read_frame
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -23,10 +23,7 @@ logger = logging.getLogger(__name__)
 
 
 def _gray(path: Path) -> np.ndarray:
-    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if img is None:
-        raise FileNotFoundError(f"frame {path} cannot be read")
-    return img
+    return read_frame(path, "gray8")
 
 
 def _halves(patch_pairs: dict, ids) -> tuple[list[np.ndarray], list[np.ndarray]]:
