@@ -63,7 +63,6 @@ def test_checkpoint_of_another_configuration_is_not_resumed(toy, tmp_path):
         assert torch.equal(value, beside.state_dict()[key]), key
 
 
-
 def test_batchnorm_recalibration(toy):
     from night_pipeline.localization.train import recalibrate_batchnorm
 
@@ -79,3 +78,19 @@ def test_batchnorm_recalibration(toy):
     }
     recalibrate_batchnorm(model, ds, batch_size=4, batches=3)
     assert all(torch.equal(v, model.state_dict()[k]) for k, v in weights.items())
+
+
+def test_a_rerun_resumed_from_the_finished_checkpoint_gives_the_same_model(toy, tmp_path):
+    """A second ``kedro run`` finds the last epoch's checkpoint and trains nothing; BatchNorm is
+    then recalibrated on the last epoch's crops, as in the first run (not on epoch 0's: the rerun's
+    poses were tens of metres off)."""
+    config = TrainConfig(
+        epochs=2, batch_size=4, steps_per_epoch=2, lr=1e-3, seed=5, bn_recalibration_batches=2
+    )
+    ds, model = _setup(toy)
+    first, _, _ = train_regressor(model, ds, config, tmp_path / "c", progress=False)
+    ds, model = _setup(toy)  # a fresh process
+    again, _, history = train_regressor(model, ds, config, tmp_path / "c", progress=False)
+    assert [h["epoch"] for h in history] == [1, 2]  # from the checkpoint: nothing trained
+    for k, v in first.state_dict().items():
+        assert torch.equal(v, again.state_dict()[k]), k

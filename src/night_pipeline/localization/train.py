@@ -183,6 +183,9 @@ def train_regressor(
             )
         done += 1
     if config.bn_recalibration_batches:
+        # the crops of the last epoch, as an uninterrupted run has them: a run resumed from a
+        # finished checkpoint trains no epoch and would otherwise recalibrate on epoch 0's crops
+        dataset.epoch = config.epochs - 1
         recalibrate_batchnorm(
             model, dataset, config.batch_size, int(config.bn_recalibration_batches), config.seed, dev
         )
