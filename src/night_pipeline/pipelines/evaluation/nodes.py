@@ -1,417 +1,52 @@
-"""Nodes of the ``evaluation`` pipeline: the thesis's Table 3 counted honestly, per patch and
-per whole frame, with intervals resampled by physical sign, and its figures."""
+"""Nodes of the ``evaluation`` pipeline: wiring around ``night_pipeline.evaluation`` (the
+counting and tables in ``scoring``, the figures in ``figures``)."""
 
 from __future__ import annotations
 
-from functools import partial
 from typing import TYPE_CHECKING
 
-import cv2
-import numpy as np
-import pandas as pd
-from tqdm.auto import tqdm
-
-from night_pipeline import checks
-from night_pipeline.evaluation.matching import (
-    OPENCV_DEFAULT_ORB,
-    count_feature_matches,
-    count_matches,
-    detect,
-    draw_matches,
-    image_quality,
-    make_orb,
-)
-from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
-from night_pipeline.frames import read_frame
-from night_pipeline.parallel import ordered_map
-from night_pipeline.stages import StageSkipped
-from night_pipeline.translation.compose import by_method
+from night_pipeline.evaluation import figures, scoring
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.figure import Figure
-
-NIGHT_INPUT = "night_input"
-COUNTS = ["thesis_matches", "aligned_matches", "ransac_inliers", "keypoints_query"]
-
-
-def _load(partition) -> np.ndarray:
-    img = partition() if callable(partition) else partition
-    return img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-
-
-def _scores(query, day, chance_day, orb, default_orb, params) -> dict:
-    """``day`` and ``chance_day`` are dicts of features per detector name ("tuned", "default")."""
-    tol, thr = float(params["tolerance_px"]), float(params["ransac_threshold_px"])
-    tuned = detect(query, orb)
-    c = count_feature_matches(tuned, day["tuned"], tol, thr)
-    d = count_feature_matches(detect(query, default_orb), day["default"], tol, thr)
-    f = count_feature_matches(tuned, chance_day["tuned"], tol, thr)
-    return {
-        "keypoints_query": c.keypoints_query,
-        "keypoints_day": c.keypoints_reference,
-        "thesis_matches": c.thesis_matches,
-        "aligned_matches": c.aligned_matches,
-        "ransac_inliers": c.ransac_inliers,
-        "default_orb_thesis_matches": d.thesis_matches,
-        "default_orb_aligned_matches": d.aligned_matches,
-        "chance_thesis_matches": f.thesis_matches,
-        "chance_aligned_matches": f.aligned_matches,
-        "chance_ransac_inliers": f.ransac_inliers,
-    }
 
 
 def score_patches(
     converted_patches: dict, patch_pairs: dict, patches: pd.DataFrame, params: dict
 ) -> pd.DataFrame:
-    """Per test patch and method (the night input included): ORB counts against the true day
-    patch (thesis-style, alignment-verified, RANSAC), keypoints, the same counts against the day
-    patch of another sign (the chance floor), and SSIM, PSNR and MAE."""
-    test = patches[patches["split"] == "test"].reset_index(drop=True)
-    if test.empty:
-        raise ValueError("patches holds no test patch: nothing to evaluate (see patches_report.json)")
-    methods = by_method(converted_patches)
-    rng = np.random.default_rng(int(params["seed"]))
-    jobs = []
-    for row in test.itertuples(index=False):
-        # the chance floor: the day patch of another test sign (of any sign when the test set has one)
-        others = test.loc[test["object_id"] != row.object_id, "patch_id"].to_numpy()
-        if not len(others):
-            others = patches.loc[patches["object_id"] != row.object_id, "patch_id"].to_numpy()
-        if not len(others):
-            raise ValueError("the chance floor needs patches of at least two distinct signs")
-        chance_id = others[rng.integers(len(others))]
-        for method, items in methods.items():
-            if row.patch_id not in items:
-                raise KeyError(f"converted_patches has no patch {row.patch_id!r} for method {method!r}")
-        jobs.append((row.patch_id, row.object_id, bool(row.true_object), chance_id))
-
-    def inputs():  # loaded lazily here (partitions are callables of this process), scored anywhere
-        for patch_id, object_id, true_object, chance_id in jobs:
-            queries = {m: _load(items[patch_id]) for m, items in methods.items()}
-            pair, chance = _load(patch_pairs[patch_id]), _load(patch_pairs[chance_id])
-            yield patch_id, object_id, true_object, chance_id, pair, chance, queries
-
-    bar = tqdm(total=len(jobs), desc="scoring patches", unit="patch")
-    try:
-        per_patch = ordered_map(partial(_score_patch, params=params), inputs(),
-                                workers=_workers(params), chunksize=4, on_result=bar.update)
-        rows = [r for patch_rows in per_patch for r in patch_rows]
-    finally:
-        bar.close()
-    return pd.DataFrame(rows)
-
-
-def _score_patch(job: tuple, params: dict) -> list[dict]:
-    """The rows of one test patch: the night input and every method against its day patch."""
-    patch_id, object_id, true_object, chance_id, pair, chance_pair, queries = job
-    orb, default_orb = make_orb(params["orb"]), make_orb(OPENCV_DEFAULT_ORB)
-    size = pair.shape[0]
-    night, day = pair[:, :size], pair[:, size:]
-    chance_day = {"tuned": detect(chance_pair[:, size:], orb)}
-    day_features = {"tuned": detect(day, orb), "default": detect(day, default_orb)}
-    return [
-        {
-            "patch_id": patch_id,
-            "object_id": object_id,
-            # detections matching no true sign are scored too (the deployment case); the flag lets
-            # the table report the true signs apart
-            "true_object": true_object,
-            "method": method,
-            "chance_patch_id": chance_id,
-            **_scores(query, day_features, chance_day, orb, default_orb, params),
-            **image_quality(query, day),
-        }
-        for method, query in {NIGHT_INPUT: night, **queries}.items()
-    ]
-
-
-def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
-    n_boot, seed = int(params["bootstrap_samples"]), int(params["seed"])
-    proposed = params["proposed_method"]
-    metrics = [
-        "aligned_matches",
-        "ransac_inliers",
-        "thesis_matches",
-        "keypoints_query",
-        "default_orb_thesis_matches",
-        "chance_aligned_matches",
-        "chance_thesis_matches",
-        "ssim",
-        "psnr",
-        "mae",
-    ]
-    reported = params.get("thesis_reported", {})
-    rows = []
-    order = [m for m in params["method_order"] if m in set(scores["method"])]
-    order += sorted(set(scores["method"]) - set(order))
-    base = (
-        scores[scores["method"] == proposed].set_index("patch_id")
-        if proposed in set(scores["method"])
-        else None
-    )
-    for method in order:
-        s = scores[scores["method"] == method]
-        row = {"method": method, "patches": int(len(s)), "signs": int(s[group_col].nunique())}
-        for m in metrics:
-            mean, lo, hi = grouped_bootstrap_ci(s[m].to_numpy(), s[group_col].to_numpy(), n_boot, seed=seed)
-            row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
-        true = s[s["true_object"]]
-        row["true_object_patches"] = int(len(true))
-        mean, lo, hi = (grouped_bootstrap_ci(true["aligned_matches"].to_numpy(), true[group_col].to_numpy(),
-                                             n_boot, seed=seed) if len(true) else (np.nan,) * 3)
-        row.update({"true_object_aligned_matches": mean, "true_object_aligned_matches_ci_low": lo,
-                    "true_object_aligned_matches_ci_high": hi})
-        row["thesis_reported_matches"] = reported.get(method)
-        if base is not None and method != proposed:
-            other = s.set_index("patch_id").loc[base.index]
-            test = paired_comparison(
-                base["aligned_matches"], other["aligned_matches"], base[group_col], n_boot, seed
-            )
-            row.update({f"proposed_minus_this_{k}": v for k, v in test.items()})
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def _markdown(table: pd.DataFrame, title: str, proposed: str) -> str:
-    def ci(r, m, fmt="{:.1f}"):
-        return f"{fmt.format(r[m])} [{fmt.format(r[m + '_ci_low'])}, {fmt.format(r[m + '_ci_high'])}]"
-
-    lines = [
-        f"# {title}",
-        "",
-        "Means over test patches with 95 % bootstrap intervals resampled by physical sign. "
-        "`verified` = matches within the tolerance of the same position (pairs are pixel-aligned); "
-        "`thesis-style` = our reconstruction of the thesis's count (cross-checked brute-force ORB "
-        "matches); `chance` = the same counts against the day patch of another sign; `true signs` = "
-        "verified, over the patches of detections matched to a labelled sign (n of them).",
-        "",
-        "| method | n | verified | verified, true signs (n) | RANSAC inliers | thesis-style "
-        "| thesis reported | chance verified | chance thesis-style | keypoints | SSIM | PSNR (dB) "
-        "| proposed − this (verified), p |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for _, r in table.iterrows():
-        cmp = ""
-        if "proposed_minus_this_mean_difference" in r and pd.notna(
-            r.get("proposed_minus_this_mean_difference")
-        ):
-            cmp = (
-                f"{r['proposed_minus_this_mean_difference']:+.1f} [{r['proposed_minus_this_ci_low']:+.1f}, "
-                f"{r['proposed_minus_this_ci_high']:+.1f}], p={r['proposed_minus_this_wilcoxon_p']:.3g}"
-            )
-        reported = "" if pd.isna(r["thesis_reported_matches"]) else f"{r['thesis_reported_matches']:.1f}"
-        true = ci(r, "true_object_aligned_matches") if r["true_object_patches"] else "–"
-        lines.append(
-            f"| {r['method']}{' (proposed)' if r['method'] == proposed else ''} | {r['patches']} | "
-            f"{ci(r, 'aligned_matches')} | {true} ({r['true_object_patches']}) | "
-            f"{ci(r, 'ransac_inliers')} | {ci(r, 'thesis_matches')} | "
-            f"{reported} | {ci(r, 'chance_aligned_matches')} | {ci(r, 'chance_thesis_matches')} | "
-            f"{r['keypoints_query']:.1f} | {ci(r, 'ssim', '{:.3f}')} | {r['psnr']:.1f} | {cmp} |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def verdict(table: pd.DataFrame, proposed: str) -> dict:
-    """Whether the proposed method's mean verified count beats every other method's, and whether
-    its interval is clear of the night input's and of the chance floor — said plainly."""
-    if proposed not in set(table["method"]):
-        return {"proposed_method": proposed, "evaluated": False}
-    t = table.set_index("method")
-    p = t.loc[proposed]
-    others = t.drop(index=proposed)
-    best_other = others["aligned_matches"].idxmax() if len(others) else None
-    night = t.loc[NIGHT_INPUT] if NIGHT_INPUT in t.index else None
-    return {
-        "proposed_method": proposed,
-        "evaluated": True,
-        "proposed_verified_mean": float(p["aligned_matches"]),
-        "best_other_method": best_other,
-        "best_other_verified_mean": float(others.loc[best_other, "aligned_matches"]) if best_other else None,
-        "proposed_beats_every_other_method": bool(
-            len(others) == 0 or p["aligned_matches"] > others["aligned_matches"].max()
-        ),
-        "interval_clear_of_night_input": bool(
-            night is not None and p["aligned_matches_ci_low"] > night["aligned_matches_ci_high"]
-        ),
-        "interval_clear_of_chance_floor": bool(
-            p["aligned_matches_ci_low"] > p["chance_aligned_matches_ci_high"]
-        ),
-    }
+    """Per test patch and method: ORB counts against the true day patch and the chance floor."""
+    return scoring.score_patches(converted_patches, patch_pairs, patches, params)
 
 
 def summarise_patch_scores(patch_scores: pd.DataFrame, params: dict) -> tuple[pd.DataFrame, str, dict]:
-    """The matching table (a row per method), its Markdown form, and the plain verdict."""
-    table = _table(patch_scores, params, "object_id")
-    proposed = params["proposed_method"]
-    md = _markdown(table, "Patch matching (the thesis's Table 3, counted honestly)", proposed)
-    v = verdict(table, proposed)
-    if v.get("evaluated"):
-        if v["proposed_beats_every_other_method"]:
-            md += "\nThe proposed method has the highest mean verified count.\n"
-        elif v["best_other_verified_mean"] == v["proposed_verified_mean"]:
-            md += (f"\nNo method wins: the proposed method ties with {v['best_other_method']} at "
-                   f"{v['proposed_verified_mean']:.1f} verified matches.\n")
-        else:
-            md += (f"\n**A baseline wins**: {v['best_other_method']} has a higher mean verified count "
-                   f"({v['best_other_verified_mean']:.1f}) than the proposed method "
-                   f"({v['proposed_verified_mean']:.1f}).\n")
-    return table, md, v
+    """The matching table, its Markdown form and the verdict."""
+    return scoring.summarise_patch_scores(patch_scores, params)
 
 
 def score_frames(
     converted_frames: dict, frame_pairs: pd.DataFrame, frame_index: pd.DataFrame, params: dict
 ) -> pd.DataFrame:
-    """Whole frames, the thesis's first claim: counts, SSIM and PSNR between each method's
-    converted night test frame and the day frame warped onto it by the pair homography. Left out
-    (``StageSkipped``) when no test frame has a verified pair to score against."""
-    import pathlib
-
-    root = pathlib.Path(params["raw_root"])
-    paths = frame_index.set_index("frame_id")["path"]
-    pairs = frame_pairs.set_index("night_frame_id")
-    methods = by_method(converted_frames, "converted_frames", "frame_id")
-    frame_ids = sorted(set.intersection(*[set(v) for v in methods.values()])) if methods else []
-    if not frame_ids:  # the data's answer, not a fault: the report says so
-        verified = int((frame_pairs["status"] == "verified").sum())
-        raise StageSkipped(
-            "frame_matching",
-            f"no converted night test frame with a verified day pair ({verified} of {len(frame_pairs)} "
-            "night frames verified by pairing; see pairing_metrics.json)",
-        )
-    jobs = (
-        (fid, str(root / paths[fid]), str(root / paths[pairs.loc[fid, "day_frame_id"]]),
-         np.asarray(pairs.loc[fid, "homography"], float).reshape(3, 3),
-         {m: _load(v[fid]) for m, v in methods.items()})
-        for fid in frame_ids
-    )
-    bar = tqdm(total=len(frame_ids), desc="scoring frames", unit="frame")
-    try:
-        per_frame = ordered_map(partial(_score_frame, params=params), jobs,
-                                workers=_workers(params), chunksize=2, on_result=bar.update)
-        rows = [r for frame_rows in per_frame for r in frame_rows]
-    finally:
-        bar.close()
-    return pd.DataFrame(rows)
-
-
-def _score_frame(job: tuple, params: dict) -> list[dict]:
-    """The rows of one night test frame: the frame and every method's version of it against the
-    day frame warped onto it (outside the warped day frame, both are blanked)."""
-    fid, night_path, day_path, h, converted = job
-    orb = make_orb(params["frame_orb"])
-    night, day = read_frame(night_path, "gray8"), read_frame(day_path, "gray8")
-    aligned_day = cv2.warpPerspective(day, h, night.shape[::-1])
-    valid = cv2.warpPerspective(np.ones_like(day), h, night.shape[::-1]) > 0
-    ys, xs = np.nonzero(valid)
-    crop = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
-    rows = []
-    for method, query in {NIGHT_INPUT: night, **converted}.items():
-        q = np.where(valid, query, 0).astype(np.uint8)
-        c = count_matches(
-            q, aligned_day, orb, float(params["frame_tolerance_px"]), float(params["ransac_threshold_px"])
-        )
-        rows.append(
-            {
-                "frame_id": fid,
-                "method": method,
-                "keypoints_query": c.keypoints_query,
-                "thesis_matches": c.thesis_matches,
-                "aligned_matches": c.aligned_matches,
-                "ransac_inliers": c.ransac_inliers,
-                **image_quality(q[crop], aligned_day[crop]),
-            }
-        )
-    return rows
+    """Per night test frame and method: counts and image quality against the warped day frame."""
+    return scoring.score_frames(converted_frames, frame_pairs, frame_index, params)
 
 
 def summarise_frame_scores(frame_scores: pd.DataFrame, params: dict) -> pd.DataFrame:
-    """A row per method: means with bootstrap intervals over test frames."""
-    rows = []
-    for method, s in frame_scores.groupby("method", sort=False):
-        row = {"method": method, "frames": int(len(s))}
-        for m in ["aligned_matches", "ransac_inliers", "thesis_matches", "ssim", "psnr", "mae"]:
-            mean, lo, hi = grouped_bootstrap_ci(
-                s[m].to_numpy(),
-                s["frame_id"].to_numpy(),
-                int(params["bootstrap_samples"]),
-                seed=int(params["seed"]),
-            )
-            row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
-        rows.append(row)
-    return pd.DataFrame(rows)
+    """A row per method with intervals over test frames."""
+    return scoring.summarise_frame_scores(frame_scores, params)
 
 
 def plot_patch_grid(
     patch_scores: pd.DataFrame, converted_patches: dict, patch_pairs: dict, params: dict
 ) -> Figure:
-    """Example test patches: night | each method | day."""
-    import matplotlib.pyplot as plt
-
-    methods = [m for m in params["method_order"] if m in set(patch_scores["method"]) and m != NIGHT_INPUT]
-    ids = list(dict.fromkeys(patch_scores.drop_duplicates("object_id")["patch_id"]))[
-        : int(params["grid_rows"])
-    ]
-    per_method = by_method(converted_patches)
-    cols = ["night"] + methods + ["day"]
-    fig, axes = plt.subplots(len(ids), len(cols), figsize=(1.6 * len(cols), 1.6 * len(ids)), squeeze=False)
-    for i, pid in enumerate(ids):
-        pair = _load(patch_pairs[pid])
-        s = pair.shape[0]
-        images = [pair[:, :s]] + [_load(per_method[m][pid]) for m in methods] + [pair[:, s:]]
-        for j, img in enumerate(images):
-            ax = axes[i, j]
-            ax.imshow(img, cmap="gray", vmin=0, vmax=255)
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if i == 0:
-                ax.set_title(cols[j], fontsize=7)
-    fig.tight_layout()
-    return fig
+    return figures.plot_patch_grid(patch_scores, converted_patches, patch_pairs, params)
 
 
 def plot_verified_counts(matching_table: pd.DataFrame) -> Figure:
-    """Mean verified counts with intervals, and each method's chance floor."""
-    import matplotlib.pyplot as plt
-
-    t = matching_table
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    x = np.arange(len(t))
-    err = np.vstack(
-        [
-            t["aligned_matches"] - t["aligned_matches_ci_low"],
-            t["aligned_matches_ci_high"] - t["aligned_matches"],
-        ]
-    )
-    ax.bar(x, t["aligned_matches"], yerr=err, capsize=3, color="#4878a8", label="verified matches")
-    ax.scatter(x, t["chance_aligned_matches"], color="#c44e52", marker="_", s=400, label="chance floor")
-    ax.set_xticks(x, t["method"], rotation=30, ha="right", fontsize=8)
-    ax.set_ylabel("mean verified ORB matches per patch")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
+    return figures.plot_verified_counts(matching_table)
 
 
 def plot_example_matches(
     patch_scores: pd.DataFrame, converted_patches: dict, patch_pairs: dict, params: dict
 ) -> Figure:
-    """One test patch of the proposed method with its verified matches to the day patch drawn."""
-    import matplotlib.pyplot as plt
-
-    proposed = params["proposed_method"]
-    methods = by_method(converted_patches)
-    s = patch_scores[patch_scores["method"] == (proposed if proposed in methods else NIGHT_INPUT)]
-    pid = s.sort_values("aligned_matches", ascending=False)["patch_id"].iloc[len(s) // 2]
-    pair = _load(patch_pairs[pid])
-    size = pair.shape[0]
-    query = _load(methods[proposed][pid]) if proposed in methods else pair[:, :size]
-    drawn = draw_matches(query, pair[:, size:], make_orb(params["orb"]), float(params["tolerance_px"]))
-    fig, ax = plt.subplots(figsize=(6, 3))
-    ax.imshow(cv2.cvtColor(drawn, cv2.COLOR_BGR2RGB))
-    ax.set_title(f"{pid}: verified matches, converted (left) vs day (right)", fontsize=8)
-    ax.axis("off")
-    fig.tight_layout()
-    return fig
-
-
-def _workers(params: dict) -> int:
-    return checks.workers("evaluation.workers", params.get("workers", 1))
+    return figures.plot_example_matches(patch_scores, converted_patches, patch_pairs, params)
