@@ -1,39 +1,16 @@
-"""Node of the ``night_localization`` pipeline."""
+"""Node of the ``night_localization`` pipeline: wiring around ``night_pipeline.localization.night``."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
-import numpy as np
 import pandas as pd
 
-from night_pipeline.ingestion.sources import POSE_COLUMNS
-from night_pipeline.localization.errors import pose_errors, pose_targets
-from night_pipeline.localization.settings import (
-    bootstrap_settings,
-    load_models,
-    pose_dataset,
-    regressor_params,
-    thresholds,
-    torch_threads,
-)
-from night_pipeline.localization.stats import summarise_errors
-from night_pipeline.translation.compose import by_method
+from night_pipeline.localization import night as night_test
+from night_pipeline.localization.night import AS_IS, DAY
+from night_pipeline.localization.settings import regressor_params, torch_threads
 
-AS_IS = "night as is"
-DAY = "day, same places"
-
-
-def _converted_by_method(converted_frames: Mapping, methods: list[str] | None) -> dict[str, dict]:
-    """``{method: {frame_id: image or loader}}`` from keys ``<method>/<frame_id>``."""
-    found = by_method(converted_frames, "converted_frames", "frame_id")
-    out = {m: d for m, d in found.items() if methods is None or m in methods}
-    absent = sorted(set(methods or []) - set(out))
-    if absent:
-        raise ValueError(
-            f"localization.night.methods names {absent}, absent from converted_frames (it has {sorted(out)})"
-        )
-    return dict(sorted(out.items()))
+__all__ = ["AS_IS", "DAY", "evaluate_night_localization"]
 
 
 def evaluate_night_localization(  # noqa: PLR0913  (models, frames, statistics and their settings)
@@ -59,73 +36,6 @@ def evaluate_night_localization(  # noqa: PLR0913  (models, frames, statistics a
         thresholds=evaluation.get("thresholds"),
     )
     with torch_threads(regressor):
-        return _evaluate(pose_models_ut, converted_frames, frame_index, channel_statistics, params)
-
-
-def _evaluate(
-    pose_models_ut: Mapping,
-    converted_frames: Mapping,
-    frame_index: pd.DataFrame,
-    channel_statistics: dict,
-    params: dict,
-) -> tuple[pd.DataFrame, pd.DataFrame]:
-    from scipy.spatial import cKDTree
-
-    from night_pipeline.localization.train import predict_poses
-
-    night_p = params.get("night", {})
-    night_trav, day_trav = night_p["night_traversal"], night_p["day_traversal"]
-    per_method = _converted_by_method(converted_frames, night_p.get("methods"))
-    night = frame_index[frame_index["traversal"] == night_trav]
-    day = frame_index[frame_index["traversal"] == day_trav]
-    if not len(night) or not len(day):
-        raise ValueError(
-            f"localization.night: traversal {night_trav!r} or {day_trav!r} has no frames in frame_index"
+        return night_test.evaluate_night_localization(
+            pose_models_ut, converted_frames, frame_index, channel_statistics, params
         )
-    converted_ids = (
-        set().union(*(set(d) for d in per_method.values())) if per_method else set(night["frame_id"])
-    )
-    unknown = sorted(converted_ids - set(frame_index["frame_id"]))
-    if unknown:
-        raise ValueError(
-            f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}"
-        )
-    # other night traversals' converted frames (e.g. conf/quality's night_2) are not tested here
-    night = night[night["frame_id"].isin(converted_ids)].reset_index(drop=True)
-    if not len(night):
-        raise ValueError(
-            f"converted_frames holds no frame of night traversal {night_trav!r} "
-            "(localization.night.night_traversal)"
-        )
-    tree = cKDTree(pose_targets(day)[:, :3])
-    _, nearest = tree.query(pose_targets(night)[:, :3])
-    day_ref = day.iloc[np.unique(nearest)].reset_index(drop=True)
-    sets = [(AS_IS, None, night_trav, night, None), (DAY, None, day_trav, day_ref, None)]
-    for method, images in per_method.items():
-        frames = night[night["frame_id"].isin(images)].reset_index(drop=True)
-        sets.insert(-1, (f"night → {method}", method, night_trav, frames, images))
-    bs = int(params.get("eval", {}).get("batch_size", 32))
-    boot, thr = bootstrap_settings(params), thresholds(params)
-    rows, per_frame = [], []
-    for backbone, model in load_models(pose_models_ut).items():
-        for name, method, trav, frames, images in sets:
-            ds = pose_dataset(
-                frames, params, channel_statistics, train=False, masked=False, masks=None, images=images
-            )
-            pred, _ = predict_poses(model, ds, bs, params.get("device", "auto"))
-            t, r = pose_errors(pred, ds.poses)
-            rows.append(
-                {
-                    "backbone": backbone,
-                    "input": name,
-                    "method": method or "",
-                    "traversal": trav,
-                    **summarise_errors(t, r, thresholds=thr, **boot),
-                }
-            )
-            table = frames[["frame_id", "traversal", "condition"]].copy()
-            table["backbone"], table["input"], table["method"] = backbone, name, method or ""
-            table[[f"pred_{c}" for c in POSE_COLUMNS]] = pred
-            table["translation_error_m"], table["rotation_error_deg"] = t, r
-            per_frame.append(table)
-    return pd.DataFrame(rows), pd.concat(per_frame, ignore_index=True)
