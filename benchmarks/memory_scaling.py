@@ -74,7 +74,7 @@ def prepare_inputs(project: Path) -> dict:
 
     data = project / "data" / "bench"
     annotations = json.loads((data / "03_primary" / "annotations.json").read_text())
-    from night_pipeline.pipelines.segmentation.nodes import ground_truth_instances
+    from night_pipeline.segmentation.steps import ground_truth_instances
 
     instances = ground_truth_instances(annotations)
     (data / "07_model_output").mkdir(parents=True, exist_ok=True)

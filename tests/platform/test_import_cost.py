@@ -53,7 +53,7 @@ def test_registering_every_pipeline_imports_no_heavy_library():
 def test_a_node_still_finds_its_library_when_it_runs():
     """The imports moved into the nodes resolve (a typo there would only show at run time)."""
     probe = (
-        "import sys; from night_pipeline.pipelines.segmentation.nodes import _device; "
+        "import sys; from night_pipeline.segmentation.steps import _device; "
         "print(_device({'device': 'auto'}), 'torch' in sys.modules)"
     )
     done = subprocess.run(

@@ -185,7 +185,7 @@ def test_same_config_same_model(drive, tmp_path):
 
 
 def test_eval_every_keeps_every_nth_test_frame_of_each_condition():
-    from night_pipeline.pipelines.segmentation.nodes import _every_nth
+    from night_pipeline.segmentation.steps import _every_nth
 
     frames = pd.DataFrame({"frame_id": [f"d{i:02d}" for i in range(9)] + [f"n{i:02d}" for i in range(5)],
                            "condition": ["day"] * 9 + ["night"] * 5})
