@@ -180,6 +180,16 @@ def _mask_head(channels: int, layers: int, width: int) -> nn.Module:
     return MaskRCNNHeads(channels, [width] * layers, 1)
 
 
+def read_state_dict(path: str | Path) -> dict[str, Any]:
+    """A local torchvision checkpoint's tensors (``weights_only=True``; a ``{"state_dict": ...}``
+    wrapper is opened), or an error naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"segmentation model: pretrained_weights {str(path)!r} is not a file")
+    state: Any = torch.load(path, map_location="cpu", weights_only=True)
+    return state["state_dict"] if isinstance(state, dict) and "state_dict" in state else state
+
+
 def load_pretrained(model: MaskRCNN, path: str | Path) -> None:
     """Load a local torchvision checkpoint (``weights_only=True``) into ``model``.
 
@@ -187,11 +197,7 @@ def load_pretrained(model: MaskRCNN, path: str | Path) -> None:
     initialisation; when the configured classes are the checkpoint's own, the predictors are kept.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"segmentation model: pretrained_weights {str(path)!r} is not a file")
-    state: Any = torch.load(path, map_location="cpu", weights_only=True)
-    if isinstance(state, dict) and "state_dict" in state:
-        state = state["state_dict"]
+    state = read_state_dict(path)
     own = model.state_dict()
     kept = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
     replaced = sorted(k for k, v in state.items() if k in own and own[k].shape != v.shape)
@@ -247,11 +253,7 @@ def build_coco_maskrcnn(
                     box_detections_per_img=int(box_detections_per_img))
     if pretrained_weights:
         path = Path(pretrained_weights)
-        if not path.is_file():
-            raise FileNotFoundError(f"segmentation model: pretrained_weights {str(path)!r} is not a file")
-        state: Any = torch.load(path, map_location="cpu", weights_only=True)
-        if isinstance(state, dict) and "state_dict" in state:
-            state = state["state_dict"]
+        state = read_state_dict(path)
         try:
             model.load_state_dict(state)
         except RuntimeError as exc:
