@@ -1,11 +1,32 @@
-"""Node functions for the Dask runner's test (pickled by value, so workers need not import them)."""
+"""Node functions for the Dask runner's test (pickled by value, so workers need not import them).
+
+Where a test asserts that two workers shared the work, it sets ``RENDEZVOUS`` to an empty folder:
+each call then waits there until a second process has arrived, so one worker cannot take every
+task however the machine schedules them (a sleep only made that unlikely).
+"""
 
 import os
 import time
+from pathlib import Path
+
+RENDEZVOUS = "NIGHT_PIPELINE_TEST_RENDEZVOUS"
+
+
+def meet_another_process(timeout_s: float = 120.0) -> None:
+    """Block until two distinct processes have called this with the same ``RENDEZVOUS`` folder."""
+    folder = os.environ.get(RENDEZVOUS)
+    if not folder:
+        return
+    Path(folder, str(os.getpid())).touch()
+    deadline = time.monotonic() + timeout_s
+    while len(os.listdir(folder)) < 2:
+        if time.monotonic() > deadline:
+            raise TimeoutError("no second process took a task: the work was not shared")
+        time.sleep(0.005)
 
 
 def make_part(seed: int) -> dict:
-    time.sleep(0.4)  # long enough that one worker cannot take every task
+    meet_another_process()
     return {"value": seed * seed, "pid": os.getpid()}
 
 
@@ -14,7 +35,7 @@ def join(*parts: dict) -> dict:
 
 
 def square_with_pid(x: int) -> tuple[int, int]:
-    time.sleep(0.05)  # long enough that one worker cannot take every chunk
+    meet_another_process()
     return x * x, os.getpid()
 
 

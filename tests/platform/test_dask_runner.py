@@ -43,7 +43,11 @@ def workers_see_the_test_nodes(monkeypatch):
     monkeypatch.syspath_prepend(HERE)
 
 
-def test_every_node_runs_as_a_task_and_both_workers_take_some(tmp_path, workers_see_the_test_nodes):
+def test_every_node_runs_as_a_task_and_both_workers_take_some(
+    tmp_path, workers_see_the_test_nodes, monkeypatch
+):
+    (tmp_path / "rendezvous").mkdir()  # each part waits for a second worker (see dask_nodes)
+    monkeypatch.setenv(dask_nodes.RENDEZVOUS, str(tmp_path / "rendezvous"))
     runner = DaskRunner(n_workers=2)
     runner.run(_pipeline(), _catalog(tmp_path))
     joined = json.loads((tmp_path / "joined.json").read_text())

@@ -28,7 +28,16 @@ sys.path.remove(HERE)
 
 
 @pytest.fixture
-def cluster(monkeypatch):
+def rendezvous(tmp_path, monkeypatch):
+    """Every task waits until a second worker process has one too (``dask_nodes``)."""
+    folder = tmp_path / "rendezvous"
+    folder.mkdir()
+    monkeypatch.setenv(dask_nodes.RENDEZVOUS, str(folder))
+    return folder
+
+
+@pytest.fixture
+def cluster(monkeypatch, rendezvous):
     from distributed import Client, LocalCluster
 
     monkeypatch.syspath_prepend(HERE)  # spawned workers import the test's functions from here
@@ -38,7 +47,10 @@ def cluster(monkeypatch):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_results_keep_input_order_and_every_item_ticks(workers):
+def test_results_keep_input_order_and_every_item_ticks(workers, tmp_path, monkeypatch):
+    if workers == 2:  # both pool processes must take chunks (see dask_nodes)
+        (tmp_path / "rendezvous").mkdir()
+        monkeypatch.setenv(dask_nodes.RENDEZVOUS, str(tmp_path / "rendezvous"))
     ticks = []
     out = list(ordered_map(dask_nodes.square_with_pid, range(13), workers=workers, chunksize=3,
                            on_result=lambda: ticks.append(1)))
