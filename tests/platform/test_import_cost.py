@@ -68,3 +68,33 @@ def test_loading_the_config_shows_no_deprecation_box_of_kedros_own():
     done = subprocess.run([sys.executable, "-W", "default", "-c", probe], capture_output=True, text=True,
                           timeout=120, check=True, cwd=PROJECT_ROOT)
     assert "register_new_resolver" not in done.stdout + done.stderr  # Kedro may log warnings to stdout
+
+
+FINGERPRINT_PROBE = """
+import json, sys
+from pathlib import Path
+from kedro.framework.startup import bootstrap_project
+bootstrap_project(Path(sys.argv[1]))
+from kedro.framework.project import pipelines
+from night_pipeline.incremental.codehash import function_fingerprint
+from night_pipeline.datasets.torch_model_dataset import TorchModelDataset
+prints = {n.name: function_fingerprint(n.func, "night_pipeline") for n in pipelines["__default__"].nodes}
+print(json.dumps({"nodes": len(prints), "heavy": [m for m in sys.argv[2:] if m in sys.modules]}))
+"""
+
+
+def test_planning_a_run_imports_no_heavy_library():
+    """What a no-op ``kedro run`` does beyond registering: the code fingerprint of every node (it
+    used ``importlib.util.find_spec``, which imports a module's parents, and so imported torch
+    through ``translation.base``) and a catalog holding the torch model dataset."""
+    done = subprocess.run(
+        [sys.executable, "-c", FINGERPRINT_PROBE, str(PROJECT_ROOT), *HEAVY],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+        cwd=PROJECT_ROOT,
+    )
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["nodes"] > 40
+    assert result["heavy"] == []

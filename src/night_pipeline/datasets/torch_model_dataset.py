@@ -12,12 +12,13 @@ import importlib
 import io
 from copy import deepcopy
 from pathlib import PurePosixPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import fsspec
-import torch
 from kedro.io.core import AbstractDataset, DatasetError, get_filepath_str, get_protocol_and_path
-from torch import nn
+
+if TYPE_CHECKING:  # torch is imported where a model is read or written: a catalog that merely
+    from torch import nn  # holds this dataset (every `kedro run`, a no-op one too) costs no torch import
 
 FORMAT = "night_pipeline.torch_model/1"
 
@@ -29,7 +30,7 @@ def _builder(dotted: str):
     return getattr(importlib.import_module(module), name)
 
 
-class TorchModelDataset(AbstractDataset[nn.Module, nn.Module]):
+class TorchModelDataset(AbstractDataset["nn.Module", "nn.Module"]):
     """Loads and saves a torch ``nn.Module`` built by a project builder.
 
     Example catalog entry::
@@ -62,6 +63,8 @@ class TorchModelDataset(AbstractDataset[nn.Module, nn.Module]):
         return {"filepath": self._filepath, "protocol": self._protocol, "load_args": self._load_args}
 
     def load(self) -> nn.Module:
+        import torch
+
         path = get_filepath_str(self._filepath, self._protocol)
         with self._fs.open(path, "rb") as f:
             payload = torch.load(io.BytesIO(f.read()), weights_only=True, **self._load_args)
@@ -75,6 +78,8 @@ class TorchModelDataset(AbstractDataset[nn.Module, nn.Module]):
         return model.eval()
 
     def save(self, data: nn.Module) -> None:
+        import torch
+
         config = getattr(data, "night_pipeline_config", None)
         if not config or "builder" not in config:
             raise DatasetError(

@@ -40,14 +40,32 @@ def _module_ast(path: str) -> ast.Module:
     return _parse(path, os.stat(path).st_mtime_ns)
 
 
-def _module_file(module: str) -> str | None:
+@lru_cache(maxsize=64)
+def _package_root(top: str) -> str | None:
+    """The folder holding the top-level package ``top`` (found once; imports only ``top``)."""
     try:
-        spec = importlib.util.find_spec(module)
+        spec = importlib.util.find_spec(top)
     except (ImportError, ValueError, AttributeError):
         return None
-    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+    if spec is None or not spec.submodule_search_locations:
         return None
-    return spec.origin
+    return os.path.dirname(list(spec.submodule_search_locations)[0])
+
+
+def _module_file(module: str) -> str | None:
+    """The source file of ``module`` (``a/b/c.py`` or ``a/b/c/__init__.py`` under its top-level
+    package's folder), found without importing anything: ``importlib.util.find_spec`` imports a
+    module's parents, which for a candidate such as ``pkg.translation.base.Translator`` imports
+    ``pkg.translation.base`` and with it torch — most of a no-op run's time."""
+    top, *rest = module.split(".")
+    root = _package_root(top)
+    if root is None:
+        return None
+    base = os.path.join(root, top, *rest)
+    for path in (base + ".py", os.path.join(base, "__init__.py")):
+        if os.path.isfile(path):
+            return path
+    return None
 
 
 def _resolve(module: str | None, level: int, current: str, is_package: bool) -> str | None:
