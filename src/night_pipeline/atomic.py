@@ -19,7 +19,8 @@ from pathlib import Path
 logger = logging.getLogger(__name__)
 
 # .<name>.tmp, .<name>.<pid>.tmp, .<name>.<random>.tmp, .manifest-<random>.tmp
-# .<name>.tmp-<pid> (the synthetic writer), .run_timings-<random>.csv (the timings hook)
+# .<name>.tmp-<pid> (the synthetic writer's before write_bytes: what a killed older run left),
+# .run_timings-<random>.csv (the timings hook)
 # read once: os.umask can only be read by setting it, which would race with threads creating files
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)

@@ -21,7 +21,7 @@ import pandas as pd
 
 from night_pipeline.ingestion.sources import POSE_COLUMNS
 
-# gate -> (what it needs, what to add when it is missing)
+# what to add, in a left-out gate's reason
 ADD_LABELS = (
     "instance labels in one of the three formats (annotation.sources: coco | labelme | cvat, "
     "or <traversal>/instances_coco.json)"

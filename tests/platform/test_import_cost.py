@@ -34,16 +34,21 @@ print(json.dumps({"pipelines": names, "heavy": [m for m in sys.argv[2:] if m in 
 """
 
 
-def test_registering_every_pipeline_imports_no_heavy_library():
+def _probe(script: str) -> dict:
+    """Run ``script`` in a fresh interpreter with the project and ``HEAVY``; its last line, as JSON."""
     done = subprocess.run(
-        [sys.executable, "-c", PROBE, str(PROJECT_ROOT), *HEAVY],
+        [sys.executable, "-c", script, str(PROJECT_ROOT), *HEAVY],
         capture_output=True,
         text=True,
         timeout=120,
         check=True,
         cwd=PROJECT_ROOT,
     )
-    result = json.loads(done.stdout.strip().splitlines()[-1])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_registering_every_pipeline_imports_no_heavy_library():
+    result = _probe(PROBE)
     assert {"__default__", "segmentation", "localization", "translation", "map_localization"} <= set(
         result["pipelines"]
     )
@@ -87,14 +92,6 @@ def test_planning_a_run_imports_no_heavy_library():
     """What a no-op ``kedro run`` does beyond registering: the code fingerprint of every node (it
     used ``importlib.util.find_spec``, which imports a module's parents, and so imported torch
     through ``translation.base``) and a catalog holding the torch model dataset."""
-    done = subprocess.run(
-        [sys.executable, "-c", FINGERPRINT_PROBE, str(PROJECT_ROOT), *HEAVY],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=True,
-        cwd=PROJECT_ROOT,
-    )
-    result = json.loads(done.stdout.strip().splitlines()[-1])
+    result = _probe(FINGERPRINT_PROBE)
     assert result["nodes"] > 40
     assert result["heavy"] == []

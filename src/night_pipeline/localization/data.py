@@ -120,12 +120,10 @@ class PoseFrameDataset(torch.utils.data.Dataset):
         fid = self.frame_ids[i]
         if self.images is not None:
             image = _value(self.images[fid])
-            where = f"image of {fid}"
         else:
             if self.root is None:
                 raise ValueError("localization: no image root and no image mapping")
-            where = str(self.root / self.records.at[i, "path"])
-            image = read_frame(where)
+            image = read_frame(self.root / self.records.at[i, "path"])
         return match_channels(image, self.channels)
 
     def load_resized(self, i: int) -> tuple[np.ndarray, np.ndarray | None]:

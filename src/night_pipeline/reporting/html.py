@@ -56,7 +56,7 @@ def _label(key) -> str:
     return html.escape(str(key).replace("_", " "))
 
 
-def metrics_table(metrics: Mapping, max_rows: int = 60, depth: int = 0) -> str:
+def metrics_table(metrics: Mapping, max_rows: int = 60) -> str:
     """A metrics dict laid out as tables, never as dotted keys: its plain values as one
     ``name | value`` table; a mapping whose entries are mappings of plain values (per traversal,
     per class, per method) as one table with a row per entry; a list of such mappings likewise;
@@ -82,7 +82,7 @@ def metrics_table(metrics: Mapping, max_rows: int = 60, depth: int = 0) -> str:
             table = f'<div class="wide"><table><tr>{head}</tr>{body}</table></div>'
             parts.append(f"<h4>{_label(key)}</h4>{table}{more}")
         elif isinstance(value, Mapping):
-            parts.append(f"<h4>{_label(key)}</h4>" + metrics_table(value, max_rows, depth + 1))
+            parts.append(f"<h4>{_label(key)}</h4>" + metrics_table(value, max_rows))
         else:  # a list mixing mappings and plain values
             parts.append(f"<h4>{_label(key)}</h4><p>{html.escape(str(value)[:500])}</p>")
     return "".join(parts)

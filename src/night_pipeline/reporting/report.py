@@ -58,11 +58,15 @@ def _get(d: dict, *keys, default="?"):
     return d
 
 
-def _left_out(title: str, stage_plan: dict, *gates: str) -> str:
-    """The section of a stage that did not run: why (the first of ``gates`` the plan leaves out)."""
+def _why(stage_plan: dict, gates: tuple[str, ...], otherwise: str) -> str:
+    """Why a stage did not run: the first of ``gates`` the plan leaves out, with its reason."""
     reasons = stages.left_out(stage_plan)
-    why = next((f"{g} is left out: {reasons[g]}" for g in gates if g in reasons),
-               "its inputs were not produced in this run")
+    return next((f"{g} is left out: {reasons[g]}" for g in gates if g in reasons), otherwise)
+
+
+def _left_out(title: str, stage_plan: dict, *gates: str) -> str:
+    """The section of a stage that did not run, saying why."""
+    why = _why(stage_plan, gates, "its inputs were not produced in this run")
     return section(title, f"Left out — {why}.", "")
 
 
@@ -127,11 +131,11 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
         summary.regressor_finding(night_localization),
     ]
     said = "".join(f"<li>{html.escape(f)}</li>" for f in findings if f)
-    if stages.left_out(stage_plan):
-        said += f"<li>Left out for what this drive lacks: {', '.join(stages.left_out(stage_plan))}.</li>"
-    if stages.left_out(stage_plan):
+    left_out = stages.left_out(stage_plan)
+    if left_out:
+        said += f"<li>Left out for what this drive lacks: {', '.join(left_out)}.</li>"
         items = "".join(f"<li><b>{html.escape(g)}</b> (needs {html.escape(stage_plan[g]['needs'])}): "
-                        f"{html.escape(r)}</li>" for g, r in stages.left_out(stage_plan).items())
+                        f"{html.escape(r)}</li>" for g, r in left_out.items())
         sections.insert(0, section(
             "Left out of this run",
             "This drive cannot feed every stage; each left out below says what to add.",
@@ -187,7 +191,7 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
         sections.append(section(
             "Matching",
             f"evaluation ran {on} on whole frames only: "
-            + _left_out_reason(stage_plan, "segmentation") + ".",
+            + _why(stage_plan, ("segmentation",), "no sign patches were cut") + ".",
             frames_part,
         ))
     else:
@@ -220,12 +224,6 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
     else:
         sections.append(_map_section(on, map_report, map_localization, map_localization_figure))
     return page(f"night_pipeline report — profile {html.escape(str(profile))}", sections)
-
-
-def _left_out_reason(stage_plan: dict, *gates: str) -> str:
-    reasons = stages.left_out(stage_plan)
-    return next((f"{g} is left out ({reasons[g]})" for g in gates if g in reasons),
-                "no sign patches were cut")
 
 
 def _matching_section(on, matching_table, verdict, frames_part, verified_counts, patch_grid,

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 from collections import Counter
 from dataclasses import dataclass, field
 from itertools import chain
@@ -67,8 +68,6 @@ def _dataset_of(name: str) -> str:
 
 def _not_a_left_out_stage(record: logging.LogRecord) -> bool:
     """Kedro's node logs every exception as a failure; a left-out stage is logged by the runner."""
-    import sys
-
     return not isinstance(sys.exc_info()[1], StageSkipped)
 
 
@@ -242,11 +241,15 @@ class IncrementalRunner(SequentialRunner):
                 return f"needs '{name}', which left-out '{self._unavailable[_dataset_of(name)]}' makes"
         return ""
 
-    def _leave_out(self, node: Node, reason: str, plan: Plan | None = None) -> None:
+    def _leave_out(self, node: Node, reason: str, plan: Plan | None, log: bool = False) -> None:
+        """Mark ``node``'s outputs unavailable to the rest of the run (logged once: by the plan,
+        or here when the decision is taken while running)."""
         if plan is not None:
             plan.left_out[node.name] = reason
         for name in node.outputs:
             self._unavailable[_dataset_of(name)] = node.name
+        if log:
+            self._logger.warning("Left out %s: %s", node.name, reason)
 
     def _reason(  # noqa: PLR0911  (one return per reason)
         self, node: Node, inputs: dict[str, str | None], catalog: Any, dirty: set[str],
@@ -368,8 +371,7 @@ class IncrementalRunner(SequentialRunner):
         for node in nodes:
             blocked = self._blocked_by(node, catalog)
             if blocked:
-                self._leave_out(node, blocked, self.last_plan)
-                self._logger.warning("Left out %s: %s", node.name, blocked)
+                self._leave_out(node, blocked, self.last_plan, log=True)
                 continue
             self._manifest.invalidate(node.name)
             for name in node.inputs:
@@ -379,8 +381,7 @@ class IncrementalRunner(SequentialRunner):
                 Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
                      run_id=run_id).execute()
             except StageSkipped as skipped:
-                self._leave_out(node, skipped.reason, self.last_plan)
-                self._logger.warning("Left out %s: %s", node.name, skipped.reason)
+                self._leave_out(node, skipped.reason, self.last_plan, log=True)
                 self._record(node, catalog, left_out=skipped.reason)
                 continue
             except Exception:

@@ -63,7 +63,11 @@ def _training_data(  # noqa: PLR0913  (every source a method may fit on)
     data: dict,
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Night and day training images of one kind of ``Translator.fits_on`` (empty when the run has none)."""
+    from night_pipeline.translation.base import FIT_DATA
     from night_pipeline.translation.global_pix2pix import warp_day_onto_night
+
+    if kind not in FIT_DATA:  # a misspelt declaration would otherwise leave its method out silently
+        raise ValueError(f"translation: unknown kind of training data {kind!r} (known: {FIT_DATA})")
 
     paths = frame_index.set_index("frame_id")["path"]
     if kind == "patch_pairs":
@@ -104,8 +108,8 @@ def fit_translators(
 
     ``patches`` is ``None`` for a drive without labels (no patches were cut). A method whose data
     the run lacks, or a learned one with fewer than ``data.min_training_images`` night training
-    images, is left out with a log line (its name in ``left_out`` of the loss table's methods).
-    Returns the fitted methods and their per-epoch loss tables.
+    images, is left out with a log line (and is absent from the fitted methods). Returns the
+    fitted methods and their per-epoch loss tables.
     """
     from night_pipeline.translation.registry import build_translator, get_translator_class
 
@@ -118,8 +122,7 @@ def fit_translators(
     translators, losses = {}, {}
     for name in params["enabled"]:
         cls = get_translator_class(name)
-        kinds = [k for k in cls.fits_on if k == "nothing" or _has_kind(k, patches)]
-        for kind in kinds:
+        for kind in cls.fits_on:
             if kind not in cache:
                 cache[kind] = _training_data(kind, patches, patch_pairs, frame_pairs, frame_index,
                                              data_split, root, data)
@@ -144,10 +147,6 @@ def fit_translators(
         if cls.trainable and table is not None and len(table):
             losses[name] = table.assign(method=name)
     return translators, losses
-
-
-def _has_kind(kind: str, patches: pd.DataFrame | None) -> bool:
-    return kind != "patch_pairs" or patches is not None
 
 
 def convert_test_set(

@@ -213,7 +213,8 @@ def test_a_drive_without_labels_or_poses_gets_each_left_out_section_with_its_rea
     inputs["translation_losses"] = {}
     page = build_report(**inputs)
     assert page.count("Left out — ") == 5  # segmentation, masking, patches, localization, the map
-    assert page.count("segmentation is left out: no instance label on a training frame") == 3
+    # segmentation, masking, patches, and the matching section (whole frames only)
+    assert page.count("segmentation is left out: no instance label on a training frame") == 4
     assert "pose_regression is left out: no frame has a camera pose (0 of 2)" in page
     assert "mapping is left out: no frame has a camera pose (0 of 2)" in page
     assert "<h2>Left out of this run</h2>" in page and "add camera poses in metadata.csv" in page

@@ -187,3 +187,16 @@ def test_a_learned_method_with_too_few_training_frames_is_left_out_and_the_other
         "global_pix2pix",
         "clahe",
     }
+
+
+def test_a_misspelt_data_declaration_is_an_error_not_a_silently_left_out_method(tmp_path, monkeypatch):
+    from night_pipeline.translation import registry
+    from night_pipeline.translation.clahe import Clahe
+
+    class Misspelt(Clahe):
+        fits_on = ("frame_pair",)
+
+    patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
+    monkeypatch.setattr(registry, "get_translator_class", lambda name: Misspelt)
+    with pytest.raises(ValueError, match="unknown kind of training data 'frame_pair'"):
+        fit_translators(patches, pairs, frame_pairs, frame_index, split, _params(tmp_path, ["clahe"]))
