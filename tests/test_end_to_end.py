@@ -49,16 +49,40 @@ def test_run(tmp_path_factory):
 def test_default_pipeline_runs_every_node_and_ends_in_the_report(test_run):
     default_nodes = {n.name for n in register_pipelines()["__default__"].nodes}
     timings = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "run_timings.csv")
-    assert set(timings.loc[timings["status"] == "run", "node"]) == default_nodes
+    # the tiny drive: under unseen places one test sign has a day_2 patch, and a chance floor needs two
+    control = {"unseen_places.score_patches_against_control_day",
+               "unseen_places.summarise_control_day_scores"}
+    assert set(timings.loc[timings["status"] == "left_out", "node"]) == {min(control)}
+    assert set(timings.loc[timings["status"] == "run", "node"]) == default_nodes - control
     page = (test_run / "data" / "test" / "08_reporting" / "report.html").read_text()
     for title in ("Ingestion", "Pairing", "Annotation", "Segmentation", "Masking", "Patches", "Translation",
                   "Matching", "Localization", "Map localization"):
         assert f"<h2>{title}</h2>" in page
-    patches = pd.read_parquet(test_run / "data" / "test" / "05_model_input" / "patches.parquet")
-    assert {"train", "test"} <= set(patches["split"]), "the GAN trains and is scored on aligned pairs"
+    for protocol in ("unseen_places", "known_map"):
+        patches = pd.read_parquet(test_run / "data/test/05_model_input" / protocol / "patches.parquet")
+        assert {"train", "test"} <= set(patches["split"]), "the GAN trains and is scored on aligned pairs"
     table = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "matching_table.csv")
-    assert {"night_input", "patch_pix2pix", "global_pix2pix", "todaygan"} <= set(table["method"])
+    for protocol in ("unseen_places", "known_map"):
+        rows = table[table["protocol"] == protocol]
+        assert {"night_input", "patch_pix2pix", "global_pix2pix", "todaygan"} <= set(rows["method"]), protocol
     assert (table["patches"] > 0).all()
+
+
+def test_the_known_map_fits_on_one_night_drive_and_tests_on_another_at_the_same_signs(test_run):
+    data = test_run / "data" / "test"
+    known = pd.read_parquet(data / "05_model_input" / "known_map" / "patches.parquet")
+    traversal = known["night_frame_id"].str.rsplit("_", n=1).str[0]
+    assert set(traversal[known["split"] == "train"]) == {"night_1"}
+    assert set(traversal[known["split"] == "test"]) == {"night_2"}, "no night_2 frame is fitted on"
+    train_signs = set(known.loc[known["split"] == "train", "object_id"])
+    assert set(known.loc[known["split"] == "test", "object_id"]) & train_signs, "the map's signs, revisited"
+    assert (known[known["split"] == "test"].groupby("object_id").size() <= 4).all(), "test_patches_per_sign"
+    unseen = pd.read_parquet(data / "05_model_input" / "unseen_places" / "patches.parquet")
+    assert not set(unseen.loc[unseen["split"] == "test", "object_id"]) & set(
+        unseen.loc[unseen["split"] == "train", "object_id"]), "unseen places: no test sign was fitted on"
+    night = pd.read_csv(data / "08_reporting" / "night_localization.csv")
+    assert set(night.loc[night["protocol"] == "known_map", "night_traversal"]) == {"night_2"}
+    assert set(night.loc[night["protocol"] == "unseen_places", "night_traversal"]) == {"night_1"}
 
 
 def test_the_day_map_localizes_the_day_control_and_compares_every_night_input(test_run):
@@ -66,7 +90,9 @@ def test_the_day_map_localizes_the_day_control_and_compares_every_night_input(te
     reporting = test_run / "data" / "test" / "08_reporting"
     report = json.loads((reporting / "map_report.json").read_text())
     assert report["traversal"] == "day_1" and report["registered_frames"] > 20 and report["points3D"] >= 50
-    table = pd.read_csv(reporting / "map_localization.csv").set_index(["traversal", "retrieval", "input"])
+    table = pd.read_csv(reporting / "map_localization.csv")
+    assert set(table["protocol"]) == {"unseen_places", "known_map"}
+    table = table[table["protocol"] == "unseen_places"].set_index(["traversal", "retrieval", "input"])
     for retrieval in ("global", "oracle"):
         assert table.loc[("day_2", retrieval, "day as is"), "within_0.5m_5deg"] >= 0.7
     night = table.loc["night_1"].reset_index()
@@ -88,6 +114,7 @@ def test_the_results_the_synthetic_truth_makes_checkable(test_run):
     table = pd.read_csv(reporting / "matching_table.csv")
     assert table["ransac_inliers"].notna().all() and (table["patches"] > 0).all()
     night = pd.read_csv(reporting / "night_localization.csv")
+    night = night[night["protocol"] == "unseen_places"]
     assert night["input"].nunique() == len(night) // night["backbone"].nunique()
     assert night.groupby("backbone")["median_translation_m"].nunique().gt(1).all(), \
         "the converted inputs reach the model: their errors differ"
@@ -98,7 +125,9 @@ def test_a_second_default_run_skips_every_node(test_run):
     runner = IncrementalRunner()
     _run_default(test_run, runner)
     assert runner.last_plan.run == [], runner.last_plan.reasons
-    assert len(runner.last_plan.skip) == len(register_pipelines()["__default__"].nodes)
+    assert set(runner.last_plan.left_out) == {  # remembered as left out, with its dependant
+        "unseen_places.score_patches_against_control_day", "unseen_places.summarise_control_day_scores"}
+    assert len(runner.last_plan.skip) + 2 == len(register_pipelines()["__default__"].nodes)
 
 
 def test_synthetic_drive_is_in_the_raw_layout(test_run):

@@ -70,7 +70,7 @@ saliency_report:
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 # written by the night_localization pipeline once converted_frames (translation) exists
-night_localization:
+night_localization:   # every protocol's rows, with a protocol column
   type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
   dataset:
     type: pandas.CSVDataset
@@ -78,9 +78,17 @@ night_localization:
     save_args: {index: false, float_format: "%.4f"}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-night_localization_errors:
+"{protocol}.night_localization":
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:data_root}/08_reporting/{protocol}/night_localization.csv
+    save_args: {index: false, float_format: "%.4f"}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+"{protocol}.night_localization_errors":
   type: pandas.ParquetDataset
-  filepath: ${globals:data_root}/08_reporting/localization/night_localization_errors.parquet
+  filepath: ${globals:data_root}/08_reporting/{protocol}/localization/night_localization_errors.parquet
   metadata: {kedro-viz: {layer: 08_reporting}}
 
 pose_error_figures@png:                 # the same files, read back as images by the report

@@ -12,12 +12,12 @@ map_report:
     save_args: {indent: 1}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-map_localization_errors:
+"{protocol}.map_localization_errors":
   type: pandas.ParquetDataset
-  filepath: ${globals:data_root}/07_model_output/map_localization_errors.parquet
+  filepath: ${globals:data_root}/07_model_output/{protocol}/map_localization_errors.parquet
   metadata: {kedro-viz: {layer: 07_model_output}}
 
-map_localization:
+map_localization:   # every protocol's rows, with a protocol column
   type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
   dataset:
     type: pandas.CSVDataset
@@ -25,15 +25,23 @@ map_localization:
     save_args: {index: false, float_format: "%.4f"}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-map_localization_figure@plot:
+"{protocol}.map_localization":
+  type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
+  dataset:
+    type: pandas.CSVDataset
+    filepath: ${globals:data_root}/08_reporting/{protocol}/map_localization.csv
+    save_args: {index: false, float_format: "%.4f"}
+  metadata: {kedro-viz: {layer: 08_reporting}}
+
+"{protocol}.map_localization_figure@plot":
   type: matplotlib.MatplotlibDataset
-  filepath: ${globals:data_root}/08_reporting/map_localization_cdf.png
+  filepath: ${globals:data_root}/08_reporting/{protocol}/map_localization_cdf.png
   save_args: {dpi: 110}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-map_localization_figure@png:          # the same file, read back as an image by the report
+"{protocol}.map_localization_figure@png":          # the same file, read back as an image by the report
   type: night_pipeline.datasets.optional_dataset.OptionalDataset   # absent when its stage is left out
   dataset:
     type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-    filepath: ${globals:data_root}/08_reporting/map_localization_cdf.png
+    filepath: ${globals:data_root}/08_reporting/{protocol}/map_localization_cdf.png
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -1,48 +1,48 @@
-translators:
+"{protocol}.translators":
   type: night_pipeline.datasets.translator_dataset.TranslatorsDataset
-  path: ${globals:data_root}/06_models/translation/methods
+  path: ${globals:data_root}/06_models/translation/{protocol}/methods
   metadata: {kedro-viz: {layer: 06_models}}
 
-translation_losses:   # one table per learned method; none when every learned method was left out
+"{protocol}.translation_losses":   # one table per learned method; none when every learned method was left out
   type: night_pipeline.datasets.optional_dataset.OptionalDataset
   default: {}
   dataset:
     type: partitions.PartitionedDataset
-    path: ${globals:data_root}/08_reporting/translation_losses
+    path: ${globals:data_root}/08_reporting/{protocol}/translation_losses
     dataset: pandas.ParquetDataset
     filename_suffix: .parquet
     overwrite: true
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-converted_patches:   # none for a drive without labels (no patches to convert)
+"{protocol}.converted_patches":   # none for a drive without labels (no patches to convert)
   type: night_pipeline.datasets.optional_dataset.OptionalDataset
   default: {}
   dataset:
     type: partitions.PartitionedDataset
-    path: ${globals:data_root}/07_model_output/converted_patches
+    path: ${globals:data_root}/07_model_output/{protocol}/converted_patches
     dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
     filename_suffix: .png
     overwrite: true
   metadata: {kedro-viz: {layer: 07_model_output}}
 
-converted_frames:   # none when no night test frame has a verified day pair
+"{protocol}.converted_frames":   # none when no night test frame has a verified day pair
   type: night_pipeline.datasets.optional_dataset.OptionalDataset
   default: {}
   dataset:
     type: partitions.PartitionedDataset
-    path: ${globals:data_root}/07_model_output/converted_frames
+    path: ${globals:data_root}/07_model_output/{protocol}/converted_frames
     dataset: night_pipeline.datasets.image_dataset.OpenCVImageDataset
     filename_suffix: .png
     overwrite: true
   metadata: {kedro-viz: {layer: 07_model_output}}
 
-translation_loss_figure@plot:
+"{protocol}.translation_loss_figure@plot":
   type: matplotlib.MatplotlibDataset
-  filepath: ${globals:data_root}/08_reporting/translation_losses.png
+  filepath: ${globals:data_root}/08_reporting/{protocol}/translation_losses.png
   save_args: {dpi: 110}
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-translation_loss_figure@png:
+"{protocol}.translation_loss_figure@png":
   type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
-  filepath: ${globals:data_root}/08_reporting/translation_losses.png
+  filepath: ${globals:data_root}/08_reporting/{protocol}/translation_losses.png
   metadata: {kedro-viz: {layer: 08_reporting}}

@@ -1,6 +1,7 @@
 # Paper profile: the thesis's camera and route — 2,448 x 2,048 grayscale BMP frames along a
-# 4.9-mile (7.9 km) route. Three traversals at about 1 m spacing are ~23,700 frames, about
-# 119 GB of BMP: check the disk before running it.
+# 4.9-mile (7.9 km) route. Four traversals at about 1 m spacing are ~31,600 frames, about
+# 159 GB of BMP: check the disk before running it. The second night drive is the known-map
+# protocol's test drive (conf/base/parameters_protocols.yml).
 synthetic:
   workers: 8
   image:

@@ -12,4 +12,7 @@ synthetic:
        lateral_offset_m: 0.3, start_time: "2019-03-25T16:40:00"}
     - {name: night_1, condition: night, start_offset_m: 1.1, speed_mps: 21.0, frame_interval_s: 0.095,
        lateral_offset_m: -0.25, start_time: "2019-03-25T21:15:00"}
+    # a second night drive, so the known-map protocol (fit on night_1, test on night_2) runs too
+    - {name: night_2, condition: night, start_offset_m: 0.4, speed_mps: 19.2, frame_interval_s: 0.105,
+       lateral_offset_m: 0.15, start_time: "2019-03-26T22:05:00"}
   annotation: {min_area_px: 4}

@@ -14,6 +14,10 @@ HOOKS = (RunTimingsHooks(),)
 warnings.filterwarnings("ignore", message=r"register_new_resolver\(\) is deprecated", category=UserWarning,
                         module=r"kedro\.config\.omegaconf_config")
 
+# The nodes that stack every protocol's table read namespaced outputs (known_map.matching_table) from
+# outside their namespace on purpose; Kedro warns about every such dotted name
+warnings.filterwarnings("ignore", message="One or more dataset names contain '.'", category=UserWarning)
+
 CONFIG_LOADER_CLASS = OmegaConfigLoader
 CONFIG_LOADER_ARGS = {
     "base_env": "base",

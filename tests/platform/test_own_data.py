@@ -76,7 +76,8 @@ def test_the_labels_free_path_runs_end_to_end_on_robotcar_frames(tmp_path, proje
         "detector.train_segmentation_model",
         "build_day_map",
         "train_pose_models_ut",
-        "extract_patch_pairs",
+        "unseen_places.extract_patch_pairs",
+        "known_map.split_for_protocol",  # RobotCar's sample has one night drive
     ):
         assert f"Left out {node}: " in log, node
     assert "global_pix2pix left out: 1 night training image(s) of frame_pairs" in log
@@ -111,7 +112,8 @@ def test_the_aachen_sample_runs_to_a_report_that_says_its_night_frame_cannot_be_
     assert pairs["status"].iloc[0] == "unverified" and pairs["inliers"].iloc[0] < 12
     log = done.stdout + done.stderr
     assert "todaygan left out: it fits on unpaired_frames and this run has none" in log
-    assert "Left out score_frames: no converted night test frame with a verified day pair (0 of 1" in log
+    said = "Left out unseen_places.score_frames: no converted night test frame with a verified day pair"
+    assert said in log
     assert not (data / "08_reporting" / "frame_matching_table.csv").exists()
     page = (data / "08_reporting" / "report.html").read_text()
     assert "<h2>Left out of this run</h2>" in page

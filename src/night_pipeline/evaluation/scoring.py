@@ -234,6 +234,21 @@ def verdict(table: pd.DataFrame, proposed: str) -> dict:
         "interval_clear_of_chance_floor": bool(
             p["aligned_matches_ci_low"] > p["chance_aligned_matches_ci_high"]
         ),
+        **_paired_with(others.loc[best_other] if best_other else None),
+    }
+
+
+def _paired_with(other: pd.Series | None) -> dict:
+    """The proposed method minus the best other method, paired by sign (the table's
+    ``proposed_minus_this_*``), and whether that interval is clear of zero."""
+    if other is None or pd.isna(other.get("proposed_minus_this_ci_low")):
+        return {}
+    low, high = float(other["proposed_minus_this_ci_low"]), float(other["proposed_minus_this_ci_high"])
+    return {
+        "proposed_minus_best_other": {
+            "mean": float(other["proposed_minus_this_mean_difference"]), "ci_low": low, "ci_high": high,
+        },
+        "paired_interval_clear_of_zero": bool(low > 0 or high < 0),
     }
 
 

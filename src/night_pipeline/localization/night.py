@@ -47,41 +47,48 @@ def evaluate_night_localization(
     from night_pipeline.localization.train import predict_poses
 
     night_p = params.get("night", {})
-    night_trav, day_trav = night_p["night_traversal"], night_p["day_traversal"]
+    traversals, day_trav = night_p["night_traversal"], night_p["day_traversal"]
+    traversals = [traversals] if isinstance(traversals, str) else list(traversals)
     per_method = _converted_by_method(converted_frames, night_p.get("methods"))
-    night = frame_index[frame_index["traversal"] == night_trav]
     day = frame_index[frame_index["traversal"] == day_trav]
-    if not len(night) or not len(day):
+    missing = [t for t in traversals if not (frame_index["traversal"] == t).any()]
+    if missing or not len(day):
         raise ValueError(
-            f"localization.night: traversal {night_trav!r} or {day_trav!r} has no frames in frame_index"
+            f"localization.night: traversal(s) {missing or [day_trav]} have no frames in frame_index"
         )
     converted_ids = (
-        set().union(*(set(d) for d in per_method.values())) if per_method else set(night["frame_id"])
+        set().union(*(set(d) for d in per_method.values()))
+        if per_method
+        else set(frame_index.loc[frame_index["traversal"].isin(traversals), "frame_id"])
     )
     unknown = sorted(converted_ids - set(frame_index["frame_id"]))
     if unknown:
         raise ValueError(
             f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}"
         )
-    # other night traversals' converted frames (e.g. conf/quality's night_2) are not tested here
-    night = night[night["frame_id"].isin(converted_ids)].reset_index(drop=True)
-    if not len(night):
-        raise ValueError(
-            f"converted_frames holds no frame of night traversal {night_trav!r} "
-            "(localization.night.night_traversal)"
-        )
     tree = cKDTree(pose_targets(day)[:, :3])
-    _, nearest = tree.query(pose_targets(night)[:, :3])
-    day_ref = day.iloc[np.unique(nearest)].reset_index(drop=True)
-    sets = [(AS_IS, None, night_trav, night, None), (DAY, None, day_trav, day_ref, None)]
-    for method, images in per_method.items():
-        frames = night[night["frame_id"].isin(images)].reset_index(drop=True)
-        sets.insert(-1, (f"night → {method}", method, night_trav, frames, images))
+    sets = []
+    for night_trav in traversals:  # other night traversals' converted frames are not tested here
+        is_tested = (frame_index["traversal"] == night_trav) & frame_index["frame_id"].isin(converted_ids)
+        night = frame_index[is_tested].reset_index(drop=True)
+        if not len(night):
+            raise ValueError(
+                f"converted_frames holds no frame of night traversal {night_trav!r} "
+                "(localization.night.night_traversal)"
+            )
+        _, nearest = tree.query(pose_targets(night)[:, :3])
+        day_ref = day.iloc[np.unique(nearest)].reset_index(drop=True)
+        sets.append((AS_IS, None, night_trav, night, None, night_trav))
+        for method, images in per_method.items():
+            frames = night[night["frame_id"].isin(images)].reset_index(drop=True)
+            if len(frames):  # a method that converted none of this traversal's frames has no row
+                sets.append((f"night → {method}", method, night_trav, frames, images, night_trav))
+        sets.append((DAY, None, day_trav, day_ref, None, night_trav))
     bs = int(params.get("eval", {}).get("batch_size", 32))
     boot, thr = bootstrap_settings(params), thresholds(params)
     rows, per_frame = [], []
     for backbone, model in load_models(pose_models_ut).items():
-        for name, method, trav, frames, images in sets:
+        for name, method, trav, frames, images, night_trav in sets:
             ds = pose_dataset(
                 frames, params, channel_statistics, train=False, masked=False, masks=None, images=images
             )
@@ -93,6 +100,7 @@ def evaluate_night_localization(
                     "input": name,
                     "method": method or "",
                     "traversal": trav,
+                    "night_traversal": night_trav,  # the day row: at that traversal's places
                     **summarise_errors(t, r, thresholds=thr, **boot),
                 }
             )

@@ -168,11 +168,15 @@ def extract_patch_pairs(
     frame_pairs: pd.DataFrame,
     params: dict,
     size_check: dict | None = None,
+    *,
+    one_split_per_object: bool = True,
 ) -> tuple[dict[str, Callable[[], np.ndarray]], pd.DataFrame, dict]:
     """Square patches around every patch-class object in a verified night frame, each with the
     pixel-aligned day patch of the same place (the frame homography refined on the patch window,
     or on the object's box with ``align_on: object``).
     ``size_check`` only orders this node after :func:`check_translation_sizes`.
+    ``one_split_per_object``: a sign's patches all go to the split of the frame where it looks
+    largest (unseen places); off for a protocol whose test drive revisits the training signs.
 
     Returns the pairs as ``night | day`` images side by side (the aligned A|B form pix2pix
     readers know; A is the night input), the ``patches`` index and the report.
@@ -190,7 +194,9 @@ def extract_patch_pairs(
         (so["role"] == "detected") & (so["split"] == "test")
     )
     objs = so[usable & so["cls"].isin(params["patch_classes"]) & (so["condition"] == "night")].copy()
-    objs["object_split"] = objs["object_id"].map(_object_splits(objs))
+    objs["object_split"] = (
+        objs["object_id"].map(_object_splits(objs)) if one_split_per_object else objs["split"]
+    )
     pairs = frame_pairs.set_index("night_frame_id")
     paths = frame_index.set_index("frame_id")["path"]
     dropped: Counter = Counter()

@@ -12,6 +12,8 @@ from night_pipeline.reporting import summary
 from night_pipeline.reporting.html import frame_table, image_tag, metrics_table, page, section
 
 MATCHING_COLUMNS = [
+    "protocol",
+    "target",
     "method",
     "patches",
     "signs",
@@ -30,6 +32,7 @@ MATCHING_COLUMNS = [
     "proposed_minus_this_wilcoxon_p",
 ]
 FRAME_COLUMNS = [
+    "protocol",
     "method",
     "frames",
     "aligned_matches",
@@ -42,7 +45,7 @@ FRAME_COLUMNS = [
 ]
 
 
-MAP_COLUMNS = ["traversal", "retrieval", "input", "frames", "failures", "median_translation_m",
+MAP_COLUMNS = ["protocol", "traversal", "retrieval", "input", "frames", "failures", "median_translation_m",
                "median_translation_m_lo", "median_translation_m_hi", "median_rotation_deg"]
 
 
@@ -125,10 +128,13 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
     findings = [
         summary.pairing_finding(pairing_metrics),
         summary.detector_finding(segmentation_metrics),
-        summary.matching_finding(matching_table, "patch", "patches"),
-        summary.matching_finding(frame_matching_table, "frame", "frames"),
-        summary.map_finding(map_localization),
-        summary.regressor_finding(night_localization),
+        *summary.per_protocol(summary.matching_finding, summary.of_target(matching_table, "map_day"),
+                              "patch", "patches"),
+        *summary.per_protocol(summary.matching_finding, summary.of_target(matching_table, "control_day"),
+                              "patch", "patches", label=", against the control day drive"),
+        *summary.per_protocol(summary.matching_finding, frame_matching_table, "frame", "frames"),
+        *summary.per_protocol(summary.map_finding, map_localization),
+        *summary.per_protocol(summary.regressor_finding, night_localization),
     ]
     said = "".join(f"<li>{html.escape(f)}</li>" for f in findings if f)
     left_out = stages.left_out(stage_plan)
@@ -182,7 +188,7 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
         )
     )
     frames_part = "<h3>Whole frames</h3>" + (
-        frame_table(frame_matching_table, FRAME_COLUMNS)
+        frame_table(frame_matching_table, FRAME_COLUMNS, max_rows=200)
         if frame_matching_table is not None
         else "<p>Left out — no night test frame has a verified day pair to score against "
         "(see the pairing section).</p>"
@@ -226,25 +232,35 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
     return page(f"night_pipeline report — profile {html.escape(str(profile))}", sections)
 
 
-def _matching_section(on, matching_table, verdict, frames_part, verified_counts, patch_grid,
-                      example_matches) -> str:
+def _verdict_said(verdict: dict) -> str:
     if verdict.get("proposed_beats_every_other_method"):
-        said = "the proposed method has the highest mean verified count"
-    elif verdict.get("best_other_verified_mean") == verdict.get("proposed_verified_mean"):
-        said = f"no method wins: the proposed method ties with {verdict.get('best_other_method')}"
-    else:
-        said = (
-            f"a baseline wins: {verdict.get('best_other_method')} "
-            f"({verdict.get('best_other_verified_mean')}) beats the proposed method "
-            f"({verdict.get('proposed_verified_mean')})"
-        )
+        return "the proposed method has the highest mean verified count"
+    if verdict.get("best_other_verified_mean") == verdict.get("proposed_verified_mean"):
+        return f"no method wins: the proposed method ties with {verdict.get('best_other_method')}"
+    return (
+        f"a baseline wins: {verdict.get('best_other_method')} "
+        f"({verdict.get('best_other_verified_mean')}) beats the proposed method "
+        f"({verdict.get('proposed_verified_mean')})"
+    )
+
+
+def _matching_section(on, matching_table, verdicts, frames_part, verified_counts, patch_grid,
+                      example_matches) -> str:
+    """``verdicts`` is ``{protocol: verdict}``; the figures are those of the first protocol."""
+    said = []
+    map_day = summary.of_target(matching_table, "map_day")
+    for name, verdict in (verdicts or {}).items():
+        rows = map_day[map_day["protocol"] == name]
+        control = verdict.get("control_day")
+        said.append(f"{name.replace('_', ' ')} ({int(rows['patches'].max())} test patches of "
+                    f"{int(rows['signs'].max())} signs): {_verdict_said(verdict)}"
+                    + (f" (against the control day drive: {_verdict_said(control)})" if control else ""))
     return section(
         "Matching",
-        f"evaluation ran {on} on {int(matching_table['patches'].max())} test patches "
-        f"of {int(matching_table['signs'].max())} signs: {said}.",
-        "<h3>Patches (the thesis's Table 3, counted honestly)</h3>"
-        + frame_table(matching_table, MATCHING_COLUMNS)
-        + metrics_table(verdict)
+        f"evaluation ran {on}; " + "; ".join(said) + ".",
+        "<h3>Patches (the thesis's Table 3, counted honestly), per protocol</h3>"
+        + frame_table(matching_table, MATCHING_COLUMNS, max_rows=200)
+        + metrics_table(verdicts or {})
         + image_tag(verified_counts, "verified counts")
         + image_tag(patch_grid, "patches")
         + image_tag(example_matches, "example matches")
@@ -264,5 +280,6 @@ def _map_section(on, map_report, map_localization, map_localization_figure) -> s
         f"{_fmt(map_report.get('mean_reprojection_error_px'))} px): SIFT 2-D–3-D matches and "
         "pycolmap's LO-RANSAC PnP; global retrieval over the whole map, and oracle retrieval (the map "
         "frames nearest the true position) beside it.",
-        frame_table(map_localization, map_columns) + image_tag(map_localization_figure, "cumulative errors"),
+        frame_table(map_localization, map_columns, max_rows=400)
+        + image_tag(map_localization_figure, "cumulative errors"),
     )

@@ -25,6 +25,27 @@ def _r(value: float) -> str:
     return f"{value:.1f}" if abs(value) >= 10 else f"{value:.2f}"
 
 
+def per_protocol(finding, table: pd.DataFrame | None, *args, label: str = "") -> list[str | None]:
+    """``finding`` of each protocol's rows, named by protocol and ``label`` (a table without a
+    protocol column: as it is)."""
+    if table is None or "protocol" not in table:
+        return [finding(table, *args)]
+    said = []
+    for name, rows in table.groupby("protocol", sort=False):
+        sentence = finding(rows.drop(columns="protocol"), *args)
+        said.append(f"{_name(name).capitalize()}{label}: {sentence}" if sentence else None)
+    return said
+
+
+def of_target(table: pd.DataFrame | None, target: str) -> pd.DataFrame | None:
+    """The rows of one day target (``map_day`` | ``control_day``) of a matching table; a table
+    without a target column is all ``map_day``."""
+    if table is None or "target" not in table:
+        return table if target == "map_day" else None
+    rows = table[table["target"] == target].drop(columns="target")
+    return rows if len(rows) else None
+
+
 def pairing_finding(pairing_metrics: Mapping | None) -> str | None:
     if not pairing_metrics:
         return None
@@ -68,7 +89,8 @@ def matching_finding(table: pd.DataFrame | None, unit: str, units: str) -> str |
     best = ranked.iloc[0]
     night = table.loc[table["method"] == NIGHT_INPUT, "aligned_matches"]
     lo, hi = best.get("aligned_matches_ci_low"), best.get("aligned_matches_ci_high")
-    interval = f" [{_r(lo)}, {_r(hi)}]" if lo is not None and hi is not None and lo != hi else ""
+    known = all(v is not None and not (isinstance(v, float) and math.isnan(v)) for v in (lo, hi))
+    interval = f" [{_r(lo)}, {_r(hi)}]" if known and lo != hi else ""
     n = int(best[units] if units in best else best["frames"])
     said = (
         f"On verified matches per test {unit} ({n} {units}), {_name(best['method'])} wins with "

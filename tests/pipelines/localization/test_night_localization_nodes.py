@@ -73,6 +73,24 @@ def test_converted_frames_of_another_night_traversal_are_left_out(toy, params, m
         _night(models, other, both, toy["channel_statistics"], params)
 
 
+def test_a_protocol_by_traversal_tests_its_test_drive(toy, params, models):
+    converted = _converted(toy)
+    fi = toy["frame_index"]
+    night_2 = fi[fi["traversal"] == "night_1"].assign(traversal="night_2")
+    night_2["frame_id"] = "x" + night_2["frame_id"]
+    both = pd.concat([fi, night_2], ignore_index=True)
+    on_night_2 = {k.replace("/", "/x", 1): v for k, v in converted.items() if k.startswith("brighten/")}
+    known_map = {"name": "known_map", "split": "by_traversal", "train_traversals": ["night_1"],
+                 "test_traversals": ["night_2"]}
+    table, errors = evaluate_night_localization(
+        models, {**converted, **on_night_2}, both, toy["channel_statistics"], params, params, params["night"],
+        params["image_root"], known_map,
+    )
+    assert table["input"].tolist() == [AS_IS, "night → brighten", DAY], "colour converted night_1 only"
+    assert set(table["night_traversal"]) == {"night_2"}
+    assert errors.loc[errors["input"] != DAY, "frame_id"].str.startswith("x").all()
+
+
 def test_night_localization_without_conversions_and_bad_keys(toy, params, models):
     table, _ = _night(models, {}, toy["frame_index"], toy["channel_statistics"], params)
     assert table["input"].tolist() == [AS_IS, DAY]
@@ -90,16 +108,21 @@ def test_night_localization_without_conversions_and_bad_keys(toy, params, models
         )
 
 
-def test_the_pipeline_reads_the_converted_frames():
-    node = create_pipeline().nodes[0]
-    assert node.name == "evaluate_night_localization"
-    assert set(node.inputs) == {
-        "pose_models_ut",
-        "converted_frames",
-        "frame_index",
-        "channel_statistics",
-        "params:localization.regressor",
-        "params:localization.evaluation",
-        "params:localization.night",
-        "params:localization.image_root",
-    }
+def test_the_pipeline_reads_each_protocols_converted_frames_and_stacks_the_tables():
+    nodes = {n.name: n for n in create_pipeline().nodes}
+    for protocol in ("unseen_places", "known_map"):
+        node = nodes[f"{protocol}.evaluate_night_localization"]
+        assert set(node.inputs) == {
+            "pose_models_ut",
+            f"{protocol}.converted_frames",
+            "frame_index",
+            "channel_statistics",
+            "params:localization.regressor",
+            "params:localization.evaluation",
+            "params:localization.night",
+            "params:localization.image_root",
+            f"params:protocols.{protocol}",
+        }
+    assert set(nodes["stack_night_localizations"].inputs) == {
+        "unseen_places.night_localization", "known_map.night_localization"}
+    assert nodes["stack_night_localizations"].outputs == ["night_localization"]

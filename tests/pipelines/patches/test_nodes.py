@@ -12,9 +12,16 @@ from night_pipeline.geometry import Intrinsics, Pose, camera_rotation, project
 from night_pipeline.pipelines.patches.nodes import (
     check_translation_sizes,
     collect_semantic_objects,
+    extract_control_patch_pairs,
     extract_patch_pairs,
     locate_street_lamps,
+    select_protocol_instances,
+    split_for_protocol,
 )
+
+UNSEEN = {"name": "unseen_places", "split": "by_place"}
+KNOWN = {"name": "known_map", "split": "by_traversal", "train_traversals": ["night_a"],
+         "test_traversals": ["night_b"], "instances": "ground_truth"}
 
 W, H = 320, 240
 PARAMS = {
@@ -363,3 +370,47 @@ def test_sizes_the_translators_cannot_take_stop_the_run_before_any_work():
     }
     with pytest.raises(ValueError, match="global_pix2pix cannot take its input.*100"):
         check_translation_sizes(PARAMS, bad)
+
+
+def _sign_in_a_train_and_a_test_frame(tmp_path):
+    h, mask = _pair_scene(tmp_path)
+    small = _box(150, 100, 174, 112)
+    both = pd.concat(
+        [_objects_for(mask, ["n0"]), _objects_for(small, ["n3"], split="test")], ignore_index=True
+    )
+    return h, both, {**PARAMS, "raw_root": str(tmp_path)}
+
+
+def test_the_known_map_keeps_a_sign_on_both_sides_and_unseen_places_on_one(tmp_path):
+    h, both, params = _sign_in_a_train_and_a_test_frame(tmp_path)
+    args = (both, _frame_index(), _pairs(h, ["n0", "n3"]), params)
+    assert extract_patch_pairs(*args, UNSEEN)[1]["split"].tolist() == ["train"]
+    _, index, report = extract_patch_pairs(*args, {**KNOWN, "test_patches_per_sign": 1})
+    assert sorted(index["split"]) == ["test", "train"], "the test drive revisits the training sign"
+    assert report["test_pairs_kept"] == 1 and "object_belongs_to_another_split" not in report["dropped"]
+
+
+def test_control_day_pairs_are_the_test_patches_night_windows_against_another_day_frame(tmp_path):
+    h, both, params = _sign_in_a_train_and_a_test_frame(tmp_path)
+    images, index, _ = extract_patch_pairs(both, _frame_index(), _pairs(h, ["n0", "n3"]), params, KNOWN)
+    control = _pairs(h, ["n0", "n3"])  # the same day frame stands for the control drive here
+    pairs, control_index = extract_control_patch_pairs(both, _frame_index(), control, index, params, KNOWN)
+    test = index[index["split"] == "test"]
+    assert control_index["patch_id"].tolist() == test["patch_id"].tolist(), "the scored test patches"
+    for pid in test["patch_id"]:
+        assert np.array_equal(pairs[pid]()[:, :64], images[pid]()[:, :64]), "the same night window"
+
+
+def test_the_protocol_split_and_instance_source(tmp_path):
+    frames = _frame_index()
+    frames["traversal"] = np.where(frames["frame_id"] < "n3", "night_a", "night_b")
+    split = _split()
+    mask = _box(150, 100, 174, 124)
+    truth = _coco([("n3", "traffic_sign", mask, "traffic_sign_001")])
+    truth["annotations"][0]["bbox"] = [150, 100, 24, 24]
+    predicted = _instances([])
+    known_split = split_for_protocol(frames, split, KNOWN)
+    assert known_split.set_index("frame_id").loc[["n0", "n3"], "split"].tolist() == ["train", "test"]
+    assert select_protocol_instances(predicted, truth, KNOWN)["frame_id"].tolist() == ["n3"], "the truth"
+    pd.testing.assert_frame_equal(split_for_protocol(frames, split, UNSEEN), split)
+    assert select_protocol_instances(predicted, truth, UNSEEN) is predicted

@@ -37,7 +37,18 @@ def _inputs():
                 "thesis_reported_matches": 110.8,
             },
         ]
+    ).assign(protocol="unseen_places", target="map_day")
+    known_map = pd.DataFrame(
+        [
+            {"method": "night_input", "patches": 64, "signs": 16, "aligned_matches": 5.5},
+            {"method": "clahe", "patches": 64, "signs": 16, "aligned_matches": 7.125},
+            {"method": "patch_pix2pix", "patches": 64, "signs": 16, "aligned_matches": 6.25},
+        ]
+    ).assign(protocol="known_map", target="map_day")
+    control = matching.assign(target="control_day", aligned_matches=[2.5, 9.875], patches=40).drop(
+        columns=["aligned_matches_ci_low", "aligned_matches_ci_high"]
     )
+    matching = pd.concat([matching, control, known_map], ignore_index=True)
     return {
         "params": {"profile": "quality", "raw_root": "data/01_raw/synthetic_drive"},
         "stage_plan": stage_plan_running_all(),
@@ -73,9 +84,21 @@ def _inputs():
         "translation_loss_figure": img,
         "matching_table": matching,
         "frame_matching_table": pd.DataFrame(
-            [{"method": "global_pix2pix", "frames": 40, "aligned_matches": 88.5}]
+            [{"protocol": "unseen_places", "method": "global_pix2pix", "frames": 40, "aligned_matches": 88.5}]
         ),
-        "matching_verdict": {"proposed_beats_every_other_method": True, "proposed_verified_mean": 17.75},
+        "matching_verdict": {
+            "unseen_places": {
+                "proposed_beats_every_other_method": True,
+                "proposed_verified_mean": 17.75,
+                "control_day": {"proposed_beats_every_other_method": True, "proposed_verified_mean": 9.875},
+            },
+            "known_map": {
+                "proposed_beats_every_other_method": False,
+                "best_other_method": "clahe",
+                "best_other_verified_mean": 7.125,
+                "proposed_verified_mean": 6.25,
+            },
+        },
         "patch_grid": img,
         "verified_counts": img,
         "example_matches": img,
@@ -94,7 +117,7 @@ def _inputs():
                 {"input": "night → patch_pix2pix", "median_translation_m": 31.0625},
                 {"input": "day, same places", "median_translation_m": 5.0},  # a control, not a night input
             ]
-        ),
+        ).assign(protocol="unseen_places"),
         "map_report": {
             "traversal": "day_1",
             "registered_frames": 305,
@@ -115,7 +138,7 @@ def _inputs():
                     "keypoints": 99,
                 }
             ]
-        ),
+        ).assign(protocol="unseen_places"),
         "map_localization_figure": img,
         "pose_error_figures": {"cdf_translation": lambda: img},
         "saliency_figures": {"ut_frame0": img},
@@ -173,13 +196,16 @@ def test_the_page_is_self_contained():
 
 def test_a_winning_baseline_is_said_plainly():
     inputs = _inputs()
-    inputs["matching_verdict"] = {
+    inputs["matching_verdict"]["unseen_places"] = {
         "proposed_beats_every_other_method": False,
         "best_other_method": "clahe",
         "best_other_verified_mean": 19.0,
         "proposed_verified_mean": 17.75,
     }
-    assert "a baseline wins: clahe (19.0) beats the proposed method (17.75)" in build_report(**inputs)
+    page = build_report(**inputs)
+    said = "unseen places (50 test patches of 12 signs): a baseline wins: clahe (19.0) beats the proposed"
+    assert said in page
+    assert "known map (64 test patches of 16 signs): a baseline wins: clahe (7.125) beats" in page
 
 
 def test_a_drive_without_labels_or_poses_gets_each_left_out_section_with_its_reason():
@@ -228,8 +254,12 @@ def test_the_page_opens_with_its_findings_rounded_and_holds_no_dotted_keys():
     for said in (
         "Pairing finds the true day frame for 97 % of the 301 night frames (GPS alone: 41 %).",
         "night traffic sign AP50 (boxes, 195 night test frames): detector 0.61.",
-        "per test patch (50 patches), patch pix2pix wins with 17.8 [15.0, 20.5], "
-        "ahead of night input (3.25).",
+        "Unseen places: On verified matches per test patch (50 patches), patch pix2pix wins with 17.8 "
+        "[15.0, 20.5], ahead of night input (3.25).",
+        "Unseen places, against the control day drive: On verified matches per test patch (40 patches), "
+        "patch pix2pix wins with 9.88, ahead of night input (2.50).",
+        "Known map: On verified matches per test patch (64 patches), clahe wins with 7.12, ahead of "
+        "patch pix2pix (6.25); the night input has 5.50.",
         "On verified matches per test frame (40 frames), global pix2pix wins with 88.5.",
         "within (0.5 m, 5°), the best night input: night_1: night → clahe 0.81.",
         "best night input is night → patch_pix2pix, at a median 31.1 m (day, same places: 5.00 m).",

@@ -186,7 +186,8 @@ def test_nearest_day_truth_finds_the_closest_frame(drive):
     _, world, traversals, metadata, *_ = drive
     truth = compute_nearest_day_truth(traversals, {k: (lambda v=v: v) for k, v in metadata.items()})
     night = metadata["night_1"]
-    assert len(truth) == 2 * len(night)
+    nights = [m for name, m in metadata.items() if name.startswith("night")]
+    assert len(nights) == 2 and len(truth) == 2 * sum(len(m) for m in nights)  # two day drives each
     row = truth.iloc[len(night) // 2]
     day = metadata[row.day_traversal].set_index("frame_id")
     n = night.set_index("frame_id").loc[row.night_frame_id]

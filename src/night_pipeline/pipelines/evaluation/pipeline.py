@@ -1,19 +1,29 @@
-"""The ``evaluation`` pipeline: ORB matching of converted patches and frames against day truth."""
+"""The ``evaluation`` pipeline: ORB matching of converted patches and frames against day truth,
+once per evaluation protocol (each in the namespace of its name), and the tables of every
+protocol stacked with a ``protocol`` column."""
 
-from kedro.pipeline import Node, Pipeline
+from kedro.pipeline import Node, Pipeline, pipeline
 
 from night_pipeline.pipelines.evaluation.nodes import (
+    collect_verdicts,
+    join_day_targets,
     plot_example_matches,
     plot_patch_grid,
     plot_verified_counts,
     score_frames,
     score_patches,
+    score_patches_against_control_day,
+    stack_protocol_tables,
     summarise_frame_scores,
     summarise_patch_scores,
 )
+from night_pipeline.protocols import PROTOCOLS
+from night_pipeline.stages import READS_ABSENT
+
+SHARED_INPUTS = {"frame_pairs", "frame_index"}
 
 
-def create_pipeline(**kwargs) -> Pipeline:
+def protocol_pipeline() -> Pipeline:
     return Pipeline(
         [
             Node(
@@ -27,6 +37,25 @@ def create_pipeline(**kwargs) -> Pipeline:
                 ["patch_scores", "params:evaluation"],
                 ["matching_table", "matching_table_md", "matching_verdict"],
                 name="summarise_patch_scores",
+            ),
+            Node(
+                score_patches_against_control_day,
+                ["converted_patches", "control_patch_pairs", "control_patches", "params:evaluation"],
+                "control_patch_scores",
+                name="score_patches_against_control_day",
+            ),
+            Node(
+                summarise_patch_scores,
+                ["control_patch_scores", "params:evaluation"],
+                ["control_matching_table", "control_matching_table_md", "control_matching_verdict"],
+                name="summarise_control_day_scores",
+            ),
+            Node(
+                join_day_targets,
+                ["matching_table", "matching_verdict", "control_matching_table", "control_matching_verdict"],
+                ["matching_table_by_target", "matching_verdict_by_target"],
+                name="join_day_targets",
+                tags=[READS_ABSENT],  # the control day drive is absent from some drives
             ),
             Node(
                 score_frames,
@@ -58,6 +87,40 @@ def create_pipeline(**kwargs) -> Pipeline:
                 "example_matches_figure@plot",
                 name="plot_example_matches",
             ),
-        ],
-        tags=["evaluation"],
+        ]
     )
+
+
+def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipeline:
+    per_protocol = [
+        pipeline(
+            protocol_pipeline(),
+            namespace=name,
+            inputs=SHARED_INPUTS,
+            parameters={"params:evaluation": "params:evaluation"},
+        )
+        for name in protocols
+    ]
+    stacked = Pipeline(
+        [
+            Node(
+                stack_protocol_tables,
+                {name: f"{name}.{table}" for name in protocols},
+                out,
+                name=f"stack_{out}s",
+                tags=[READS_ABSENT],  # a protocol the drive cannot run is absent
+            )
+            for table, out in (("matching_table_by_target", "matching_table"),
+                               ("frame_matching_table", "frame_matching_table"))
+        ]
+        + [
+            Node(
+                collect_verdicts,
+                {name: f"{name}.matching_verdict_by_target" for name in protocols},
+                "matching_verdict",
+                name="collect_matching_verdicts",
+                tags=[READS_ABSENT],
+            )
+        ]
+    )
+    return (sum(per_protocol, Pipeline([])) + stacked).tag("evaluation")

@@ -6,6 +6,7 @@ from collections.abc import Mapping
 
 import pandas as pd
 
+from night_pipeline import protocols
 from night_pipeline.localization import night as night_test
 from night_pipeline.localization.night import AS_IS, DAY
 from night_pipeline.localization.settings import regressor_params, torch_threads
@@ -22,12 +23,15 @@ def evaluate_night_localization(  # noqa: PLR0913  (models, frames, statistics a
     evaluation: dict,
     night: dict,
     image_root: str,
+    protocol: dict | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The UT regressors tested on the night traversal's frames as they are, as each translation
     method converted them, and on the day test traversal's frames nearest (by true position) to
     those night frames, for reference. Returns the table (median/mean errors with bootstrap
     intervals and the share of frames within (0.25 m, 2 deg), (0.5 m, 5 deg), (5 m, 10 deg)) and
-    the per-frame errors."""
+    the per-frame errors. A protocol by traversal tests its test traversals."""
+    if protocol is not None:
+        night = protocols.night_settings(night, protocols.Protocol.from_params(protocol))
     params = regressor_params(
         regressor,
         image_root,

@@ -50,6 +50,21 @@ def pair_night_with_day(frame_index: pd.DataFrame, params: dict) -> pd.DataFrame
     return pair_frames(night, day, lambda p: load_image(root / p), PairingConfig.from_params(params))
 
 
+def pair_night_with_control_day(frame_index: pd.DataFrame, params: dict, control_day: dict) -> pd.DataFrame:
+    """Every night frame paired with a frame of ``control_day.traversal`` too: a day drive the map
+    was not built from and no converter learned, the evaluation's second day target."""
+    from night_pipeline.stages import StageSkipped  # here: the other pairing nodes' fingerprints stay
+
+    control = control_day.get("traversal")
+    if not control or control not in set(frame_index["traversal"]):
+        raise StageSkipped("control day target", f"control_day.traversal {control!r} is not in this drive")
+    if control == _reference(frame_index, params):
+        raise ValueError(
+            f"control_day.traversal {control!r} is pairing's reference traversal: name another day drive"
+        )
+    return pair_night_with_day(frame_index, {**params, "reference_traversal": control})
+
+
 def pair_by_gps_only(frame_index: pd.DataFrame, params: dict) -> pd.DataFrame:
     """The GPS-only baseline: the day frame with the nearest fix, no image verification."""
     _, night, day = _split(frame_index, params)

@@ -2,7 +2,12 @@
 
 from kedro.pipeline import Node, Pipeline
 
-from night_pipeline.pipelines.pairing.nodes import evaluate_pairs, pair_by_gps_only, pair_night_with_day
+from night_pipeline.pipelines.pairing.nodes import (
+    evaluate_pairs,
+    pair_by_gps_only,
+    pair_night_with_control_day,
+    pair_night_with_day,
+)
 
 
 def create_pipeline(**kwargs) -> Pipeline:
@@ -10,6 +15,9 @@ def create_pipeline(**kwargs) -> Pipeline:
         [
             Node(pair_night_with_day, ["frame_index", "params:pairing"], "frame_pairs",
                  name="pair_night_with_day"),
+            Node(pair_night_with_control_day, ["frame_index", "params:pairing", "params:control_day"],
+                 "control_frame_pairs",
+                 name="pair_night_with_control_day"),
             Node(pair_by_gps_only, ["frame_index", "params:pairing"], "gps_baseline_pairs",
                  name="pair_by_gps_only"),
             Node(evaluate_pairs, ["frame_pairs", "gps_baseline_pairs", "frame_index", "nearest_day_truth",

@@ -7,12 +7,27 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
+from night_pipeline import protocols
 from night_pipeline.patches import extract
 
 
 def check_translation_sizes(params: dict, translation: dict) -> dict:
     """Before any work: the patch size suits every enabled translator (the message names the numbers)."""
     return extract.check_translation_sizes(params, translation)
+
+
+def split_for_protocol(frame_index: pd.DataFrame, data_split: pd.DataFrame, protocol: dict) -> pd.DataFrame:
+    """The frame split as the protocol assigns it (who fits, who is tested)."""
+    return protocols.protocol_split(protocols.Protocol.from_params(protocol), frame_index, data_split)
+
+
+def select_protocol_instances(instances: pd.DataFrame, annotations: dict, protocol: dict) -> pd.DataFrame:
+    """The instances the protocol's test patches are cut around."""
+    from night_pipeline.segmentation.steps import ground_truth_instances  # torch-free import at run time
+
+    conf = protocols.Protocol.from_params(protocol)
+    truth = ground_truth_instances(annotations) if conf.instances == "ground_truth" else None
+    return protocols.protocol_instances(conf, instances, truth)
 
 
 def collect_semantic_objects(
@@ -31,10 +46,35 @@ def extract_patch_pairs(
     frame_index: pd.DataFrame,
     frame_pairs: pd.DataFrame,
     params: dict,
+    protocol: dict | None = None,
     size_check: dict | None = None,
 ) -> tuple[dict[str, Callable[[], np.ndarray]], pd.DataFrame, dict]:
-    """Aligned night/day patch pairs around every sign in a verified night frame, and the report."""
-    return extract.extract_patch_pairs(semantic_objects, frame_index, frame_pairs, params, size_check)
+    """Aligned night/day patch pairs around every sign in a verified night frame (test patches
+    thinned as the protocol says; ``None``: every one), and the report."""
+    conf = None if protocol is None else protocols.Protocol.from_params(protocol)
+    pairs, index, report = extract.extract_patch_pairs(
+        semantic_objects, frame_index, frame_pairs, params, size_check,
+        one_split_per_object=conf is None or conf.split == "by_place",
+    )
+    return (pairs, index, report) if conf is None else protocols.thin_patch_set(pairs, index, report, conf)
+
+
+def extract_control_patch_pairs(  # noqa: PLR0913  (the objects, frames, both pairings' results, settings)
+    semantic_objects: pd.DataFrame,
+    frame_index: pd.DataFrame,
+    control_frame_pairs: pd.DataFrame,
+    patches: pd.DataFrame,
+    params: dict,
+    protocol: dict,
+) -> tuple[dict[str, Callable[[], np.ndarray]], pd.DataFrame]:
+    """The protocol's test patches, each with the patch of the same sign in the control day drive."""
+    conf = protocols.Protocol.from_params(protocol)
+    test_frames = set(patches.loc[patches["split"] == "test", "night_frame_id"])
+    pairs, index, _ = extract.extract_patch_pairs(
+        semantic_objects[semantic_objects["frame_id"].isin(test_frames)], frame_index, control_frame_pairs,
+        params, one_split_per_object=conf.split == "by_place",
+    )
+    return protocols.same_test_patches(pairs, index, patches)
 
 
 def locate_street_lamps(

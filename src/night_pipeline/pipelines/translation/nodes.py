@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
+from night_pipeline import protocols
 from night_pipeline.translation import fitting
 
 if TYPE_CHECKING:
@@ -16,16 +17,25 @@ if TYPE_CHECKING:
     from night_pipeline.translation.base import Translator
 
 
+def _settings(params: dict, protocol: dict | None) -> dict:
+    if protocol is None:
+        return params
+    return protocols.translation_settings(params, protocols.Protocol.from_params(protocol))
+
+
 def fit_translators(
     patches: pd.DataFrame | None,
     patch_pairs: dict,
     frame_pairs: pd.DataFrame,
     frame_index: pd.DataFrame,
-    data_split: pd.DataFrame,
+    protocol_split: pd.DataFrame,
     params: dict,
+    protocol: dict | None = None,
 ) -> tuple[dict[str, Translator], dict[str, pd.DataFrame]]:
-    """Every enabled method fitted on the data it declares; the per-epoch loss tables."""
-    return fitting.fit_translators(patches, patch_pairs, frame_pairs, frame_index, data_split, params)
+    """Every enabled method fitted on the data it declares (the protocol's training side, with the
+    protocol's settings); the per-epoch loss tables."""
+    settings = _settings(params, protocol)
+    return fitting.fit_translators(patches, patch_pairs, frame_pairs, frame_index, protocol_split, settings)
 
 
 def convert_test_set(  # noqa: PLR0913  (the methods, the patches and frames they convert, settings)
@@ -34,12 +44,14 @@ def convert_test_set(  # noqa: PLR0913  (the methods, the patches and frames the
     patch_pairs: dict,
     frame_pairs: pd.DataFrame,
     frame_index: pd.DataFrame,
-    data_split: pd.DataFrame,
+    protocol_split: pd.DataFrame,
     params: dict,
+    protocol: dict | None = None,
 ) -> tuple[dict, dict]:
-    """The test patches and the night test frames converted by every fitted method."""
+    """The protocol's test patches and night test frames converted by every fitted method."""
+    settings = _settings(params, protocol)
     return fitting.convert_test_set(
-        translators, patches, patch_pairs, frame_pairs, frame_index, data_split, params
+        translators, patches, patch_pairs, frame_pairs, frame_index, protocol_split, settings
     )
 
 

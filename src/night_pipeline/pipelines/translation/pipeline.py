@@ -1,36 +1,33 @@
-"""The ``translation`` pipeline: every configured night-to-day method, fitted and applied."""
+"""The ``translation`` pipeline: every configured night-to-day method, fitted and applied, once per
+evaluation protocol (each in the namespace of its name)."""
 
-from kedro.pipeline import Node, Pipeline
+from kedro.pipeline import Node, Pipeline, pipeline
 
 from night_pipeline.pipelines.translation.nodes import (
     convert_test_set,
     fit_translators,
     plot_translation_losses,
 )
+from night_pipeline.protocols import PROTOCOLS
 from night_pipeline.stages import READS_ABSENT
 
+SHARED_INPUTS = {"frame_pairs", "frame_index"}
 
-def create_pipeline(**kwargs) -> Pipeline:
+
+def protocol_pipeline() -> Pipeline:
+    data = ["patches", "patch_pairs", "frame_pairs", "frame_index", "protocol_split"]
     return Pipeline(
         [
             Node(
                 fit_translators,
-                ["patches", "patch_pairs", "frame_pairs", "frame_index", "data_split", "params:translation"],
+                [*data, "params:translation", "params:protocol"],
                 ["translators", "translation_losses"],
                 name="fit_translators",
                 tags=[READS_ABSENT],  # patches are absent for a drive without labels
             ),
             Node(
                 convert_test_set,
-                [
-                    "translators",
-                    "patches",
-                    "patch_pairs",
-                    "frame_pairs",
-                    "frame_index",
-                    "data_split",
-                    "params:translation",
-                ],
+                ["translators", *data, "params:translation", "params:protocol"],
                 ["converted_patches", "converted_frames"],
                 name="convert_test_set",
                 tags=[READS_ABSENT],  # patches are absent for a drive without labels
@@ -41,6 +38,23 @@ def create_pipeline(**kwargs) -> Pipeline:
                 "translation_loss_figure@plot",
                 name="plot_translation_losses",
             ),
-        ],
-        tags=["translation"],
+        ]
     )
+
+
+def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipeline:
+    return sum(
+        (
+            pipeline(
+                protocol_pipeline(),
+                namespace=name,
+                inputs=SHARED_INPUTS,
+                parameters={
+                    "params:translation": "params:translation",
+                    "params:protocol": f"params:protocols.{name}",
+                },
+            )
+            for name in protocols
+        ),
+        Pipeline([]),
+    ).tag("translation")

@@ -1,0 +1,108 @@
+"""The known-map training curve of the proposed patch pix2pix: one recipe per call, fitted on the
+known_map protocol's training patches and scored on its test patches exactly as the pipeline does
+(the same public functions: ``translation.fitting`` and ``evaluation.scoring``), beside CLAHE and
+the night input; one JSON line per recipe, appended to ``--out``.
+
+Usage (from the repository root, after a conf/quality run up to ``known_map.extract_patch_pairs``)::
+
+    python docs/results/quality/known_map_curve.py --set ngf=32 n_epochs=12 n_epochs_decay=12 \\
+        [--project .] [--env quality] [--out docs/results/quality/known_map_curve.jsonl]
+
+Each recipe checkpoints under ``06_models/translation/known_map_curve/<recipe>`` (a rerun
+resumes it). The counts, intervals (resampled by sign) and the paired difference with CLAHE are
+those of the matching table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import yaml
+from kedro.framework.session import KedroSession
+from kedro.framework.startup import bootstrap_project
+
+from night_pipeline import protocols
+from night_pipeline.evaluation import scoring
+from night_pipeline.translation import fitting
+
+COMPARED = ("night_input", "clahe", "patch_pix2pix")
+
+
+def _recipe(items: list[str]) -> dict:
+    return {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in items)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--set", nargs="*", default=[], help="patch_pix2pix parameters, key=value")
+    parser.add_argument("--project", type=Path, default=Path.cwd())
+    parser.add_argument("--env", default="quality")
+    parser.add_argument("--out", type=Path, default=Path("docs/results/quality/known_map_curve.jsonl"))
+    args = parser.parse_args()
+    recipe = _recipe(args.set)
+    out = args.out.resolve()
+    project = args.project.resolve()
+    bootstrap_project(project)
+    os.chdir(project)  # catalog paths are relative to the project root
+    with KedroSession.create(project_path=project, env=args.env) as session:
+        catalog = session.load_context().catalog
+        protocol = protocols.Protocol.from_params(catalog.load("params:protocols.known_map"))
+        translation = protocols.translation_settings(catalog.load("params:translation"), protocol)
+        evaluation = catalog.load("params:evaluation")
+        data = [catalog.load(f"known_map.{name}") for name in ("patches", "patch_pairs")]
+        data += [
+            catalog.load("frame_pairs"),
+            catalog.load("frame_index"),
+            catalog.load("known_map.protocol_split"),
+        ]
+    name = "_".join(f"{k}{v}" for k, v in sorted(recipe.items())) or "default"
+    translation["enabled"] = ["patch_pix2pix", "clahe"]
+    translation["methods"]["patch_pix2pix"].update(recipe)
+    translation["checkpoint_dir"] = str(Path(translation["checkpoint_dir"]).parent / "known_map_curve" / name)
+    translation["data"]["max_test_frames"] = 0  # patches only: no whole frame is converted beyond theirs
+
+    start = time.perf_counter()
+    translators, _ = fitting.fit_translators(*data, translation)
+    fit_s = time.perf_counter() - start
+    converted, _ = fitting.convert_test_set(translators, *data, translation)
+    patches, pairs = data[0], data[1]
+    table, _, verdict = scoring.summarise_patch_scores(
+        scoring.score_patches(converted, pairs, patches, evaluation), evaluation
+    )
+    rows = table.set_index("method").loc[list(COMPARED)]
+    clahe = rows.loc["clahe"]
+    result = {
+        "recipe": recipe,
+        "train_pairs": int((patches["split"] == "train").sum()),
+        "test_pairs": int(rows["patches"].iloc[0]),
+        "test_signs": int(rows["signs"].iloc[0]),
+        "fit_s": round(fit_s),
+        **{
+            m: [
+                round(float(rows.loc[m, c]), 2)
+                for c in ("aligned_matches", "aligned_matches_ci_low", "aligned_matches_ci_high")
+            ]
+            for m in COMPARED
+        },
+        "proposed_minus_clahe": [
+            round(float(clahe[c]), 2)
+            for c in (
+                "proposed_minus_this_mean_difference",
+                "proposed_minus_this_ci_low",
+                "proposed_minus_this_ci_high",
+            )
+        ],
+        "proposed_beats_every_other_method": verdict["proposed_beats_every_other_method"],
+    }
+    line = json.dumps(result)
+    print(line)
+    with out.open("a") as f:
+        f.write(line + "\n")
+
+
+if __name__ == "__main__":
+    main()
