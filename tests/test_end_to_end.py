@@ -80,6 +80,8 @@ def test_the_known_map_fits_on_one_night_drive_and_tests_on_another_at_the_same_
     unseen = pd.read_parquet(data / "05_model_input" / "unseen_places" / "patches.parquet")
     assert not set(unseen.loc[unseen["split"] == "test", "object_id"]) & set(
         unseen.loc[unseen["split"] == "train", "object_id"]), "unseen places: no test sign was fitted on"
+    converted = list((data / "07_model_output" / "known_map" / "converted_frames").rglob("*.png"))
+    assert converted and all(p.name.startswith("night_2") for p in converted), "only the test drive converted"
     night = pd.read_csv(data / "08_reporting" / "night_localization.csv")
     assert set(night.loc[night["protocol"] == "known_map", "night_traversal"]) == {"night_2"}
     assert set(night.loc[night["protocol"] == "unseen_places", "night_traversal"]) == {"night_1"}

@@ -122,3 +122,25 @@ def test_stacked_tables_carry_the_protocol_first_and_leave_an_absent_protocol_ou
     with pytest.raises(StageSkipped):
         protocols.stack({"unseen_places": None, "known_map": None})
     assert protocols.collect({"unseen_places": {"a": 1}, "known_map": None}) == {"unseen_places": {"a": 1}}
+
+
+def test_both_day_targets_in_one_table_and_the_control_verdict_beside_the_maps():
+    table = pd.DataFrame({"method": ["clahe", "patch_pix2pix"], "aligned_matches": [7.0, 8.5]})
+    control = table.assign(aligned_matches=[7.5, 6.0])
+    joined, verdict = protocols.join_day_targets(
+        table, {"winner": "patch_pix2pix"}, control, {"winner": "clahe"}
+    )
+    assert joined.columns[0] == "target"
+    assert joined.groupby("target")["aligned_matches"].max().to_dict() == {"control_day": 7.5, "map_day": 8.5}
+    assert verdict == {"winner": "patch_pix2pix", "control_day": {"winner": "clahe"}}
+    alone, verdict = protocols.join_day_targets(table, {"winner": "x"}, None, None)
+    assert set(alone["target"]) == {"map_day"} and "control_day" not in verdict
+    with pytest.raises(StageSkipped, match="no test patch"):
+        protocols.join_day_targets(None, None, control, {})
+
+
+def test_same_test_patches_keeps_exactly_the_protocols_test_patches():
+    index = pd.DataFrame({"patch_id": ["a", "b", "c"], "split": ["test", "test", "train"]})
+    patches = pd.DataFrame({"patch_id": ["b", "c", "d"], "split": ["test", "train", "test"]})
+    pairs, kept = protocols.same_test_patches({k: k.upper() for k in "abc"}, index, patches)
+    assert kept["patch_id"].tolist() == ["b"] and pairs == {"b": "B"}

@@ -3,7 +3,7 @@ known_map protocol's training patches and scored on its test patches exactly as 
 (the same public functions: ``translation.fitting`` and ``evaluation.scoring``), beside CLAHE and
 the night input; one JSON line per recipe, appended to ``--out``.
 
-Usage (from the repository root, after a conf/quality run up to ``known_map.extract_patch_pairs``)::
+Usage (from the repository root, after a conf/quality run up to ``known_map.extract_control_patch_pairs``)::
 
     python docs/results/quality/known_map_curve.py --set ngf=32 n_epochs=12 n_epochs_decay=12 \\
         [--project .] [--env quality] [--out docs/results/quality/known_map_curve.jsonl]
@@ -36,6 +36,27 @@ def _recipe(items: list[str]) -> dict:
     return {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in items)}
 
 
+def _target(converted: dict, pairs: dict, patches, evaluation: dict) -> dict:
+    """The compared methods' verified counts against one day target, and proposed minus CLAHE."""
+    table, _, verdict = scoring.summarise_patch_scores(
+        scoring.score_patches(converted, pairs, patches, evaluation), evaluation
+    )
+    rows = table.set_index("method").loc[list(COMPARED)]
+    counts = ("aligned_matches", "aligned_matches_ci_low", "aligned_matches_ci_high")
+    paired = (
+        "proposed_minus_this_mean_difference",
+        "proposed_minus_this_ci_low",
+        "proposed_minus_this_ci_high",
+    )
+    return {
+        "test_pairs": int(rows["patches"].iloc[0]),
+        "test_signs": int(rows["signs"].iloc[0]),
+        **{m: [round(float(rows.loc[m, c]), 2) for c in counts] for m in COMPARED},
+        "proposed_minus_clahe": [round(float(rows.loc["clahe", c]), 2) for c in paired],
+        "proposed_beats_every_other_method": verdict["proposed_beats_every_other_method"],
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", nargs="*", default=[], help="patch_pix2pix parameters, key=value")
@@ -59,6 +80,7 @@ def main() -> None:
             catalog.load("frame_index"),
             catalog.load("known_map.protocol_split"),
         ]
+        control = [catalog.load(f"known_map.{name}") for name in ("control_patch_pairs", "control_patches")]
     name = "_".join(f"{k}{v}" for k, v in sorted(recipe.items())) or "default"
     translation["enabled"] = ["patch_pix2pix", "clahe"]
     translation["methods"]["patch_pix2pix"].update(recipe)
@@ -69,35 +91,14 @@ def main() -> None:
     translators, _ = fitting.fit_translators(*data, translation)
     fit_s = time.perf_counter() - start
     converted, _ = fitting.convert_test_set(translators, *data, translation)
-    patches, pairs = data[0], data[1]
-    table, _, verdict = scoring.summarise_patch_scores(
-        scoring.score_patches(converted, pairs, patches, evaluation), evaluation
-    )
-    rows = table.set_index("method").loc[list(COMPARED)]
-    clahe = rows.loc["clahe"]
     result = {
         "recipe": recipe,
-        "train_pairs": int((patches["split"] == "train").sum()),
-        "test_pairs": int(rows["patches"].iloc[0]),
-        "test_signs": int(rows["signs"].iloc[0]),
+        "train_pairs": int((data[0]["split"] == "train").sum()),
         "fit_s": round(fit_s),
-        **{
-            m: [
-                round(float(rows.loc[m, c]), 2)
-                for c in ("aligned_matches", "aligned_matches_ci_low", "aligned_matches_ci_high")
-            ]
-            for m in COMPARED
-        },
-        "proposed_minus_clahe": [
-            round(float(clahe[c]), 2)
-            for c in (
-                "proposed_minus_this_mean_difference",
-                "proposed_minus_this_ci_low",
-                "proposed_minus_this_ci_high",
-            )
-        ],
-        "proposed_beats_every_other_method": verdict["proposed_beats_every_other_method"],
+        "map_day": _target(converted, data[1], data[0], evaluation),
     }
+    if control[1] is not None:
+        result["control_day"] = _target(converted, *control, evaluation)
     line = json.dumps(result)
     print(line)
     with out.open("a") as f:

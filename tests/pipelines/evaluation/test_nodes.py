@@ -100,6 +100,13 @@ def test_the_table_has_a_row_per_method_with_grouped_intervals_and_a_verdict(dat
     assert night["proposed_minus_this_mean_difference"] > 0
     assert verdict["proposed_beats_every_other_method"] and verdict["interval_clear_of_chance_floor"]
     assert "| patch_pix2pix (proposed) |" in md and "110.8" in md
+    # paired by sign against the best other method: the table's own difference row, said as a verdict
+    best = table.set_index("method").loc[verdict["best_other_method"]]
+    paired = verdict["proposed_minus_best_other"]
+    assert (paired["mean"], paired["ci_low"], paired["ci_high"]) == (
+        best["proposed_minus_this_mean_difference"], best["proposed_minus_this_ci_low"],
+        best["proposed_minus_this_ci_high"])
+    assert verdict["paired_interval_clear_of_zero"] == (paired["ci_low"] > 0 or paired["ci_high"] < 0)
 
 
 def test_the_table_reports_the_patches_of_true_signs_apart(data):
@@ -120,6 +127,7 @@ def test_a_baseline_that_wins_is_said_plainly(data):
     _, md, verdict = summarise_patch_scores(swapped, PARAMS)
     assert not verdict["proposed_beats_every_other_method"]
     assert "A baseline wins" in md and "clahe" in md
+    assert verdict["proposed_minus_best_other"]["mean"] < 0
 
 
 def test_whole_frames_are_compared_with_the_day_frame_warped_onto_them(tmp_path):

@@ -10,7 +10,12 @@ import pytest
 from tests.support import ingest
 
 from night_pipeline.pairing.pairing import PAIR_COLUMNS
-from night_pipeline.pipelines.pairing.nodes import evaluate_pairs, pair_by_gps_only, pair_night_with_day
+from night_pipeline.pipelines.pairing.nodes import (
+    evaluate_pairs,
+    pair_by_gps_only,
+    pair_night_with_control_day,
+    pair_night_with_day,
+)
 from night_pipeline.pipelines.synthetic.nodes import (
     build_synthetic_world,
     compute_nearest_day_truth,
@@ -19,6 +24,7 @@ from night_pipeline.pipelines.synthetic.nodes import (
     render_synthetic_frames,
     validate_synthetic_parameters,
 )
+from night_pipeline.stages import StageSkipped
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +93,21 @@ def test_reference_traversal_parameter(drive):
     assert pairs["day_frame_id"].dropna().str.startswith("day_2").all()
     with pytest.raises(ValueError, match="reference_traversal='day_9'"):
         pair_night_with_day(index, {**params, "reference_traversal": "day_9"})
+
+
+def test_the_control_day_pairing_pairs_every_night_frame_with_the_other_day_drive(drive):
+    index, truth, params = drive
+    pairs = pair_night_with_control_day(index, params, {"traversal": "day_2"})
+    assert pairs["night_frame_id"].tolist() == index.loc[index["condition"] == "night", "frame_id"].tolist()
+    assert pairs["day_frame_id"].dropna().str.startswith("day_2").all()
+    as_reference = {**params, "reference_traversal": "day_2"}  # scored as pairing scores its reference
+    metrics = evaluate_pairs(pairs, pair_by_gps_only(index, as_reference), index, truth, as_reference)
+    assert metrics["truth"]["pipeline"]["share"] >= 0.8
+    for control in (None, "day_9"):
+        with pytest.raises(StageSkipped, match="control_day.traversal"):
+            pair_night_with_control_day(index, params, {"traversal": control})
+    with pytest.raises(ValueError, match="pairing's reference traversal"):
+        pair_night_with_control_day(index, params, {"traversal": "day_1"})
 
 
 def test_metrics_without_truth(drive):

@@ -2,7 +2,7 @@
 once per evaluation protocol (each in the namespace of its name), and the tables of every
 protocol stacked with a ``protocol`` column."""
 
-from kedro.pipeline import Node, Pipeline, pipeline
+from kedro.pipeline import Node, Pipeline
 
 from night_pipeline.pipelines.evaluation.nodes import (
     collect_verdicts,
@@ -13,10 +13,10 @@ from night_pipeline.pipelines.evaluation.nodes import (
     score_frames,
     score_patches,
     score_patches_against_control_day,
-    stack_protocol_tables,
     summarise_frame_scores,
     summarise_patch_scores,
 )
+from night_pipeline.pipelines.protocol_namespaces import per_protocol, stack_node
 from night_pipeline.protocols import PROTOCOLS
 from night_pipeline.stages import READS_ABSENT
 
@@ -92,35 +92,18 @@ def protocol_pipeline() -> Pipeline:
 
 
 def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipeline:
-    per_protocol = [
-        pipeline(
-            protocol_pipeline(),
-            namespace=name,
-            inputs=SHARED_INPUTS,
-            parameters={"params:evaluation": "params:evaluation"},
-        )
-        for name in protocols
-    ]
     stacked = Pipeline(
         [
-            Node(
-                stack_protocol_tables,
-                {name: f"{name}.{table}" for name in protocols},
-                out,
-                name=f"stack_{out}s",
-                tags=[READS_ABSENT],  # a protocol the drive cannot run is absent
-            )
-            for table, out in (("matching_table_by_target", "matching_table"),
-                               ("frame_matching_table", "frame_matching_table"))
-        ]
-        + [
+            stack_node("matching_table_by_target", "matching_table", protocols),
+            stack_node("frame_matching_table", "frame_matching_table", protocols),
             Node(
                 collect_verdicts,
                 {name: f"{name}.matching_verdict_by_target" for name in protocols},
                 "matching_verdict",
                 name="collect_matching_verdicts",
                 tags=[READS_ABSENT],
-            )
+            ),
         ]
     )
-    return (sum(per_protocol, Pipeline([])) + stacked).tag("evaluation")
+    stage = per_protocol(protocol_pipeline(), SHARED_INPUTS, {"params:evaluation"}, protocols)
+    return (stage + stacked).tag("evaluation")

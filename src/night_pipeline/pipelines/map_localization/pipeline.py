@@ -2,15 +2,14 @@
 night frames as they are, with feature-level baselines and as every translation method converted
 them, once per evaluation protocol, and the protocols' tables stacked."""
 
-from kedro.pipeline import Node, Pipeline, pipeline
+from kedro.pipeline import Node, Pipeline
 
-from night_pipeline.pipelines.evaluation.nodes import stack_protocol_tables
 from night_pipeline.pipelines.map_localization.nodes import localize_on_map, summarise_map_localization
+from night_pipeline.pipelines.protocol_namespaces import per_protocol, stack_node
 from night_pipeline.protocols import PROTOCOLS
-from night_pipeline.stages import READS_ABSENT
 
 SHARED_INPUTS = {"sfm_map", "frame_index"}
-PARAMETERS = {p: p for p in ("params:map_localization.run", "params:map_localization.evaluation")}
+PARAMETERS = {"params:map_localization.run", "params:map_localization.evaluation"}
 
 
 def protocol_pipeline() -> Pipeline:
@@ -41,19 +40,6 @@ def protocol_pipeline() -> Pipeline:
 
 
 def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipeline:
-    per_protocol = [
-        pipeline(protocol_pipeline(), namespace=name, inputs=SHARED_INPUTS, parameters=PARAMETERS)
-        for name in protocols
-    ]
-    stacked = Pipeline(
-        [
-            Node(
-                stack_protocol_tables,
-                {name: f"{name}.map_localization" for name in protocols},
-                "map_localization",
-                name="stack_map_localizations",
-                tags=[READS_ABSENT],  # a protocol the drive cannot run is absent
-            )
-        ]
-    )
-    return (sum(per_protocol, Pipeline([])) + stacked).tag(["localization", "map_localization"])
+    stage = per_protocol(protocol_pipeline(), SHARED_INPUTS, PARAMETERS, protocols)
+    stacked = Pipeline([stack_node("map_localization", "map_localization", protocols)])
+    return (stage + stacked).tag(["localization", "map_localization"])

@@ -1,7 +1,7 @@
 """The ``patches`` pipeline: paired night/day traffic-sign patches, per evaluation protocol, and
 street-lamp locations."""
 
-from kedro.pipeline import Node, Pipeline, pipeline
+from kedro.pipeline import Node, Pipeline
 
 from night_pipeline.pipelines.patches.nodes import (
     check_translation_sizes,
@@ -12,6 +12,7 @@ from night_pipeline.pipelines.patches.nodes import (
     select_protocol_instances,
     split_for_protocol,
 )
+from night_pipeline.pipelines.protocol_namespaces import per_protocol
 from night_pipeline.protocols import PROTOCOLS
 
 SHARED_INPUTS = {
@@ -78,15 +79,6 @@ def protocol_pipeline() -> Pipeline:
 
 
 def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipeline:
-    per_protocol = [
-        pipeline(
-            protocol_pipeline(),
-            namespace=name,
-            inputs=SHARED_INPUTS,
-            parameters={"params:patches": "params:patches", "params:protocol": f"params:protocols.{name}"},
-        )
-        for name in protocols
-    ]
     shared = Pipeline(
         [
             Node(
@@ -103,4 +95,5 @@ def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipelin
             ),
         ]
     )
-    return (shared + sum(per_protocol, Pipeline([]))).tag("patches")
+    stage = per_protocol(protocol_pipeline(), SHARED_INPUTS, {"params:patches"}, protocols)
+    return (shared + stage).tag("patches")

@@ -1,8 +1,9 @@
 """The ``translation`` pipeline: every configured night-to-day method, fitted and applied, once per
 evaluation protocol (each in the namespace of its name)."""
 
-from kedro.pipeline import Node, Pipeline, pipeline
+from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.pipelines.protocol_namespaces import per_protocol
 from night_pipeline.pipelines.translation.nodes import (
     convert_test_set,
     fit_translators,
@@ -43,18 +44,5 @@ def protocol_pipeline() -> Pipeline:
 
 
 def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipeline:
-    return sum(
-        (
-            pipeline(
-                protocol_pipeline(),
-                namespace=name,
-                inputs=SHARED_INPUTS,
-                parameters={
-                    "params:translation": "params:translation",
-                    "params:protocol": f"params:protocols.{name}",
-                },
-            )
-            for name in protocols
-        ),
-        Pipeline([]),
-    ).tag("translation")
+    stage = per_protocol(protocol_pipeline(), SHARED_INPUTS, {"params:translation"}, protocols)
+    return stage.tag("translation")
