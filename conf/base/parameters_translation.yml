@@ -1,7 +1,9 @@
 # Night-to-day translation (issue 6): the thesis's patch pix2pix and the methods it is compared with.
 # Every method is a plug-in of night_pipeline.translation (registry names below); `enabled` picks the ones
-# the pipeline runs. conf/base: a demo-sized generator and few epochs (CPU); conf/quality: results that mean
-# something on CPU; conf/paper: the thesis's values (a GPU).
+# the pipeline runs. A block with a `method` key is a named variant: that method as configured here, with
+# the block's keys over it (e.g. `pix2pix_jitter: {method: patch_pix2pix, load_size: 142}`).
+# conf/base: a demo-sized generator and few epochs (CPU); conf/quality: results that mean something on
+# CPU; conf/paper: the thesis's values (a GPU).
 translation:
   device: auto                  # auto: cuda when available, else cpu
   seed: 2019
@@ -83,7 +85,6 @@ translation:
       tile_grid_size: [8, 8]
   # where the pipeline finds its data (night_pipeline.pipelines.translation)
   raw_root: ${globals:raw_root}
-  proposed_method: patch_pix2pix   # its converted frame keeps the night frame and replaces the signs
   data:
     max_frame_pairs: 120         # aligned frame pairs for global pix2pix (thesis 1,200)
     max_unpaired_frames: 150     # frames per domain for the unpaired model (thesis 10,000)

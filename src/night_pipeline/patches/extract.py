@@ -53,20 +53,20 @@ def check_translation_sizes(params: dict, translation: dict) -> dict:
     """Before any work: the patch size must be what the patch translator is built for, and
     every enabled translator must take its input size (a U-Net of depth d needs multiples of
     2^d). The message names the numbers."""
-    from night_pipeline.translation.registry import build_translator
+    from night_pipeline.translation.registry import build_translator, configured_method
 
     size = int(params["patch_size"])
     methods = translation.get("methods", {})
     checked = {}
     for name in translation.get("enabled", []):
-        method = dict(methods.get(name, {}))
+        kind, method = configured_method(name, methods)
         if "image_size" in method and int(method["image_size"]) != size:
             raise ValueError(
                 f"patches.patch_size is {size} but translation.methods.{name}.image_size is "
                 f"{method['image_size']}: they must agree"
             )
         try:
-            build_translator(name, method, device="cpu")
+            build_translator(kind, method, device="cpu")
         except ValueError as exc:
             raise ValueError(f"translation.methods.{name} cannot take its input: {exc}") from exc
         checked[name] = {k: method[k] for k in ("image_size", "frame_size", "depth") if k in method}

@@ -111,7 +111,7 @@ def fit_translators(
     images, is left out with a log line (and is absent from the fitted methods). Returns the
     fitted methods and their per-epoch loss tables.
     """
-    from night_pipeline.translation.registry import build_translator, get_translator_class
+    from night_pipeline.translation.registry import build_translator, configured_method, get_translator_class
 
     root = Path(params["raw_root"])
     data = params.get("data", {})
@@ -121,7 +121,8 @@ def fit_translators(
     cache: dict[str, tuple[list, list]] = {}
     translators, losses = {}, {}
     for name in params["enabled"]:
-        cls = get_translator_class(name)
+        method, settings = configured_method(name, params["methods"])
+        cls = get_translator_class(method)
         for kind in cls.fits_on:
             if kind not in cache:
                 cache[kind] = _training_data(kind, patches, patch_pairs, frame_pairs, frame_index,
@@ -137,9 +138,7 @@ def fit_translators(
             logger.warning("translation: %s left out: %d night training image(s) of %s, fewer than "
                            "translation.data.min_training_images (%d)", name, len(night), kind, minimum)
             continue
-        translator = build_translator(
-            name, params["methods"].get(name, {}), params.get("device", "auto"), int(params["seed"])
-        )
+        translator = build_translator(method, settings, params.get("device", "auto"), int(params["seed"]))
         ckpt = Path(params["checkpoint_dir"]) / name if cls.trainable else None
         table = translator.fit(night, day if kind != "nothing" else None, checkpoint_dir=ckpt,
                                progress=bool(params.get("progress", True)))
@@ -164,7 +163,7 @@ def convert_test_set(
     is compared on identical pixels; patch methods convert the patches, and their converted frame
     is the night frame with each traffic-sign patch replaced by its converted patch.
     """
-    from night_pipeline.translation.registry import get_translator_class
+    from night_pipeline.translation.registry import configured_method, get_translator_class
 
     root = Path(params["raw_root"])
     paths = frame_index.set_index("frame_id")["path"]
@@ -183,7 +182,8 @@ def convert_test_set(
     night_patches, _ = _halves(patch_pairs, test["patch_id"])
     converted_patches, converted_frames = {}, {}
     for name, translator in translators.items():
-        if get_translator_class(name).converts_frames():
+        cls = get_translator_class(configured_method(name, params["methods"])[0])
+        if cls.converts_frames():
             out_frames = {}
             for fid in frames:
                 out_frames[fid] = translator.convert([_gray(root / paths[fid])])[0]
@@ -200,8 +200,8 @@ def convert_test_set(
             out_frames = {}
             for fid in frames:
                 frame = _gray(root / paths[fid])
-                if name == params.get("proposed_method", "patch_pix2pix"):
-                    # the proposed method converts the signs only: the rest of the night frame stays
+                if cls.fits_on == ("patch_pairs",):
+                    # a method learned on sign patches alone converts the signs: the rest of the frame stays
                     for r in test[test["night_frame_id"] == fid].itertuples(index=False):
                         x0, y0, s = int(r.patch_x0), int(r.patch_y0), int(r.size)
                         frame[y0 : y0 + s, x0 : x0 + s] = by_id[r.patch_id]

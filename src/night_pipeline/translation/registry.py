@@ -31,6 +31,19 @@ def get_translator_class(name: str) -> type[Translator]:
         raise ValueError(f"Unknown translation method {name!r}; known: {sorted(TRANSLATORS)}") from None
 
 
+def configured_method(name: str, methods: Mapping[str, Any]) -> tuple[str, dict]:
+    """The registry method and parameters a configured name runs. A block with a ``method`` key
+    is a named variant of that method: its own keys over the method's configured block
+    (``pix2pix_jitter: {method: patch_pix2pix, load_size: 142}`` is ``patch_pix2pix`` as
+    configured, resized and cropped), so a study's variants run side by side in one pipeline."""
+    block = dict(methods.get(name) or {})
+    method = block.pop("method", name)
+    if method != name:
+        get_translator_class(method)  # names the unknown method
+        block = {**dict(methods.get(method) or {}), **block}
+    return method, block
+
+
 def build_translator(
     name: str, params: Mapping[str, Any] | None = None, device: str | None = "auto", seed: int = 0
 ) -> Translator:

@@ -200,3 +200,21 @@ def test_a_misspelt_data_declaration_is_an_error_not_a_silently_left_out_method(
     monkeypatch.setattr(registry, "get_translator_class", lambda name: Misspelt)
     with pytest.raises(ValueError, match="unknown kind of training data 'frame_pair'"):
         fit_translators(patches, pairs, frame_pairs, frame_index, split, _params(tmp_path, ["clahe"]))
+
+
+def test_a_named_variant_runs_its_method_as_configured_with_its_own_keys_beside_it(tmp_path):
+    patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
+    params = _params(tmp_path, ["patch_pix2pix", "pix2pix_two_epochs", "clahe", "clahe_strong"])
+    params["methods"]["pix2pix_two_epochs"] = {"method": "patch_pix2pix", "n_epochs": 2}
+    params["methods"]["clahe_strong"] = {"method": "clahe", "clip_limit": 40.0}
+    translators, losses = fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
+    assert translators["pix2pix_two_epochs"].params["n_epochs"] == 2
+    assert translators["pix2pix_two_epochs"].params["ngf"] == 4, "the method's configured block underneath"
+    assert len(losses["pix2pix_two_epochs"]) == len(losses["patch_pix2pix"]) + 1
+    assert (tmp_path / "ckpt" / "pix2pix_two_epochs").exists(), "a checkpoint of its own"
+    cp, _ = convert_test_set(translators, patches, pairs, frame_pairs, frame_index, split, params)
+    pid = patches.loc[patches["split"] == "test", "patch_id"].iloc[0]
+    assert not np.array_equal(cp[f"clahe/{pid}"], cp[f"clahe_strong/{pid}"])
+    params["methods"]["clahe_strong"]["method"] = "clahee"
+    with pytest.raises(ValueError, match="Unknown translation method 'clahee'"):
+        fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
