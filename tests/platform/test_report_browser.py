@@ -19,6 +19,7 @@ from tests.support import stage_plan_running_all
 from night_pipeline.pipelines.report.nodes import build_report
 
 QUALITY = Path(__file__).resolve().parents[2] / "docs" / "results" / "quality"
+PROTOCOLS = QUALITY / "protocols"  # the run with both evaluation protocols: its stacked tables
 
 pytestmark = pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is not installed (.ci/run)")
 
@@ -29,6 +30,9 @@ def _quality_report() -> str:
 
     def csv(name):
         return pd.read_csv(QUALITY / name)
+
+    def stacked(name):
+        return pd.read_csv(PROTOCOLS / name)
 
     figure = np.full((300, 900, 3), 200, np.uint8)
     return build_report(
@@ -42,16 +46,16 @@ def _quality_report() -> str:
         patches_report=js("patches_report.json"),
         translation_losses={},
         translation_loss_figure=figure,
-        matching_table=csv("matching_table.csv"),
-        frame_matching_table=csv("frame_matching_table.csv"),
-        matching_verdict=js("matching_verdict.json"),
+        matching_table=stacked("matching_table.csv"),
+        frame_matching_table=stacked("frame_matching_table.csv"),
+        matching_verdict=json.loads((PROTOCOLS / "matching_verdict.json").read_text()),
         patch_grid=figure,
         verified_counts=figure,
         example_matches=figure,
         pose_table=csv("pose_table.csv"),
-        night_localization=csv("night_localization.csv"),
+        night_localization=stacked("night_localization.csv"),
         map_report=js("map_report.json"),
-        map_localization=csv("map_localization.csv"),
+        map_localization=stacked("map_localization.csv"),
         map_localization_figure=figure,
         pose_error_figures={},
         saliency_figures={},

@@ -3,7 +3,8 @@ known_map protocol's training patches and scored on its test patches exactly as 
 (the same public functions: ``translation.fitting`` and ``evaluation.scoring``), beside CLAHE and
 the night input; one JSON line per recipe, appended to ``--out``.
 
-Usage (from the repository root, after a conf/quality run up to ``known_map.extract_control_patch_pairs``)::
+Usage (from the repository root, after a conf/quality run up to the control-day pairing; the
+known map's patches are cut here by the domain functions the patches pipeline calls)::
 
     python docs/results/quality/known_map_curve.py --set ngf=32 n_epochs=12 n_epochs_decay=12 \\
         [--project .] [--env quality] [--out docs/results/quality/known_map_curve.jsonl]
@@ -34,6 +35,33 @@ COMPARED = ("night_input", "clahe", "patch_pix2pix")
 
 def _recipe(items: list[str]) -> dict:
     return {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in items)}
+
+
+FRAME_DATA = ("frame_index", "data_split", "annotations", "instances", "frame_pairs", "control_frame_pairs")
+
+
+def known_map_patches(protocol: protocols.Protocol, frames: dict, params: dict) -> tuple:
+    """The known map's patch pairs and control-day pairs from the run's frame-level artefacts, by the
+    domain functions the patches pipeline's nodes call (the script needs no run of those nodes)."""
+    from night_pipeline.patches import extract
+    from night_pipeline.segmentation.steps import ground_truth_instances
+
+    frames["split"] = protocols.protocol_split(protocol, frames["frame_index"], frames["data_split"])
+    truth = ground_truth_instances(frames["annotations"]) if protocol.instances == "ground_truth" else None
+    instances = protocols.protocol_instances(protocol, frames["instances"], truth)
+    objects = extract.collect_semantic_objects(
+        frames["frame_index"], frames["annotations"], instances, frames["split"], params
+    )
+    by_place = protocol.split == "by_place"
+    pairs, index, report = extract.extract_patch_pairs(
+        objects, frames["frame_index"], frames["frame_pairs"], params, one_split_per_object=by_place
+    )
+    pairs, index, _ = protocols.thin_patch_set(pairs, index, report, protocol)
+    tested = objects[objects["frame_id"].isin(set(index.loc[index["split"] == "test", "night_frame_id"]))]
+    control_pairs, control_index, _ = extract.extract_patch_pairs(
+        tested, frames["frame_index"], frames["control_frame_pairs"], params, one_split_per_object=by_place
+    )
+    return index, pairs, protocols.same_test_patches(control_pairs, control_index, index)
 
 
 def _target(converted: dict, pairs: dict, patches, evaluation: dict) -> dict:
@@ -74,13 +102,10 @@ def main() -> None:
         protocol = protocols.Protocol.from_params(catalog.load("params:protocols.known_map"))
         translation = protocols.translation_settings(catalog.load("params:translation"), protocol)
         evaluation = catalog.load("params:evaluation")
-        data = [catalog.load(f"known_map.{name}") for name in ("patches", "patch_pairs")]
-        data += [
-            catalog.load("frame_pairs"),
-            catalog.load("frame_index"),
-            catalog.load("known_map.protocol_split"),
-        ]
-        control = [catalog.load(f"known_map.{name}") for name in ("control_patch_pairs", "control_patches")]
+        frames = {name: catalog.load(name) for name in FRAME_DATA}
+        params = catalog.load("params:patches")
+    patches, pairs, control = known_map_patches(protocol, frames, params)
+    data = [patches, pairs, frames["frame_pairs"], frames["frame_index"], frames["split"]]
     name = "_".join(f"{k}{v}" for k, v in sorted(recipe.items())) or "default"
     translation["enabled"] = ["patch_pix2pix", "clahe"]
     translation["methods"]["patch_pix2pix"].update(recipe)
@@ -95,10 +120,9 @@ def main() -> None:
         "recipe": recipe,
         "train_pairs": int((data[0]["split"] == "train").sum()),
         "fit_s": round(fit_s),
-        "map_day": _target(converted, data[1], data[0], evaluation),
+        "map_day": _target(converted, pairs, patches, evaluation),
+        "control_day": _target(converted, *control, evaluation),
     }
-    if control[1] is not None:
-        result["control_day"] = _target(converted, *control, evaluation)
     line = json.dumps(result)
     print(line)
     with out.open("a") as f:
