@@ -237,11 +237,16 @@ def _verdict_said(verdict: dict) -> str:
         return "the proposed method has the highest mean verified count"
     if verdict.get("best_other_verified_mean") == verdict.get("proposed_verified_mean"):
         return f"no method wins: the proposed method ties with {verdict.get('best_other_method')}"
-    return (
+    said = (
         f"a baseline wins: {verdict.get('best_other_method')} "
-        f"({verdict.get('best_other_verified_mean')}) beats the proposed method "
-        f"({verdict.get('proposed_verified_mean')})"
+        f"({summary.rounded(verdict.get('best_other_verified_mean'))}) beats the proposed method "
+        f"({summary.rounded(verdict.get('proposed_verified_mean'))})"
     )
+    paired = verdict.get("proposed_minus_best_other")
+    if paired:
+        said += (f", paired by sign {summary.rounded(paired['mean'])} [{summary.rounded(paired['ci_low'])}, "
+                 f"{summary.rounded(paired['ci_high'])}]")
+    return said
 
 
 def _matching_section(on, matching_table, verdicts, frames_part, verified_counts, patch_grid,

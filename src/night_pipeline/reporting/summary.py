@@ -15,7 +15,7 @@ import pandas as pd
 NIGHT_INPUT = "night_input"
 
 
-def _r(value: float) -> str:
+def rounded(value: float) -> str:
     """Rounded for reading: 2 decimals below 10, 1 below 100, whole numbers above."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
@@ -69,7 +69,7 @@ def detector_finding(segmentation_metrics: Mapping | None, cls: str = "traffic_s
     for name, m in sorted((segmentation_metrics.get("models") or {}).items()):
         per_class = m.get("per_condition", {}).get("night", {}).get("bbox", {}).get("per_class", {})
         if cls in per_class:
-            said.append(f"{name} {_r(per_class[cls]['map_50'])}")
+            said.append(f"{name} {rounded(per_class[cls]['map_50'])}")
     if not said:
         return None
     models = segmentation_metrics["models"].values()
@@ -90,16 +90,16 @@ def matching_finding(table: pd.DataFrame | None, unit: str, units: str) -> str |
     night = table.loc[table["method"] == NIGHT_INPUT, "aligned_matches"]
     lo, hi = best.get("aligned_matches_ci_low"), best.get("aligned_matches_ci_high")
     known = all(v is not None and not (isinstance(v, float) and math.isnan(v)) for v in (lo, hi))
-    interval = f" [{_r(lo)}, {_r(hi)}]" if known and lo != hi else ""
+    interval = f" [{rounded(lo)}, {rounded(hi)}]" if known and lo != hi else ""
     n = int(best[units] if units in best else best["frames"])
     said = (
         f"On verified matches per test {unit} ({n} {units}), {_name(best['method'])} wins with "
-        f"{_r(best['aligned_matches'])}{interval}"
+        f"{rounded(best['aligned_matches'])}{interval}"
     )
     if len(ranked) > 1:
-        said += f", ahead of {_name(ranked.iloc[1]['method'])} ({_r(ranked.iloc[1]['aligned_matches'])})"
+        said += f", ahead of {_name(ranked.iloc[1]['method'])} ({rounded(ranked.iloc[1]['aligned_matches'])})"
     if len(night) and NIGHT_INPUT not in set(ranked["method"].iloc[:2]):
-        said += f"; the night input has {_r(night.iloc[0])}"
+        said += f"; the night input has {rounded(night.iloc[0])}"
     return said + "."
 
 
@@ -121,8 +121,8 @@ def map_finding(map_localization: pd.DataFrame | None, threshold: str = "within_
         best = group.sort_values(threshold, ascending=False).iloc[0]
         as_is = group.loc[group["input"] == "night as is", threshold]
         said.append(
-            f"{trav}: {best['input']} {_r(best[threshold])}"
-            + (f" (as is {_r(as_is.iloc[0])})" if len(as_is) else "")
+            f"{trav}: {best['input']} {rounded(best[threshold])}"
+            + (f" (as is {rounded(as_is.iloc[0])})" if len(as_is) else "")
         )
     limit = threshold.removeprefix("within_").replace("m_", " m, ").replace("deg", "°")
     return f"Localized on the day map within ({limit}), the best night input: {'; '.join(said)}."
@@ -139,6 +139,6 @@ def regressor_finding(night_localization: pd.DataFrame | None) -> str | None:
     day = night_localization.loc[night_localization["input"].str.startswith("day"), "median_translation_m"]
     return (
         f"The pose regressor's best night input is {best['input']}, at a median "
-        f"{_r(best['median_translation_m'])} m"
-        + (f" (day, same places: {_r(day.iloc[0])} m)." if len(day) else ".")
+        f"{rounded(best['median_translation_m'])} m"
+        + (f" (day, same places: {rounded(day.iloc[0])} m)." if len(day) else ".")
     )

@@ -203,9 +203,10 @@ def test_a_winning_baseline_is_said_plainly():
         "proposed_verified_mean": 17.75,
     }
     page = build_report(**inputs)
-    said = "unseen places (50 test patches of 12 signs): a baseline wins: clahe (19.0) beats the proposed"
+    said = "unseen places (50 test patches of 12 signs): a baseline wins: clahe (19.0) "
+    said += "beats the proposed method (17.8)"
     assert said in page
-    assert "known map (64 test patches of 16 signs): a baseline wins: clahe (7.125) beats" in page
+    assert "known map (64 test patches of 16 signs): a baseline wins: clahe (7.12) beats" in page
 
 
 def test_a_drive_without_labels_or_poses_gets_each_left_out_section_with_its_reason():
