@@ -31,8 +31,8 @@ def _quality_report() -> str:
     def csv(name):
         return pd.read_csv(QUALITY / name)
 
-    def stacked(name):
-        return pd.read_csv(PROTOCOLS / name)
+    def stacked(name):  # the protocol run's table where that run made it, else the earlier run's
+        return pd.read_csv(PROTOCOLS / name if (PROTOCOLS / name).is_file() else QUALITY / name)
 
     figure = np.full((300, 900, 3), 200, np.uint8)
     return build_report(
