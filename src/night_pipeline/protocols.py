@@ -129,14 +129,6 @@ def protocol_split(protocol: Protocol, frame_index: pd.DataFrame, data_split: pd
     return out
 
 
-def protocol_instances(
-    protocol: Protocol, instances: pd.DataFrame, ground_truth: pd.DataFrame
-) -> pd.DataFrame:
-    """The instances the protocol's test patches are cut around: the pipeline's (``segmentation.source``)
-    or the ground truth's."""
-    return ground_truth if protocol.instances == "ground_truth" else instances
-
-
 def thin_test_patches(patches: pd.DataFrame, per_sign: int | None) -> pd.DataFrame:
     """At most ``per_sign`` test patches of each sign, evenly spread along its track (deterministic);
     training patches untouched. Keeps scoring's cost near that of the other protocol while every

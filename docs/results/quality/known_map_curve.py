@@ -47,8 +47,8 @@ def known_map_patches(protocol: protocols.Protocol, frames: dict, params: dict) 
     from night_pipeline.segmentation.steps import ground_truth_instances
 
     frames["split"] = protocols.protocol_split(protocol, frames["frame_index"], frames["data_split"])
-    truth = ground_truth_instances(frames["annotations"]) if protocol.instances == "ground_truth" else None
-    instances = protocols.protocol_instances(protocol, frames["instances"], truth)
+    by_truth = protocol.instances == "ground_truth"
+    instances = ground_truth_instances(frames["annotations"]) if by_truth else frames["instances"]
     objects = extract.collect_semantic_objects(
         frames["frame_index"], frames["annotations"], instances, frames["split"], params
     )

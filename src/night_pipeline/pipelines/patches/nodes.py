@@ -25,9 +25,9 @@ def select_protocol_instances(instances: pd.DataFrame, annotations: dict, protoc
     """The instances the protocol's test patches are cut around."""
     from night_pipeline.segmentation.steps import ground_truth_instances  # torch-free import at run time
 
-    conf = protocols.Protocol.from_params(protocol)
-    truth = ground_truth_instances(annotations) if conf.instances == "ground_truth" else None
-    return protocols.protocol_instances(conf, instances, truth)
+    if protocols.Protocol.from_params(protocol).instances == "ground_truth":
+        return ground_truth_instances(annotations)
+    return instances
 
 
 def collect_semantic_objects(
