@@ -31,7 +31,7 @@ import torch
 from torch import nn
 
 from night_pipeline.translation import PatchPix2Pix
-from night_pipeline.translation.pix2pix_trainer import Pix2PixTrainer
+from night_pipeline.translation.pix2pix_trainer import Pix2PixConfig, Pix2PixTrainer
 
 RESULT = Path(__file__).resolve().parent / "results" / "pix2pix_step.json"
 
@@ -224,7 +224,7 @@ def make_pair(batch: int, size: int, seed: int) -> tuple[torch.Tensor, torch.Ten
 
 
 def build_pair(ngf: int, ndf: int, seed: int) -> tuple[RefPix2PixModel, Pix2PixTrainer]:
-    trainer = Pix2PixTrainer(1, 1, depth=7, ngf=ngf, ndf=ndf, device="cpu", seed=seed)
+    trainer = Pix2PixTrainer(Pix2PixConfig(depth=7, ngf=ngf, ndf=ndf, seed=seed), "cpu")
     ref = RefPix2PixModel(ngf, ndf)
     ref.netG.load_state_dict(trainer.G.state_dict(), strict=True)  # same module structure, same keys
     ref.netD.load_state_dict(trainer.D.state_dict(), strict=True)
@@ -298,7 +298,7 @@ def bench_training(
         "optimised": functools.partial(opt_step, trainer, a, b),
     }
     if with_channels_last:
-        cl = Pix2PixTrainer(1, 1, depth=7, ngf=ngf, ndf=ndf, device="cpu", seed=seed, channels_last=True)
+        cl = Pix2PixTrainer(Pix2PixConfig(depth=7, ngf=ngf, ndf=ndf, seed=seed, channels_last=True), "cpu")
         variants["optimised+channels_last"] = functools.partial(opt_step, cl, a, b)
     for _ in range(warmup):
         for fn in variants.values():
@@ -372,7 +372,7 @@ def bench_inference(ngf: int, n_patches: int, rounds: int, seed: int) -> dict:
 
 def probe_compile(ngf: int, batch: int, rounds: int = 2, iters: int = 2) -> dict:
     """Does torch.compile (inductor) speed up the U-Net's forward + backward on CPU? Compile time apart."""
-    trainer = Pix2PixTrainer(1, 1, depth=7, ngf=ngf, ndf=8, device="cpu", seed=0)
+    trainer = Pix2PixTrainer(Pix2PixConfig(depth=7, ngf=ngf, ndf=8, seed=0), "cpu")
     g = trainer.G.train()
     x, _ = make_pair(batch, 128, 0)
 

@@ -6,9 +6,11 @@ modules import it."""
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import random
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +18,39 @@ import numpy as np
 import torch
 
 from night_pipeline.atomic import temporary_beside
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a training run is carried out, not what it learns (so none of it is in a fingerprint).
+
+    ``checkpoint_dir``: a checkpoint after every epoch, and with ``resume`` a run continues from a
+    checkpoint of the same fingerprint. ``stop_after_epochs`` ends the call early, as a killed run
+    would (tests), leaving the checkpoint.
+    """
+
+    checkpoint_dir: str | os.PathLike | None = None
+    resume: bool = True
+    device: str | torch.device | None = None
+    progress: bool = True
+    stop_after_epochs: int | None = None
+
+    def checkpoint_path(self, name: str) -> Path | None:
+        return Path(self.checkpoint_dir) / name if self.checkpoint_dir is not None else None
+
+
+def load_checkpoint(path: Path | None, fingerprint: str, map_location: Any = "cpu") -> dict | None:
+    """The state saved at ``path`` when it was written under ``fingerprint`` (the run's parameters
+    and data); ``None`` when there is none, or (with a warning) when it belongs to another run."""
+    if path is None or not path.is_file():
+        return None
+    state = torch.load(path, map_location=map_location, weights_only=False)
+    if state.get("fingerprint") != fingerprint:
+        logger.warning("Checkpoint %s was written for other parameters or data; starting afresh", path)
+        return None
+    return state
 
 
 def resolve_device(name: str | torch.device | None = "auto") -> torch.device:

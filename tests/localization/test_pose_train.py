@@ -5,6 +5,7 @@ from night_pipeline.localization.baselines import mean_pose
 from night_pipeline.localization.data import PoseFrameDataset
 from night_pipeline.localization.regressor import PoseRegressor
 from night_pipeline.localization.train import TrainConfig, predict_poses, train_regressor
+from night_pipeline.training import RunOptions
 
 
 def _setup(toy):
@@ -24,13 +25,15 @@ def _setup(toy):
 def test_two_epoch_run_resumes_to_the_same_state(toy, tmp_path):
     config = TrainConfig(epochs=2, batch_size=4, steps_per_epoch=2, lr=1e-3, seed=5)
     ds, model = _setup(toy)
-    straight, loss_a, hist_a = train_regressor(model, ds, config, tmp_path / "a", progress=False)
+    straight, loss_a, hist_a = train_regressor(model, ds, config, RunOptions(tmp_path / "a", progress=False))
 
     ds, model = _setup(toy)
-    _, _, hist_first = train_regressor(model, ds, config, tmp_path / "b", stop_after_epochs=1, progress=False)
+    _, _, hist_first = train_regressor(
+        model, ds, config, RunOptions(tmp_path / "b", stop_after_epochs=1, progress=False)
+    )
     assert len(hist_first) == 1 and (tmp_path / "b" / "last.pt").exists()
     ds, model = _setup(toy)  # a fresh process: new model, same checkpoint folder
-    resumed, loss_b, hist_b = train_regressor(model, ds, config, tmp_path / "b", progress=False)
+    resumed, loss_b, hist_b = train_regressor(model, ds, config, RunOptions(tmp_path / "b", progress=False))
 
     assert [h["epoch"] for h in hist_b] == [1, 2]
     sa, sb = straight.state_dict(), resumed.state_dict()
@@ -52,11 +55,11 @@ def test_checkpoint_of_another_configuration_is_not_resumed(toy, tmp_path):
     a = TrainConfig(epochs=2, batch_size=4, steps_per_epoch=2, lr=1e-3, seed=5)
     b = TrainConfig(epochs=2, batch_size=4, steps_per_epoch=2, lr=2e-4, seed=5)
     ds, model = _setup(toy)
-    train_regressor(model, ds, a, tmp_path / "shared", stop_after_epochs=1, progress=False)
+    train_regressor(model, ds, a, RunOptions(tmp_path / "shared", stop_after_epochs=1, progress=False))
     ds, model = _setup(toy)
-    alone, _, fresh = train_regressor(model, ds, b, tmp_path / "alone", progress=False)
+    alone, _, fresh = train_regressor(model, ds, b, RunOptions(tmp_path / "alone", progress=False))
     ds, model = _setup(toy)
-    beside, _, hist = train_regressor(model, ds, b, tmp_path / "shared", progress=False)
+    beside, _, hist = train_regressor(model, ds, b, RunOptions(tmp_path / "shared", progress=False))
     assert [h["epoch"] for h in hist] == [1, 2]
     assert [h["loss"] for h in hist] == [h["loss"] for h in fresh]
     for key, value in alone.state_dict().items():
@@ -69,14 +72,14 @@ def test_batchnorm_recalibration(toy):
     ds, model = _setup(toy)
     bn = model.head[1]
     rng_before = torch.get_rng_state()
-    recalibrate_batchnorm(model, ds, batch_size=4, batches=3)
+    recalibrate_batchnorm(model, ds, (3, 4))
     assert torch.equal(torch.get_rng_state(), rng_before)
     assert bn.momentum == 0.01 and int(bn.num_batches_tracked) == 3 and not model.training
     assert float(bn.running_mean.abs().sum()) > 0  # no longer the initial zeros
     weights = {
         k: v.clone() for k, v in model.state_dict().items() if "running" not in k and "num_batches" not in k
     }
-    recalibrate_batchnorm(model, ds, batch_size=4, batches=3)
+    recalibrate_batchnorm(model, ds, (3, 4))
     assert all(torch.equal(v, model.state_dict()[k]) for k, v in weights.items())
 
 
@@ -88,9 +91,9 @@ def test_a_rerun_resumed_from_the_finished_checkpoint_gives_the_same_model(toy, 
         epochs=2, batch_size=4, steps_per_epoch=2, lr=1e-3, seed=5, bn_recalibration_batches=2
     )
     ds, model = _setup(toy)
-    first, _, _ = train_regressor(model, ds, config, tmp_path / "c", progress=False)
+    first, _, _ = train_regressor(model, ds, config, RunOptions(tmp_path / "c", progress=False))
     ds, model = _setup(toy)  # a fresh process
-    again, _, history = train_regressor(model, ds, config, tmp_path / "c", progress=False)
+    again, _, history = train_regressor(model, ds, config, RunOptions(tmp_path / "c", progress=False))
     assert [h["epoch"] for h in history] == [1, 2]  # from the checkpoint: nothing trained
     for k, v in first.state_dict().items():
         assert torch.equal(v, again.state_dict()[k]), k

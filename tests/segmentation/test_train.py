@@ -5,6 +5,7 @@ import torch
 from night_pipeline.segmentation.data import FrameDataset
 from night_pipeline.segmentation.model import build_maskrcnn
 from night_pipeline.segmentation.train import CHECKPOINT_NAME, TrainConfig, train_detector
+from night_pipeline.training import RunOptions
 
 CONFIG = TrainConfig(epochs=2, steps_per_epoch=1, batch_size=2, lr=1e-3, warmup_steps=1, seed=0, hflip=0.5)
 
@@ -19,8 +20,7 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tiny_model, tm
         _fresh(tiny_model),
         FrameDataset(tiny_frames, hflip=0.5),
         CONFIG,
-        checkpoint_dir=tmp_path / "a",
-        progress=False,
+        RunOptions(checkpoint_dir=tmp_path / "a", progress=False),
     )
     assert len(history) == 2 and all(h["loss"] > 0 for h in history)
     assert (tmp_path / "a" / CHECKPOINT_NAME).exists()
@@ -29,9 +29,7 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tiny_model, tm
         _fresh(tiny_model),
         FrameDataset(tiny_frames, hflip=0.5),
         CONFIG,
-        checkpoint_dir=tmp_path / "b",
-        progress=False,
-        stop_after_epochs=1,
+        RunOptions(checkpoint_dir=tmp_path / "b", progress=False, stop_after_epochs=1),
     )
     state = torch.load(tmp_path / "b" / CHECKPOINT_NAME, weights_only=False)
     assert state["epoch"] == 0 and "optimizer" in state and "scheduler" in state and "rng" in state
@@ -40,8 +38,7 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tiny_model, tm
         _fresh(tiny_model),
         FrameDataset(tiny_frames, hflip=0.5),
         CONFIG,
-        checkpoint_dir=tmp_path / "b",
-        progress=False,
+        RunOptions(checkpoint_dir=tmp_path / "b", progress=False),
     )
     assert [h["epoch"] for h in history_b] == [1, 2]
     for key, value in full.state_dict().items():
@@ -54,18 +51,14 @@ def test_changed_configuration_does_not_resume(tiny_frames, tiny_model, tmp_path
         _fresh(tiny_model),
         FrameDataset(tiny_frames),
         CONFIG,
-        checkpoint_dir=tmp_path,
-        progress=False,
-        stop_after_epochs=1,
+        RunOptions(checkpoint_dir=tmp_path, progress=False, stop_after_epochs=1),
     )
     other = TrainConfig(**{**CONFIG.__dict__, "lr": 5e-4})
     _, history = train_detector(
         _fresh(tiny_model),
         FrameDataset(tiny_frames),
         other,
-        checkpoint_dir=tmp_path,
-        progress=False,
-        stop_after_epochs=1,
+        RunOptions(checkpoint_dir=tmp_path, progress=False, stop_after_epochs=1),
     )
     assert [h["epoch"] for h in history] == [1]
 
@@ -75,7 +68,9 @@ def test_nan_loss_stops_with_a_message_and_saves_nothing(tiny_frames, tiny_model
     with torch.no_grad():
         model.rpn.head.cls_logits.weight.fill_(float("nan"))
     try:
-        train_detector(model, FrameDataset(tiny_frames), CONFIG, checkpoint_dir=tmp_path, progress=False)
+        train_detector(
+            model, FrameDataset(tiny_frames), CONFIG, RunOptions(checkpoint_dir=tmp_path, progress=False)
+        )
     except FloatingPointError as exc:
         assert "epoch 1 step 1" in str(exc) and "lower lr" in str(exc)
     else:

@@ -5,7 +5,7 @@ import torch.nn.functional as F
 
 from night_pipeline.translation import PatchPix2Pix, build_translator, load_translator, resolve_device
 from night_pipeline.translation.base import to_tensor
-from night_pipeline.translation.pix2pix_trainer import CHECKPOINT_FILE, Pix2PixTrainer
+from night_pipeline.translation.pix2pix_trainer import CHECKPOINT_FILE, Pix2PixConfig, Pix2PixTrainer
 from night_pipeline.translation.schedule import epoch_rates
 
 
@@ -20,7 +20,7 @@ def test_device_from_one_parameter():
 
 def test_one_training_step_lowers_l1_on_a_fixed_toy_pair(toy_pairs):
     night, day = toy_pairs
-    trainer = Pix2PixTrainer(depth=5, ngf=4, ndf=4, use_dropout=False, device="cpu", seed=0)
+    trainer = Pix2PixTrainer(Pix2PixConfig(depth=5, ngf=4, ndf=4, use_dropout=False, seed=0), "cpu")
     a, b = to_tensor(list(night[:1]), 1), to_tensor(list(day[:1]), 1)
 
     def l1() -> float:

@@ -116,6 +116,7 @@ def train_pose_models(
 
     from night_pipeline.localization.regressor import build_pose_regressor
     from night_pipeline.localization.train import train_regressor
+    from night_pipeline.training import RunOptions
 
     tag = "MT" if masked else "UT"
     train = pose_frames[pose_frames["role"] == "train"]
@@ -145,16 +146,13 @@ def train_pose_models(
         ckpt_dir = (
             Path(params["checkpoint_dir"]) / f"{backbone}_{tag}" if params.get("checkpoint_dir") else None
         )
-        model, loss_fn, history = train_regressor(
-            model,
-            dataset,
-            config,
+        run = RunOptions(
             checkpoint_dir=ckpt_dir,
             resume=bool(params.get("resume", True)),
             device=params.get("device", "auto"),
             progress=bool(params.get("progress", True)),
-            name=f"{backbone} {tag}",
         )
+        model, loss_fn, history = train_regressor(model, dataset, config, run, name=f"{backbone} {tag}")
         model.night_pipeline_metadata = {
             "backbone": backbone,
             "train_masking": tag,
@@ -179,21 +177,15 @@ def predict_test_poses(
 
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
     bs = int(params.get("eval", {}).get("batch_size", 32))
-    device = params.get("device", "auto")
+    device, progress = params.get("device", "auto"), bool(params.get("progress", True))
     rows = []
     dataset = pose_dataset(test, params, channel_statistics, train=False, masked=False, masks=dynamic_masks)
     for test_tag in MASKINGS:
         dataset.masked = test_tag == "MT"  # one dataset: the resized frames are cached once
         for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
             for backbone, model in load_models(partitions).items():
-                pred, frac = predict_poses(
-                    model,
-                    dataset,
-                    bs,
-                    device,
-                    bool(params.get("progress", True)),
-                    desc=f"{_label(backbone, train_tag, test_tag)} inference",
-                )
+                label = f"{_label(backbone, train_tag, test_tag)} inference"
+                pred, frac = predict_poses(model, dataset, bs, device, label if progress else None)
                 table = test[["frame_id", "traversal", "condition"]].copy()
                 table["backbone"], table["train_masking"], table["test_masking"] = (
                     backbone,

@@ -14,7 +14,7 @@ import logging
 import math
 import time
 from dataclasses import asdict, dataclass
-from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -23,7 +23,15 @@ from tqdm.auto import tqdm
 
 from night_pipeline.localization.data import PoseFrameDataset, collate
 from night_pipeline.localization.loss import HomoscedasticPoseLoss
-from night_pipeline.training import epoch_batches, resolve_device, rng_state, save_atomic, set_rng_state
+from night_pipeline.training import (
+    RunOptions,
+    epoch_batches,
+    load_checkpoint,
+    resolve_device,
+    rng_state,
+    save_atomic,
+    set_rng_state,
+)
 
 log = logging.getLogger(__name__)
 CHECKPOINT_NAME = "last.pt"
@@ -66,23 +74,18 @@ def train_regressor(
     model: nn.Module,
     dataset: PoseFrameDataset,
     config: TrainConfig,
-    checkpoint_dir: str | Path | None = None,
-    resume: bool = True,
-    device: str | None = None,
-    progress: bool = True,
-    stop_after_epochs: int | None = None,
+    run: RunOptions = RunOptions(),  # noqa: B008  (frozen: a shared default is safe)
     name: str = "pose regressor",
 ) -> tuple[nn.Module, HomoscedasticPoseLoss, list[dict]]:
     """Train ``model`` on ``dataset`` with the learned homoscedastic loss and Adam.
 
     Returns the model (eval mode, on CPU), the loss module (its learned ``s_x``, ``s_q``) and the
-    per-epoch history. ``stop_after_epochs`` ends this call early (as a killed run would), leaving
-    the checkpoint. A non-finite loss raises ``FloatingPointError`` before the epoch is saved.
+    per-epoch history. A non-finite loss raises ``FloatingPointError`` before the epoch is saved.
     """
     config.validate()
     if len(dataset) < 2:
         raise ValueError(f"localization training: {len(dataset)} training frame(s); at least 2 are needed")
-    dev = resolve_device(device)
+    dev = resolve_device(run.device)
     torch.manual_seed(config.seed)
     loss_fn = HomoscedasticPoseLoss(config.s_x, config.s_q)
     model.to(dev)
@@ -104,24 +107,19 @@ def train_regressor(
             "std": dataset.std.tolist(),
         },
     )
-    ckpt = Path(checkpoint_dir) / CHECKPOINT_NAME if checkpoint_dir else None
+    ckpt = run.checkpoint_path(CHECKPOINT_NAME)
     start, history = 0, []
-    if resume and ckpt is not None and ckpt.exists():
-        state = torch.load(ckpt, map_location=dev, weights_only=False)
-        if state.get("fingerprint") == fp:
-            model.load_state_dict(state["model"])
-            loss_fn.load_state_dict(state["loss"])
-            optimiser.load_state_dict(state["optimiser"])
-            set_rng_state(state["rng"])
-            start, history = int(state["epoch"]) + 1, list(state["history"])
-            log.info("%s: resuming from %s after epoch %d", name, ckpt, start)
-        else:
-            log.warning(
-                "%s: checkpoint %s belongs to another configuration; training from scratch", name, ckpt
-            )
+    state = load_checkpoint(ckpt, fp, dev) if run.resume else None
+    if state is not None:
+        model.load_state_dict(state["model"])
+        loss_fn.load_state_dict(state["loss"])
+        optimiser.load_state_dict(state["optimiser"])
+        set_rng_state(state["rng"])
+        start, history = int(state["epoch"]) + 1, list(state["history"])
+        log.info("%s: resuming from %s after epoch %d", name, ckpt, start)
     done = 0
     for epoch in range(start, config.epochs):
-        if stop_after_epochs is not None and done >= stop_after_epochs:
+        if run.stop_after_epochs is not None and done >= run.stop_after_epochs:
             break
         model.train()
         dataset.epoch = epoch
@@ -130,7 +128,7 @@ def train_regressor(
         bar = tqdm(
             epoch_batches(len(dataset), steps, config.batch_size, config.seed, epoch),
             desc=f"{name} epoch {epoch + 1}/{config.epochs}",
-            disable=not progress,
+            disable=not run.progress,
             leave=False,
         )
         for step, idx in enumerate(bar):
@@ -186,9 +184,8 @@ def train_regressor(
         # the crops of the last epoch, as an uninterrupted run has them: a run resumed from a
         # finished checkpoint trains no epoch and would otherwise recalibrate on epoch 0's crops
         dataset.epoch = config.epochs - 1
-        recalibrate_batchnorm(
-            model, dataset, config.batch_size, int(config.bn_recalibration_batches), config.seed, dev
-        )
+        batches = (int(config.bn_recalibration_batches), config.batch_size)
+        recalibrate_batchnorm(model, dataset, batches, config.seed, dev)
     model.eval().to("cpu")
     loss_fn.to("cpu")
     return model, loss_fn, history
@@ -196,20 +193,17 @@ def train_regressor(
 
 @torch.no_grad()
 def recalibrate_batchnorm(
-    model: nn.Module,
-    dataset: PoseFrameDataset,
-    batch_size: int,
-    batches: int,
-    seed: int = 0,
-    device: torch.device | str = "cpu",
+    model: nn.Module, dataset: PoseFrameDataset, batches: tuple[int, int], seed: int = 0, device: Any = "cpu"
 ) -> None:
-    """Re-estimate every BatchNorm layer's running statistics as the plain average over ``batches``
-    training batches (no gradient, weights unchanged). With the study's momentum 0.01 (TF 0.99)
-    the running statistics need a few hundred steps to forget their initial (0, 1); a short run
+    """Re-estimate every BatchNorm layer's running statistics as the plain average over
+    ``batches = (count, batch size)`` training batches (no gradient, weights unchanged). With the
+    study's momentum 0.01 (TF 0.99) the running statistics need a few hundred steps to forget their
+    initial (0, 1); a short run
     would otherwise be evaluated with statistics that are not its features'. Deterministic
     (seeded batch order, the dataset's seeded crops); the global random state is left untouched."""
     norms = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
-    if not norms or batches <= 0:
+    count, batch_size = batches
+    if not norms or count <= 0:
         return
     saved = [(m, m.momentum) for m in norms]
     for m in norms:
@@ -217,7 +211,7 @@ def recalibrate_batchnorm(
         m.momentum = None  # cumulative moving average
     model.train()
     state = torch.get_rng_state()
-    for idx in epoch_batches(len(dataset), batches, batch_size, seed, 1_000_000):
+    for idx in epoch_batches(len(dataset), count, batch_size, seed, 1_000_000):
         model(collate([dataset[i] for i in idx])["image"].to(device))
     torch.set_rng_state(state)
     for m, momentum in saved:
@@ -231,16 +225,15 @@ def predict_poses(
     dataset: PoseFrameDataset,
     batch_size: int = 32,
     device: str | None = None,
-    progress: bool = False,
-    desc: str = "pose inference",
+    progress: str | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(N, 7)`` predicted poses (quaternions normalised, ``qw >= 0``) and the masked fraction of
-    every input crop, in the dataset's order."""
+    every input crop, in the dataset's order; ``progress``: a progress bar with this label."""
     dev = resolve_device(device)
     model.eval().to(dev)
     preds, fractions = [], []
     starts = range(0, len(dataset), batch_size)
-    for s in tqdm(starts, desc=desc, disable=not progress, leave=False):
+    for s in tqdm(starts, desc=progress, disable=not progress, leave=False):
         batch = collate([dataset[i] for i in range(s, min(s + batch_size, len(dataset)))])
         preds.append(model(batch["image"].to(dev)).double().cpu().numpy())
         fractions.append(batch["masked_fraction"].numpy())

@@ -39,109 +39,97 @@ def _norm_layer(norm: str, groups: int):
     raise ValueError(f"segmentation model: norm must be one of {NORMS}, got {norm!r}")
 
 
-def build_maskrcnn(
-    class_names: list[str],
-    backbone: str = "resnet18",
-    norm: str = "group",
-    norm_groups: int = 32,
-    trainable_layers: int = 5,
-    fpn_channels: int = 256,
-    min_size: int = 512,
-    max_size: int = 640,
-    anchor_sizes: list[int] | None = None,
-    aspect_ratios: list[float] | None = None,
-    rpn_batch_size_per_image: int = 256,
-    rpn_pre_nms_top_n_train: int = 2000,
-    rpn_post_nms_top_n_train: int = 2000,
-    rpn_pre_nms_top_n_test: int = 1000,
-    rpn_post_nms_top_n_test: int = 1000,
-    box_batch_size_per_image: int = 512,
-    box_detections_per_img: int = 100,
-    representation_size: int = 1024,
-    mask_head_layers: int = 4,
-    mask_head_channels: int = 256,
-    box_score_thresh: float = 0.05,
-    image_mean: list[float] | None = None,
-    image_std: list[float] | None = None,
-    pretrained_weights: str | None = None,
-) -> MaskRCNN:
+# every setting of the project's Mask R-CNN and its default; the first block builds the network,
+# the second is torchvision's ``MaskRCNN`` keyword arguments (its transform, RPN and box heads)
+ARCHITECTURE_DEFAULTS: dict[str, Any] = {
+    "backbone": "resnet18",
+    "norm": "group",
+    "norm_groups": 32,
+    "trainable_layers": 5,
+    "fpn_channels": 256,
+    "anchor_sizes": [32, 64, 128, 256, 512],
+    "aspect_ratios": [0.5, 1.0, 2.0],
+    "representation_size": 1024,
+    "mask_head_layers": 4,
+    "mask_head_channels": 256,
+}
+MASKRCNN_DEFAULTS: dict[str, Any] = {
+    "min_size": 512,
+    "max_size": 640,
+    "image_mean": [0.485, 0.456, 0.406],
+    "image_std": [0.229, 0.224, 0.225],
+    "rpn_batch_size_per_image": 256,
+    "rpn_pre_nms_top_n_train": 2000,
+    "rpn_post_nms_top_n_train": 2000,
+    "rpn_pre_nms_top_n_test": 1000,
+    "rpn_post_nms_top_n_test": 1000,
+    "box_batch_size_per_image": 512,
+    "box_detections_per_img": 100,
+    "box_score_thresh": 0.05,
+}
+
+
+def build_maskrcnn(class_names: list[str], pretrained_weights: str | None = None, **kwargs: Any) -> MaskRCNN:
     """A ready (untrained or checkpoint-initialised) Mask R-CNN for ``class_names`` (background added).
 
     Args:
         class_names: the detector's classes, without background; index ``i`` is label ``i + 1``.
-        backbone: a ResNet depth from ``BACKBONES``.
-        norm: ``group`` | ``batch`` (trainable) | ``frozen_batch`` (torchvision's default, for pretrained).
-        anchor_sizes: one anchor size in pixels per FPN level (5 levels), at the model's internal size.
-        aspect_ratios: anchor aspect ratios (height / width), shared by all levels.
-        min_size, max_size: internal resize of ``GeneralizedRCNNTransform`` (800/1333 would upsample 640x512).
-        box_score_thresh: detections below it are dropped at inference (the thesis used 0.6 for its output).
         pretrained_weights: local torchvision ``state_dict`` (or ``{"state_dict": ...}``) loaded with
             ``weights_only=True``; predictors whose shapes do not fit ``class_names`` are re-initialised.
+        **kwargs: any key of :data:`ARCHITECTURE_DEFAULTS` or :data:`MASKRCNN_DEFAULTS` (as
+            torchvision's builders take theirs). Among them: ``backbone``, a ResNet depth from
+            ``BACKBONES``; ``norm``, ``group`` | ``batch`` (trainable) | ``frozen_batch`` (torchvision's
+            default, for pretrained); ``anchor_sizes``, one size in pixels per FPN level (5 levels) at
+            the model's internal size; ``aspect_ratios`` (height / width), shared by all levels;
+            ``min_size``/``max_size``, the internal resize (800/1333 would upsample 640x512);
+            ``box_score_thresh``, below which detections are dropped (the thesis used 0.6 for its output).
     """
-    if backbone not in BACKBONES:
-        raise ValueError(f"segmentation model: backbone must be one of {BACKBONES}, got {backbone!r}")
+    unknown = sorted(set(kwargs) - set(ARCHITECTURE_DEFAULTS) - set(MASKRCNN_DEFAULTS))
+    if unknown:
+        raise ValueError(f"segmentation model: unknown setting(s) {unknown}")
+    # a setting given as None (YAML null) takes its default
+    arch = {k: v if kwargs.get(k) is None else kwargs[k] for k, v in ARCHITECTURE_DEFAULTS.items()}
+    options = {k: v if kwargs.get(k) is None else kwargs[k] for k, v in MASKRCNN_DEFAULTS.items()}
+    if arch["backbone"] not in BACKBONES:
+        raise ValueError(f"segmentation model: backbone must be one of {BACKBONES}, got {arch['backbone']!r}")
     if not class_names:
         raise ValueError("segmentation model: class_names is empty")
-    anchor_sizes = list(anchor_sizes or [32, 64, 128, 256, 512])
+    anchor_sizes = list(arch["anchor_sizes"])
     if len(anchor_sizes) != 5:
         raise ValueError(
             f"segmentation model: anchor_sizes needs one size per FPN level (5), got {anchor_sizes}"
         )
-    ratios = tuple(float(r) for r in (aspect_ratios or [0.5, 1.0, 2.0]))
-    body = getattr(resnet, backbone)(weights=None, norm_layer=_norm_layer(norm, norm_groups))
-    fpn = _fpn_backbone(body, int(trainable_layers), int(fpn_channels), norm)
+    ratios = tuple(float(r) for r in arch["aspect_ratios"])
+    arch.update(anchor_sizes=anchor_sizes, aspect_ratios=list(ratios))
+    norm, width = arch["norm"], int(arch["mask_head_channels"])
+    body = getattr(resnet, arch["backbone"])(weights=None, norm_layer=_norm_layer(norm, arch["norm_groups"]))
+    fpn = _fpn_backbone(body, int(arch["trainable_layers"]), int(arch["fpn_channels"]), norm)
     anchors = AnchorGenerator(tuple((int(s),) for s in anchor_sizes), (ratios,) * len(anchor_sizes))
     num_classes = len(class_names) + 1
+    representation = int(arch["representation_size"])
     model = MaskRCNN(
         fpn,
         num_classes=None,
-        min_size=int(min_size),
-        max_size=int(max_size),
-        image_mean=image_mean or [0.485, 0.456, 0.406],
-        image_std=image_std or [0.229, 0.224, 0.225],
         rpn_anchor_generator=anchors,
-        rpn_batch_size_per_image=int(rpn_batch_size_per_image),
-        rpn_pre_nms_top_n_train=int(rpn_pre_nms_top_n_train),
-        rpn_post_nms_top_n_train=int(rpn_post_nms_top_n_train),
-        rpn_pre_nms_top_n_test=int(rpn_pre_nms_top_n_test),
-        rpn_post_nms_top_n_test=int(rpn_post_nms_top_n_test),
-        box_batch_size_per_image=int(box_batch_size_per_image),
-        box_detections_per_img=int(box_detections_per_img),
-        box_score_thresh=float(box_score_thresh),
-        box_predictor=FastRCNNPredictor(int(representation_size), num_classes),
-        box_head=_box_head(fpn.out_channels, int(representation_size)),
-        mask_head=_mask_head(fpn.out_channels, int(mask_head_layers), int(mask_head_channels)),
-        mask_predictor=MaskRCNNPredictor(int(mask_head_channels), int(mask_head_channels), num_classes),
+        box_predictor=FastRCNNPredictor(representation, num_classes),
+        box_head=_box_head(fpn.out_channels, representation),
+        mask_head=_mask_head(fpn.out_channels, int(arch["mask_head_layers"]), width),
+        mask_predictor=MaskRCNNPredictor(width, width, num_classes),
+        **{k: (v if isinstance(v, list) else type(MASKRCNN_DEFAULTS[k])(v)) for k, v in options.items()},
     )
     if pretrained_weights:
         load_pretrained(model, pretrained_weights)
     model.night_pipeline_config = {
         "builder": BUILDER,
+        # the normalisation is stored as given (None: the default), as before the settings had
+        # defaults of their own, so that checkpoint fingerprints of earlier runs still match
         "kwargs": {
             "class_names": list(class_names),
-            "backbone": backbone,
-            "norm": norm,
-            "norm_groups": norm_groups,
-            "trainable_layers": trainable_layers,
-            "fpn_channels": fpn_channels,
-            "min_size": min_size,
-            "max_size": max_size,
-            "anchor_sizes": anchor_sizes,
-            "aspect_ratios": list(ratios),
-            "rpn_batch_size_per_image": rpn_batch_size_per_image,
-            "rpn_pre_nms_top_n_train": rpn_pre_nms_top_n_train,
-            "rpn_post_nms_top_n_train": rpn_post_nms_top_n_train,
-            "rpn_pre_nms_top_n_test": rpn_pre_nms_top_n_test,
-            "rpn_post_nms_top_n_test": rpn_post_nms_top_n_test,
-            "box_batch_size_per_image": box_batch_size_per_image,
-            "box_detections_per_img": box_detections_per_img,
-            "representation_size": representation_size,
-            "mask_head_layers": mask_head_layers,
-            "mask_head_channels": mask_head_channels,
-            "box_score_thresh": box_score_thresh,
-            "image_mean": image_mean,
-            "image_std": image_std,
+            **arch,
+            **options,
             "pretrained_weights": None,
+            "image_mean": kwargs.get("image_mean"),
+            "image_std": kwargs.get("image_std"),
         },
     }
     return model
@@ -222,16 +210,17 @@ COCO_BUILDER = "night_pipeline.segmentation.model.build_coco_maskrcnn"
 # classes this project uses; COCO has no street lamp, and its one traffic sign is the stop sign
 COCO_CATEGORY_IDS = {"person": 1, "bicycle": 2, "car": 3, "traffic_sign": 13}
 COCO_VERSIONS = ("v1", "v2")
+# the inference settings a COCO model takes, at torchvision's defaults
+COCO_OPTIONS: dict[str, Any] = {
+    "min_size": 800,
+    "max_size": 1333,
+    "box_score_thresh": 0.05,
+    "box_detections_per_img": 100,
+}
 
 
 def build_coco_maskrcnn(
-    class_names: list[str],
-    pretrained_weights: str | None = None,
-    version: str = "v1",
-    min_size: int = 800,
-    max_size: int = 1333,
-    box_score_thresh: float = 0.05,
-    box_detections_per_img: int = 100,
+    class_names: list[str], pretrained_weights: str | None = None, version: str = "v1", **kwargs: Any
 ) -> MaskRCNN:
     """torchvision's COCO Mask R-CNN (ResNet-50 FPN, ``version`` v1 or v2) from a user's local
     checkpoint, for inference: its predictions are read as ``class_names`` through their COCO
@@ -241,16 +230,20 @@ def build_coco_maskrcnn(
     for a COCO category this project does not use), as ``class_names[label - 1]`` is for the
     project's own models. ``pretrained_weights`` must hold the whole model's
     ``state_dict`` (strictly: a checkpoint of another architecture fails naming the file).
+    ``kwargs``: torchvision's inference settings of :data:`COCO_OPTIONS` (its defaults when absent).
     """
     from torchvision.models.detection import maskrcnn_resnet50_fpn, maskrcnn_resnet50_fpn_v2
 
     if version not in COCO_VERSIONS:
         raise ValueError(f"segmentation model: COCO version must be one of {COCO_VERSIONS}, got {version!r}")
     unknown = sorted(set(class_names) - set(COCO_CATEGORY_IDS))
+    options = {k: v if kwargs.get(k) is None else type(v)(kwargs[k]) for k, v in COCO_OPTIONS.items()}
+    if set(kwargs) - set(COCO_OPTIONS):
+        raise ValueError(
+            f"segmentation model: unknown COCO setting(s) {sorted(set(kwargs) - set(COCO_OPTIONS))}"
+        )
     builder = maskrcnn_resnet50_fpn if version == "v1" else maskrcnn_resnet50_fpn_v2
-    model = builder(weights=None, weights_backbone=None, num_classes=91, min_size=int(min_size),
-                    max_size=int(max_size), box_score_thresh=float(box_score_thresh),
-                    box_detections_per_img=int(box_detections_per_img))
+    model = builder(weights=None, weights_backbone=None, num_classes=91, **options)
     if pretrained_weights:
         path = Path(pretrained_weights)
         state = read_state_dict(path)
@@ -270,9 +263,12 @@ def build_coco_maskrcnn(
         log.info("COCO checkpoint: no COCO category for %s; they are not predicted", unknown)
     model.night_pipeline_config = {
         "builder": COCO_BUILDER,
-        "kwargs": {"class_names": list(class_names), "pretrained_weights": None, "version": version,
-                   "min_size": min_size, "max_size": max_size, "box_score_thresh": box_score_thresh,
-                   "box_detections_per_img": box_detections_per_img},
+        "kwargs": {
+            "class_names": list(class_names),
+            "pretrained_weights": None,
+            "version": version,
+            **options,
+        },
     }
     return model
 

@@ -73,7 +73,8 @@ def _every_nth(frame_index: pd.DataFrame, frame_ids: set[str], every: dict | Non
     for cond, n in every.items():
         if not isinstance(n, int) or n < 1:
             raise ValueError(
-                f"parameter segmentation.models.<model>.eval_every.{cond} must be an integer >= 1, got {n!r}")
+                f"parameter segmentation.models.<model>.eval_every.{cond} must be an integer >= 1, got {n!r}"
+            )
     rows = frame_index[frame_index["frame_id"].astype(str).isin(frame_ids)].sort_values("frame_id")
     keep = set()
     for cond, group in rows.groupby(rows["condition"].fillna("")):
@@ -104,20 +105,22 @@ def train_segmentation_model(
     from night_pipeline.segmentation.data import FrameDataset
     from night_pipeline.segmentation.model import build_coco_maskrcnn, build_maskrcnn
     from night_pipeline.segmentation.train import TrainConfig, train_detector
+    from night_pipeline.training import RunOptions
 
     classes = list(params["classes"])
     model_params = dict(params["model"])
     label_set = model_params.pop("pretrained_label_set", None)
     version = model_params.pop("coco_version", "v1")
     if label_set == "coco":  # a user's COCO checkpoint, used as it is: inference only
+        inference = {k: model_params.get(k) for k in ("box_score_thresh", "box_detections_per_img")}
         return build_coco_maskrcnn(
-            classes, model_params.get("pretrained_weights"), version=version,
-            box_score_thresh=model_params.get("box_score_thresh", 0.05),
-            box_detections_per_img=model_params.get("box_detections_per_img", 100),
+            classes, model_params.get("pretrained_weights"), version, **inference
         ).eval()
     if label_set is not None:
-        raise ValueError(f"segmentation.models.{params['name']}.model.pretrained_label_set must be null or "
-                         f"'coco', got {label_set!r}")
+        raise ValueError(
+            f"segmentation.models.{params['name']}.model.pretrained_label_set must be null or "
+            f"'coco', got {label_set!r}"
+        )
     torch.manual_seed(int(params["train"].get("seed", 0)))  # the initial weights are part of the config
     model = build_maskrcnn(classes, **model_params)
     train_cfg = dict(params["train"])
@@ -137,15 +140,13 @@ def train_segmentation_model(
     )
     if int(config.epochs) == 0:
         return model.eval()
-    model, history = train_detector(
-        model,
-        dataset,
-        config,
+    run = RunOptions(
         checkpoint_dir=Path(shared["checkpoint_dir"]) / params["name"],
         resume=bool(shared.get("resume", True)),
         device=_device(shared),
         progress=bool(shared.get("progress", True)),
     )
+    model, history = train_detector(model, dataset, config, run)
     model.night_pipeline_metadata = {"name": params["name"], "history": history, "train_frames": len(records)}
     return model
 

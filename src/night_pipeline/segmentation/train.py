@@ -9,14 +9,21 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import torch
 from torch import nn
 from tqdm.auto import tqdm
 
 from night_pipeline.segmentation.data import FrameDataset, collate
-from night_pipeline.training import epoch_batches, rng_state, save_atomic, set_rng_state
+from night_pipeline.training import (
+    RunOptions,
+    epoch_batches,
+    load_checkpoint,
+    resolve_device,
+    rng_state,
+    save_atomic,
+    set_rng_state,
+)
 
 log = logging.getLogger(__name__)
 
@@ -93,24 +100,20 @@ def train_detector(
     model: nn.Module,
     dataset: FrameDataset,
     config: TrainConfig,
-    checkpoint_dir: str | Path | None = None,
-    resume: bool = True,
-    device: str | torch.device | None = None,
-    progress: bool = True,
+    run: RunOptions = RunOptions(),  # noqa: B008  (frozen: a shared default is safe)
     on_epoch_end: Callable[[int, nn.Module, list[dict]], None] | None = None,
-    stop_after_epochs: int | None = None,
 ) -> tuple[nn.Module, list[dict]]:
     """Train ``model`` on ``dataset``; returns the model (eval mode, on CPU) and per-epoch history.
 
     A checkpoint (model, optimiser, scheduler, epoch, random state, history) is written atomically
-    after every epoch to ``checkpoint_dir/last.pt``; with ``resume`` a matching checkpoint continues
-    the run where it stopped. A non-finite loss raises ``FloatingPointError`` before anything is saved.
-    ``stop_after_epochs`` ends this call early (as a killed run would), leaving the checkpoint.
+    after every epoch to ``run.checkpoint_dir/last.pt``; with ``run.resume`` a matching checkpoint
+    continues the run where it stopped. A non-finite loss raises ``FloatingPointError`` before
+    anything is saved.
     """
     config.validate()
     if len(dataset) == 0:
         raise ValueError("segmentation training: no training frames")
-    device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    device = resolve_device(run.device)
     torch.manual_seed(config.seed)
     model.to(device)
     transform = getattr(model, "transform", None)
@@ -121,30 +124,26 @@ def train_detector(
     scheduler = make_scheduler(optimizer, config, steps * config.epochs)
     model_config = getattr(model, "night_pipeline_config", {})
     fp = fingerprint(config, model_config, [r.frame_id for r in dataset.records])
-    ckpt_path = Path(checkpoint_dir) / CHECKPOINT_NAME if checkpoint_dir else None
+    ckpt_path = run.checkpoint_path(CHECKPOINT_NAME)
     start_epoch, history = 0, []
-    if resume and ckpt_path is not None and ckpt_path.exists():
-        state = torch.load(ckpt_path, map_location=device, weights_only=False)
-        if state.get("fingerprint") == fp:
-            model.load_state_dict(state["model"])
-            optimizer.load_state_dict(state["optimizer"])
-            scheduler.load_state_dict(state["scheduler"])
-            set_rng_state(state["rng"])
-            start_epoch, history = int(state["epoch"]) + 1, list(state["history"])
-            log.info("resuming segmentation training from %s after epoch %d", ckpt_path, start_epoch)
-        else:
-            log.warning("checkpoint %s belongs to another configuration; training from scratch", ckpt_path)
+    state = load_checkpoint(ckpt_path, fp, device) if run.resume else None
+    if state is not None:
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        set_rng_state(state["rng"])
+        start_epoch, history = int(state["epoch"]) + 1, list(state["history"])
+        log.info("resuming segmentation training from %s after epoch %d", ckpt_path, start_epoch)
     done_here = 0
     for epoch in range(start_epoch, config.epochs):
-        if stop_after_epochs is not None and done_here >= stop_after_epochs:
+        if run.stop_after_epochs is not None and done_here >= run.stop_after_epochs:
             break
         model.train()
         dataset.epoch = epoch
         batches = epoch_batches(len(dataset), steps, config.batch_size, config.seed, epoch)
         running, sums, t0 = None, {}, time.perf_counter()
-        bar = tqdm(
-            batches, desc=f"mask r-cnn epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False
-        )
+        desc = f"mask r-cnn epoch {epoch + 1}/{config.epochs}"
+        bar = tqdm(batches, desc=desc, disable=not run.progress, leave=False)
         for step, batch in enumerate(bar):
             images, targets = collate([dataset[i] for i in batch])
             images = [im.to(device) for im in images]

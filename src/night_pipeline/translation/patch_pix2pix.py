@@ -12,6 +12,7 @@ default the translator's seed) makes the output repeatable, and the model's stat
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -20,7 +21,7 @@ import pandas as pd
 import torch
 
 from night_pipeline.models import UnetGenerator, check_unet_input_size, unet_depth_for
-from night_pipeline.training import save_atomic, torch_threads
+from night_pipeline.training import RunOptions, save_atomic, torch_threads
 from night_pipeline.translation.base import (
     Images,
     Translator,
@@ -31,9 +32,25 @@ from night_pipeline.translation.base import (
     like_input,
     to_tensor,
 )
-from night_pipeline.translation.pix2pix_trainer import Pix2PixTrainer, fork_devices
+from night_pipeline.translation.pix2pix_trainer import Pix2PixConfig, Pix2PixTrainer, fork_devices
 
 WEIGHTS_FILE = "generator.pt"
+TRAINER_KEYS = (
+    "ngf",
+    "ndf",
+    "n_layers_d",
+    "use_dropout",
+    "lambda_l1",
+    "lr",
+    "beta1",
+    "n_epochs",
+    "n_epochs_decay",
+    "batch_size",
+    "load_size",
+    "flip",
+    "channels_last",
+    "fused_adam",
+)
 
 
 class PatchPix2Pix(Translator):
@@ -117,24 +134,9 @@ class PatchPix2Pix(Translator):
     # --- fit ---------------------------------------------------------------------------------------------
     def _new_trainer(self) -> Pix2PixTrainer:
         p, c = self.params, self.params["channels"]
-        return Pix2PixTrainer(
-            c,
-            c,
-            self.model_depth(),
-            p["ngf"],
-            p["ndf"],
-            p["n_layers_d"],
-            p["use_dropout"],
-            p["lambda_l1"],
-            p["lr"],
-            p["beta1"],
-            p["n_epochs"],
-            p["n_epochs_decay"],
-            self.device,
-            self.seed,
-            p["channels_last"],
-            p["fused_adam"],
-        )
+        given = {f.name: p[f.name] for f in fields(Pix2PixConfig) if f.name in p}
+        derived = {"in_channels": c, "out_channels": c, "depth": self.model_depth(), "seed": self.seed}
+        return Pix2PixTrainer(Pix2PixConfig(**{**given, **derived}), self.device)
 
     def fit(
         self,
@@ -157,17 +159,8 @@ class PatchPix2Pix(Translator):
         fp = fingerprint(self.name, self.params, self.seed, night_m, day_m)
         with torch_threads(self.params["num_threads"]):
             self.trainer = self._new_trainer()
-            table = self.trainer.fit(
-                to_tensor(night_m, c),
-                to_tensor(day_m, c),
-                self.params["batch_size"],
-                self.params["load_size"],
-                self.params["flip"],
-                checkpoint_dir,
-                fp,
-                progress,
-                on_step,
-            )
+            run = RunOptions(checkpoint_dir=checkpoint_dir, progress=progress)
+            table = self.trainer.fit(to_tensor(night_m, c), to_tensor(day_m, c), run, fp, on_step)
         self.generator = self.trainer.G
         self.fitted = True
         return table

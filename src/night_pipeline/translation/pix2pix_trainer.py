@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import pandas as pd
@@ -30,7 +30,7 @@ import torch.nn.functional as F
 from tqdm.auto import tqdm
 
 from night_pipeline.models import PatchGANDiscriminator, UnetGenerator, init_weights
-from night_pipeline.training import rng_state, save_atomic, set_rng_state
+from night_pipeline.training import RunOptions, load_checkpoint, rng_state, save_atomic, set_rng_state
 from night_pipeline.translation.augment import jitter_flip_pairs
 from night_pipeline.translation.schedule import make_scheduler
 
@@ -55,59 +55,65 @@ def fork_devices(device: torch.device) -> list[int]:
     return [device.index or 0] if device.type == "cuda" else []
 
 
-def make_adam(params, lr: float, beta1: float, device: torch.device, fused: bool) -> torch.optim.Adam:
+def make_adam(params, lr: float, beta1: float, fused: bool) -> torch.optim.Adam:
     kwargs = {"fused": True} if fused else {}
     return torch.optim.Adam(params, lr=lr, betas=(beta1, 0.999), **kwargs)
 
 
-class Pix2PixTrainer:
-    """Generator, discriminator, optimisers and schedulers of one pix2pix run.
+@dataclass(frozen=True)
+class Pix2PixConfig:
+    """What one pix2pix run learns with.
 
-    Args:
-        in_channels, out_channels: image channels (1 for the thesis's grayscale frames).
-        depth: U-Net down-samplings (7 for 128 px).
-        ngf, ndf: generator and discriminator widths. n_layers_d: PatchGAN layers (3: 70x70).
-        use_dropout: dropout 0.5 in the U-Net's inner blocks.
-        lambda_l1: weight of the L1 term (100). lr, beta1: Adam. n_epochs, n_epochs_decay: schedule.
-        device: torch device. seed: weights, data order, augmentation and dropout.
-        channels_last, fused_adam: speed options that keep the maths.
+    ``in_channels``, ``out_channels``: image channels (1 for the thesis's grayscale frames). ``depth``:
+    U-Net down-samplings (7 for 128 px). ``ngf``, ``ndf``: generator and discriminator widths;
+    ``n_layers_d``: PatchGAN layers (3: 70x70). ``use_dropout``: dropout 0.5 in the U-Net's inner
+    blocks. ``lambda_l1``: weight of the L1 term (100). ``lr``, ``beta1``: Adam. ``n_epochs``,
+    ``n_epochs_decay``: the schedule. ``batch_size``; ``load_size`` (resize before a random crop back,
+    None: no jitter) and ``flip``: augmentation. ``seed``: weights, data order, augmentation and
+    dropout. ``channels_last``, ``fused_adam``: speed options that keep the maths.
     """
 
-    def __init__(
-        self,
-        in_channels: int = 1,
-        out_channels: int = 1,
-        depth: int = 7,
-        ngf: int = 64,
-        ndf: int = 64,
-        n_layers_d: int = 3,
-        use_dropout: bool = True,
-        lambda_l1: float = 100.0,
-        lr: float = 2e-4,
-        beta1: float = 0.5,
-        n_epochs: int = 200,
-        n_epochs_decay: int = 200,
-        device: torch.device | str = "cpu",
-        seed: int = 0,
-        channels_last: bool = False,
-        fused_adam: bool = True,
-    ) -> None:
+    in_channels: int = 1
+    out_channels: int = 1
+    depth: int = 7
+    ngf: int = 64
+    ndf: int = 64
+    n_layers_d: int = 3
+    use_dropout: bool = True
+    lambda_l1: float = 100.0
+    lr: float = 2e-4
+    beta1: float = 0.5
+    n_epochs: int = 200
+    n_epochs_decay: int = 200
+    batch_size: int = 1
+    load_size: int | None = None
+    flip: bool = True
+    seed: int = 0
+    channels_last: bool = False
+    fused_adam: bool = True
+
+
+class Pix2PixTrainer:
+    """Generator, discriminator, optimisers and schedulers of one pix2pix run (``config``) on ``device``."""
+
+    def __init__(self, config: Pix2PixConfig = Pix2PixConfig(), device: torch.device | str = "cpu") -> None:  # noqa: B008
+        c = self.config = config
         self.device = torch.device(device)
         self.lambda_l1, self.n_epochs, self.n_epochs_decay = (
-            float(lambda_l1),
-            int(n_epochs),
-            int(n_epochs_decay),
+            float(c.lambda_l1),
+            int(c.n_epochs),
+            int(c.n_epochs_decay),
         )
-        self.seed = int(seed)
-        self.memory_format = torch.channels_last if channels_last else torch.contiguous_format
+        self.seed = int(c.seed)
+        self.memory_format = torch.channels_last if c.channels_last else torch.contiguous_format
         with torch.random.fork_rng(devices=fork_devices(self.device)):
             torch.manual_seed(self.seed)
-            self.G = init_weights(UnetGenerator(in_channels, out_channels, depth, ngf, use_dropout))
-            self.D = init_weights(PatchGANDiscriminator(in_channels + out_channels, ndf, n_layers_d))
+            self.G = init_weights(UnetGenerator(c.in_channels, c.out_channels, c.depth, c.ngf, c.use_dropout))
+            self.D = init_weights(PatchGANDiscriminator(c.in_channels + c.out_channels, c.ndf, c.n_layers_d))
         self.G.to(self.device, memory_format=self.memory_format)
         self.D.to(self.device, memory_format=self.memory_format)
-        self.opt_G = make_adam(self.G.parameters(), lr, beta1, self.device, fused_adam)
-        self.opt_D = make_adam(self.D.parameters(), lr, beta1, self.device, fused_adam)
+        self.opt_G = make_adam(self.G.parameters(), c.lr, c.beta1, c.fused_adam)
+        self.opt_D = make_adam(self.D.parameters(), c.lr, c.beta1, c.fused_adam)
         self.sched_G = make_scheduler(self.opt_G, self.n_epochs, self.n_epochs_decay)
         self.sched_D = make_scheduler(self.opt_D, self.n_epochs, self.n_epochs_decay)
         self.epoch = 0
@@ -185,32 +191,21 @@ class Pix2PixTrainer:
         self,
         night: torch.Tensor,
         day: torch.Tensor,
-        batch_size: int = 1,
-        load_size: int | None = None,
-        flip: bool = True,
-        checkpoint_dir: str | Path | None = None,
+        run: RunOptions = RunOptions(progress=False),  # noqa: B008  (frozen: a shared default is safe)
         fingerprint: str = "",
-        progress: bool = False,
         on_step: Callable[[int, int], None] | None = None,
     ) -> pd.DataFrame:
         """Train on paired tensors (N, C, H, W) in [-1, 1] (kept on CPU; batches move to the device).
 
-        With ``checkpoint_dir`` a checkpoint is written after every epoch and, when one with the same
+        With ``run.checkpoint_dir`` a checkpoint is written after every epoch and, when one with the same
         ``fingerprint`` (parameters + data) is there, training resumes after its last epoch. ``on_step(epoch,
         step)`` is called after every step (tests use it to simulate a kill).
         Returns the per-epoch loss table.
         """
         n_total = self.n_epochs + self.n_epochs_decay
-        ckpt_path = Path(checkpoint_dir) / CHECKPOINT_FILE if checkpoint_dir is not None else None
-        resumed = None
-        if ckpt_path is not None and ckpt_path.is_file():
-            resumed = torch.load(ckpt_path, map_location=self.device, weights_only=False)
-            if resumed.get("fingerprint") != fingerprint:
-                logger.warning(
-                    "Checkpoint %s was written for other parameters or data; starting afresh", ckpt_path
-                )
-                resumed = None
-        n = night.shape[0]
+        ckpt_path = run.checkpoint_path(CHECKPOINT_FILE)
+        resumed = load_checkpoint(ckpt_path, fingerprint, self.device) if run.resume else None
+        n, batch_size = night.shape[0], int(self.config.batch_size)
         with torch.random.fork_rng(devices=fork_devices(self.device)):
             data_gen = torch.Generator()
             if resumed is not None:
@@ -223,7 +218,12 @@ class Pix2PixTrainer:
                 data_gen.manual_seed(self.seed + 2)
             epochs = range(self.epoch, n_total)
             bar = tqdm(
-                epochs, desc="pix2pix", unit="epoch", disable=not progress, initial=self.epoch, total=n_total
+                epochs,
+                desc="pix2pix",
+                unit="epoch",
+                disable=not run.progress,
+                initial=self.epoch,
+                total=n_total,
             )
             for epoch in bar:
                 t0 = time.perf_counter()
@@ -233,7 +233,9 @@ class Pix2PixTrainer:
                 steps = 0
                 for step, start in enumerate(range(0, n, batch_size)):
                     idx = order[start : start + batch_size]
-                    a, b = jitter_flip_pairs(night[idx], day[idx], load_size, flip, data_gen)
+                    a, b = jitter_flip_pairs(
+                        night[idx], day[idx], self.config.load_size, self.config.flip, data_gen
+                    )
                     losses = self.train_step(self.prepare(a), self.prepare(b))
                     for k, v in losses.items():
                         sums[k] = sums.get(k, 0.0) + v

@@ -26,7 +26,7 @@ from tqdm.auto import tqdm
 
 from night_pipeline.models import LuminanceGradientDiscriminator, TwoDomainGenerator, init_weights
 from night_pipeline.models.todaygan_generator import DAY, NIGHT
-from night_pipeline.training import rng_state, save_atomic, set_rng_state, torch_threads
+from night_pipeline.training import load_checkpoint, rng_state, save_atomic, set_rng_state, torch_threads
 from night_pipeline.translation.augment import jitter_flip_pairs
 from night_pipeline.translation.base import (
     Images,
@@ -202,25 +202,20 @@ class ToDayGAN(Translator):
             torch.manual_seed(self.seed + 1)
             start_epoch, self.history = 0, []
             ckpt = Path(checkpoint_dir) / CHECKPOINT_FILE if checkpoint_dir is not None else None
-            if ckpt is not None and ckpt.is_file():
-                state = torch.load(ckpt, map_location=self.device, weights_only=False)
-                if state.get("fingerprint") == fp:
-                    self.G.load_state_dict(state["G"])
-                    self.D.load_state_dict(state["D"])
-                    opt_g.load_state_dict(state["opt_G"])
-                    opt_d.load_state_dict(state["opt_D"])
-                    sched_g.load_state_dict(state["sched_G"])
-                    sched_d.load_state_dict(state["sched_D"])
-                    for pool, ps in zip(pools, state["pools"], strict=True):
-                        pool.load_state_dict(ps, self.device)
-                    set_rng_state(state["rng"])
-                    data_gen.set_state(state["rng"]["data"])
-                    start_epoch, self.history = state["epoch"], list(state["history"])
-                    logger.info("Resuming ToDayGAN from %s after epoch %d of %d", ckpt, start_epoch, n_total)
-                else:
-                    logger.warning(
-                        "Checkpoint %s was written for other parameters or data; starting afresh", ckpt
-                    )
+            state = load_checkpoint(ckpt, fp, self.device)
+            if state is not None:
+                self.G.load_state_dict(state["G"])
+                self.D.load_state_dict(state["D"])
+                opt_g.load_state_dict(state["opt_G"])
+                opt_d.load_state_dict(state["opt_D"])
+                sched_g.load_state_dict(state["sched_G"])
+                sched_d.load_state_dict(state["sched_D"])
+                for pool, ps in zip(pools, state["pools"], strict=True):
+                    pool.load_state_dict(ps, self.device)
+                set_rng_state(state["rng"])
+                data_gen.set_state(state["rng"]["data"])
+                start_epoch, self.history = state["epoch"], list(state["history"])
+                logger.info("Resuming ToDayGAN from %s after epoch %d of %d", ckpt, start_epoch, n_total)
             n_steps = p["steps_per_epoch"] or max(len(night_m), len(day_m)) // p["batch_size"] or 1
             bar = tqdm(
                 range(start_epoch, n_total),
