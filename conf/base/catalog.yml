@@ -53,3 +53,9 @@ synthetic_world:
 synthetic_plan:
   type: MemoryDataset
   copy_mode: assign
+
+# not a node's input or output: where the incremental runner keeps the fingerprints of what it ran
+# (it reads this entry's path from the catalog; without the entry, data/.incremental/)
+incremental_manifest:
+  type: json.JSONDataset
+  filepath: ${globals:data_root}/.incremental/manifest.json

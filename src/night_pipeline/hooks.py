@@ -35,7 +35,6 @@ from typing import Any
 from kedro.framework.hooks import hook_impl
 
 from night_pipeline.atomic import remove_stray_temporaries, temporary_beside
-from night_pipeline.runners import _context
 
 logger = logging.getLogger(__name__)
 
@@ -132,7 +131,7 @@ def stage_of_nodes(pipelines: dict[str, Any], packages: set[str] | None = None) 
 
 
 class RunTimingsHooks:
-    """Writes ``run_timings.csv`` per run and tells the runners where ``data_root`` is."""
+    """Writes ``run_timings.csv`` per run (under the session's ``data_root``)."""
 
     def __init__(self) -> None:
         self.data_root: str | None = None
@@ -146,6 +145,11 @@ class RunTimingsHooks:
         self.run_id = ""
         self.unseen = "skipped"
         self.sampler: _Sampler | None = None
+        self.remote: dict[str, dict] = {}  # node -> timings of a node run in another process
+
+    def record_remote_node(self, report: dict) -> None:
+        """A node that ran in a worker process (the Dask runner hands its timings over)."""
+        self.remote[report["node"]] = report
 
     # -- session
     @hook_impl
@@ -155,7 +159,6 @@ class RunTimingsHooks:
         except Exception:  # noqa: BLE001
             globals_ = {}
         self.data_root = str(globals_.get("data_root", "data"))
-        _context.set_data_root(self.data_root)
 
     @hook_impl
     def before_pipeline_run(self, run_params: dict[str, Any], pipeline: Any, catalog: Any) -> None:
@@ -179,7 +182,6 @@ class RunTimingsHooks:
             self.stages = {}
         self.sampler = _Sampler()
         self.sampler.start()
-        _context.pop_remote()
 
     # -- nodes
     def _start(self, node: Any) -> None:
@@ -250,7 +252,7 @@ class RunTimingsHooks:
             self.sampler.stopped.set()
         for name in list(self.open):  # started, never finished
             self._finish(type("N", (), {"name": name})(), "failed")
-        for name, report in _context.pop_remote().items():  # nodes run on Dask workers
+        for name, report in self.remote.items():  # nodes run on Dask workers
             self.rows.setdefault(name, {
                 "node": name, "status": "run", "wall_s": round(report["wall_s"], 4),
                 "cpu_s": round(report["cpu_s"], 4), "peak_rss_mb": round(report["peak_rss_mb"], 1),
@@ -267,7 +269,7 @@ class RunTimingsHooks:
                 "started": "",
             }
             rows.append({**row, "run_id": self.run_id, "pipeline": self.stages.get(name, "")})
-        path = Path(self.data_root or _context.data_root() or "data") / TIMINGS_FILE
+        path = Path(self.data_root or "data") / TIMINGS_FILE
         try:
             write_timings(path, rows)
         except OSError as exc:

@@ -48,8 +48,14 @@ def test_every_node_runs_as_a_task_and_both_workers_take_some(
 ):
     (tmp_path / "rendezvous").mkdir()  # each part waits for a second worker (see dask_nodes)
     monkeypatch.setenv(dask_nodes.RENDEZVOUS, str(tmp_path / "rendezvous"))
+    from kedro.framework.hooks.manager import _create_hook_manager
+
+    from night_pipeline.hooks import RunTimingsHooks
+
+    timings, hook_manager = RunTimingsHooks(), _create_hook_manager()
+    hook_manager.register(timings)
     runner = DaskRunner(n_workers=2)
-    runner.run(_pipeline(), _catalog(tmp_path))
+    runner.run(_pipeline(), _catalog(tmp_path), hook_manager)
     joined = json.loads((tmp_path / "joined.json").read_text())
     assert joined["total"] == sum(i * i for i in range(N_PARTS))
     assert set(runner.node_reports) == {f"make_part_{i}" for i in range(N_PARTS)} | {"join"}
@@ -57,6 +63,8 @@ def test_every_node_runs_as_a_task_and_both_workers_take_some(
     pids = {r["pid"] for r in runner.node_reports.values()}
     assert len(workers) == 2 and len(pids) == 2, runner.node_reports
     assert set(joined["pids"]) <= pids
+    # the workers' timings reach the session's run-timings hook in this process
+    assert set(timings.remote) == set(runner.node_reports)
 
 
 def test_in_memory_intermediates_are_refused_with_their_names(tiny):

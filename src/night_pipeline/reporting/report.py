@@ -4,6 +4,7 @@ figures, and for a stage left out of the run, why."""
 from __future__ import annotations
 
 import html
+from dataclasses import dataclass
 
 import pandas as pd
 
@@ -73,68 +74,72 @@ def _left_out(title: str, stage_plan: dict, *gates: str) -> str:
     return section(title, f"Left out — {why}.", "")
 
 
-def build_report(  # noqa: PLR0913  (one input per stage's result)
-    params: dict,
-    stage_plan: dict,
-    ingestion_report: dict,
-    pairing_metrics: dict,
-    annotation_report: dict,
-    segmentation_metrics: dict,
-    masking_metrics: dict,
-    patches_report: dict,
-    translation_losses: dict,
-    translation_loss_figure: object,
-    matching_table: pd.DataFrame,
-    frame_matching_table: pd.DataFrame,
-    matching_verdict: dict,
-    patch_grid: object,
-    verified_counts: object,
-    example_matches: object,
-    pose_table: pd.DataFrame,
-    night_localization: pd.DataFrame,
-    map_report: dict,
-    map_localization: pd.DataFrame,
-    map_localization_figure: object,
-    pose_error_figures: dict,
-    saliency_figures: dict,
-    saliency_report: dict,
-) -> str:
+@dataclass(frozen=True)
+class StageResults:
+    """What the report reads of each stage (``None``: the stage did not run, or was left out)."""
+
+    ingestion_report: dict | None = None
+    pairing_metrics: dict | None = None
+    annotation_report: dict | None = None
+    segmentation_metrics: dict | None = None
+    masking_metrics: dict | None = None
+    patches_report: dict | None = None
+    translation_losses: dict | None = None
+    translation_loss_figure: object = None
+    matching_table: pd.DataFrame | None = None
+    frame_matching_table: pd.DataFrame | None = None
+    matching_verdict: dict | None = None
+    patch_grid: object = None
+    verified_counts: object = None
+    example_matches: object = None
+    pose_table: pd.DataFrame | None = None
+    night_localization: pd.DataFrame | None = None
+    map_report: dict | None = None
+    map_localization: pd.DataFrame | None = None
+    map_localization_figure: object = None
+    pose_error_figures: dict | None = None
+    saliency_figures: dict | None = None
+    saliency_report: dict | None = None
+
+
+def build_report(params: dict, stage_plan: dict, results: StageResults) -> str:
     """The report page (HTML text): what ran, on which data, with which profile, and its numbers."""
+    r = results
     profile, data = params["profile"], params["raw_root"]
     on = f"on {data} (profile {profile})"
     sections = [
         section(
             "Ingestion",
-            f"ingestion ran {on}: {_get(ingestion_report, 'accepted')} frames accepted, "
-            f"{_get(ingestion_report, 'rejected')} rejected.",
-            metrics_table(ingestion_report),
+            f"ingestion ran {on}: {_get(r.ingestion_report, 'accepted')} frames accepted, "
+            f"{_get(r.ingestion_report, 'rejected')} rejected.",
+            metrics_table(r.ingestion_report),
         ),
         section(
             "Pairing",
             f"pairing ran {on} against reference traversal "
-            f"{_get(pairing_metrics, 'reference_traversal')}: share within the truth thresholds "
-            f"{_get(pairing_metrics, 'truth', 'pipeline', 'share')} (GPS-only baseline "
-            f"{_get(pairing_metrics, 'truth', 'gps_baseline', 'share')}).",
-            metrics_table(pairing_metrics),
+            f"{_get(r.pairing_metrics, 'reference_traversal')}: share within the truth thresholds "
+            f"{_get(r.pairing_metrics, 'truth', 'pipeline', 'share')} (GPS-only baseline "
+            f"{_get(r.pairing_metrics, 'truth', 'gps_baseline', 'share')}).",
+            metrics_table(r.pairing_metrics),
         ),
         section(
             "Annotation",
-            f"annotation ran {on}: {_get(annotation_report, 'import', 'annotations')} "
-            f"annotations on {_get(annotation_report, 'import', 'images')} frames, split by "
-            f"{_get(annotation_report, 'split', 'method')}.",
-            metrics_table(annotation_report),
+            f"annotation ran {on}: {_get(r.annotation_report, 'import', 'annotations')} "
+            f"annotations on {_get(r.annotation_report, 'import', 'images')} frames, split by "
+            f"{_get(r.annotation_report, 'split', 'method')}.",
+            metrics_table(r.annotation_report),
         ),
     ]
     findings = [
-        summary.pairing_finding(pairing_metrics),
-        summary.detector_finding(segmentation_metrics),
-        *summary.per_protocol(summary.matching_finding, summary.of_target(matching_table, "map_day"),
+        summary.pairing_finding(r.pairing_metrics),
+        summary.detector_finding(r.segmentation_metrics),
+        *summary.per_protocol(summary.matching_finding, summary.of_target(r.matching_table, "map_day"),
                               "patch", "patches"),
-        *summary.per_protocol(summary.matching_finding, summary.of_target(matching_table, "control_day"),
+        *summary.per_protocol(summary.matching_finding, summary.of_target(r.matching_table, "control_day"),
                               "patch", "patches", label=", against the control day drive"),
-        *summary.per_protocol(summary.matching_finding, frame_matching_table, "frame", "frames"),
-        *summary.per_protocol(summary.map_finding, map_localization),
-        *summary.per_protocol(summary.regressor_finding, night_localization),
+        *summary.per_protocol(summary.matching_finding, r.frame_matching_table, "frame", "frames"),
+        *summary.per_protocol(summary.map_finding, r.map_localization),
+        *summary.per_protocol(summary.regressor_finding, r.night_localization),
     ]
     said = "".join(f"<li>{html.escape(f)}</li>" for f in findings if f)
     left_out = stages.left_out(stage_plan)
@@ -153,47 +158,47 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
         section(
             "Segmentation",
             f"segmentation ran {on}; later stages use instances from "
-            f"{_get(segmentation_metrics, 'instances_source')}. mAP per class and condition below.",
-            metrics_table(segmentation_metrics),
+            f"{_get(r.segmentation_metrics, 'instances_source')}. mAP per class and condition below.",
+            metrics_table(r.segmentation_metrics),
         )
-        if segmentation_metrics is not None
+        if r.segmentation_metrics is not None
         else _left_out("Segmentation", stage_plan, "segmentation", "segmentation_metrics")
     )
     sections.append(
         section(
             "Masking",
-            f"masking ran {on} with instances from {_get(masking_metrics, 'instance_source')}: "
-            f"mean masked fraction {_get(masking_metrics, 'mean_masked_fraction')}.",
-            metrics_table(masking_metrics),
+            f"masking ran {on} with instances from {_get(r.masking_metrics, 'instance_source')}: "
+            f"mean masked fraction {_get(r.masking_metrics, 'mean_masked_fraction')}.",
+            metrics_table(r.masking_metrics),
         )
-        if masking_metrics is not None
+        if r.masking_metrics is not None
         else _left_out("Masking", stage_plan, "segmentation")
     )
     sections.append(
         section(
             "Patches",
-            f"patches ran {on}: pairs per split {_get(patches_report, 'pairs_per_split')}.",
-            metrics_table(patches_report),
+            f"patches ran {on}: pairs per split {_get(r.patches_report, 'pairs_per_split')}.",
+            metrics_table(r.patches_report),
         )
-        if patches_report is not None
+        if r.patches_report is not None
         else _left_out("Patches", stage_plan, "segmentation")
     )
-    losses = {k: (v() if callable(v) else v) for k, v in sorted(translation_losses.items())}
+    losses = {k: (v() if callable(v) else v) for k, v in sorted(r.translation_losses.items())}
     last = pd.DataFrame([t.iloc[-1] for t in losses.values()]) if losses else pd.DataFrame()
     sections.append(
         section(
             "Translation",
             f"translation ran {on}: methods trained {sorted(losses)}; last epoch's losses below.",
-            (frame_table(last) if len(last) else "") + image_tag(translation_loss_figure, "loss curves"),
+            (frame_table(last) if len(last) else "") + image_tag(r.translation_loss_figure, "loss curves"),
         )
     )
     frames_part = "<h3>Whole frames</h3>" + (
-        frame_table(frame_matching_table, FRAME_COLUMNS, max_rows=200)
-        if frame_matching_table is not None
+        frame_table(r.frame_matching_table, FRAME_COLUMNS, max_rows=200)
+        if r.frame_matching_table is not None
         else "<p>Left out — no night test frame has a verified day pair to score against "
         "(see the pairing section).</p>"
     )
-    if matching_table is None:
+    if r.matching_table is None:
         sections.append(section(
             "Matching",
             f"evaluation ran {on} on whole frames only: "
@@ -201,34 +206,33 @@ def build_report(  # noqa: PLR0913  (one input per stage's result)
             frames_part,
         ))
     else:
-        sections.append(_matching_section(on, matching_table, matching_verdict, frames_part,
-                                          verified_counts, patch_grid, example_matches))
-    if pose_table is None:
+        sections.append(_matching_section(on, r, frames_part))
+    if r.pose_table is None:
         sections.append(_left_out("Localization", stage_plan, "pose_regression", "segmentation"))
     else:
-        figures = {k: (v() if callable(v) else v) for k, v in sorted((pose_error_figures or {}).items())}
-        maps = {k: (v() if callable(v) else v) for k, v in sorted((saliency_figures or {}).items())}
+        figures = {k: (v() if callable(v) else v) for k, v in sorted((r.pose_error_figures or {}).items())}
+        maps = {k: (v() if callable(v) else v) for k, v in sorted((r.saliency_figures or {}).items())}
         sections.append(
             section(
                 "Localization",
                 f"localization ran {on}: pose regressors trained on unmasked (UT) and masked (MT) "
                 f"frames, tested on "
-                f"{sorted(pose_table['traversal'].unique()) if 'traversal' in pose_table else '?'}; "
+                f"{sorted(r.pose_table['traversal'].unique()) if 'traversal' in r.pose_table else '?'}; "
                 f"night frames as they are and as each method converted them.",
                 "<h3>Pose errors (UT/UT, UT/MT, MT/UT, MT/MT and baselines)</h3>"
-                + frame_table(pose_table)
+                + frame_table(r.pose_table)
                 + "<h3>Localization at night (the pose regressor)</h3>"
-                + (frame_table(night_localization) if night_localization is not None else "")
+                + (frame_table(r.night_localization) if r.night_localization is not None else "")
                 + "".join(image_tag(img, name) for name, img in figures.items())
                 + "<h3>Saliency</h3>"
-                + metrics_table(saliency_report or {})
+                + metrics_table(r.saliency_report or {})
                 + "".join(image_tag(img, name) for name, img in maps.items()),
             )
         )
-    if map_localization is None or map_report is None:
+    if r.map_localization is None or r.map_report is None:
         sections.append(_left_out("Map localization", stage_plan, "mapping"))
     else:
-        sections.append(_map_section(on, map_report, map_localization, map_localization_figure))
+        sections.append(_map_section(on, r.map_report, r.map_localization, r.map_localization_figure))
     return page(f"night_pipeline report — profile {html.escape(str(profile))}", sections)
 
 
@@ -249,11 +253,10 @@ def _verdict_said(verdict: dict) -> str:
     return said
 
 
-def _matching_section(on, matching_table, verdicts, frames_part, verified_counts, patch_grid,
-                      example_matches) -> str:
-    """``verdicts`` is ``{protocol: verdict}``; the figures are those of the first protocol."""
-    said = []
-    map_day = summary.of_target(matching_table, "map_day")
+def _matching_section(on: str, r: StageResults, frames_part: str) -> str:
+    """The verdict is ``{protocol: verdict}``; the figures are those of the first protocol."""
+    verdicts, said = r.matching_verdict, []
+    map_day = summary.of_target(r.matching_table, "map_day")
     for name, verdict in (verdicts or {}).items():
         rows = map_day[map_day["protocol"] == name]
         control = verdict.get("control_day")
@@ -264,11 +267,11 @@ def _matching_section(on, matching_table, verdicts, frames_part, verified_counts
         "Matching",
         f"evaluation ran {on}; " + "; ".join(said) + ".",
         "<h3>Patches (the thesis's Table 3, counted honestly), per protocol</h3>"
-        + frame_table(matching_table, MATCHING_COLUMNS, max_rows=200)
+        + frame_table(r.matching_table, MATCHING_COLUMNS, max_rows=200)
         + metrics_table(verdicts or {})
-        + image_tag(verified_counts, "verified counts")
-        + image_tag(patch_grid, "patches")
-        + image_tag(example_matches, "example matches")
+        + image_tag(r.verified_counts, "verified counts")
+        + image_tag(r.patch_grid, "patches")
+        + image_tag(r.example_matches, "example matches")
         + frames_part,
     )
 

@@ -28,7 +28,6 @@ from typing import TYPE_CHECKING, Any
 from kedro.pipeline import Pipeline
 from kedro.runner import AbstractRunner
 
-from night_pipeline.runners import _context
 from night_pipeline.runners._datasets import MEMORY, kind_of
 
 if TYPE_CHECKING:
@@ -69,6 +68,16 @@ def check_persisted(pipeline: Pipeline, catalog: Any) -> None:
             + "\nDeclare them in the catalog with a persisted type (e.g. pickle.PickleDataset under "
             "${globals:data_root}/02_intermediate/), or run these pipelines with another runner."
         )
+
+
+def _hand_to_hooks(hook_manager: Any, report: dict) -> None:
+    """A node's timings from its worker, to the session's hooks that take them (the run-timings
+    hook): the hooks run in this process, the node did not."""
+    plugins = hook_manager.get_plugins() if hook_manager is not None else None
+    for plugin in plugins or ():  # Kedro's null manager (no session) returns None
+        take = getattr(plugin, "record_remote_node", None)
+        if callable(take):
+            take(report)
 
 
 def _run_node_on_worker(node: Node, catalog: Any, is_async: bool, run_id: str | None, *deps: Any) -> dict:
@@ -160,7 +169,7 @@ class DaskRunner(AbstractRunner):
             for future in as_completed(list(futures.values())):
                 report = future.result()  # re-raises a node's error here
                 self.node_reports[report["node"]] = report
-                _context.record_remote(report)
+                _hand_to_hooks(hook_manager, report)
                 done += 1
                 self._logger.info("Completed %s on %s (%d of %d)", report["node"], report["worker"], done,
                                   len(futures))

@@ -49,7 +49,6 @@ from kedro.runner.task import Task
 from night_pipeline.incremental.codehash import function_fingerprint
 from night_pipeline.incremental.fingerprint import combine
 from night_pipeline.incremental.manifest import Manifest
-from night_pipeline.runners import _context
 from night_pipeline.runners._datasets import FILES, MEMORY, PARAMS, UNKNOWN, fingerprint, get_dataset, kind_of
 from night_pipeline.stages import READS_ABSENT, StageSkipped
 
@@ -71,13 +70,15 @@ def _not_a_left_out_stage(record: logging.LogRecord) -> bool:
     return not isinstance(sys.exc_info()[1], StageSkipped)
 
 
-def default_manifest_path() -> Path:
-    """``<data_root>/.incremental/manifest.json`` for the session's environment.
+MANIFEST_DATASET = "incremental_manifest"
 
-    ``data_root`` comes from the ``globals`` of the running session (the project's hook
-    records it when the context is created), ``data`` when there is none.
-    """
-    return Path(_context.data_root() or "data") / MANIFEST_NAME
+
+def manifest_path_of(catalog: Any) -> Path:
+    """Where ``catalog`` keeps the manifest: the path of its ``incremental_manifest`` entry
+    (``conf/base/catalog.yml``: under the environment's ``data_root``), else ``data/.incremental``."""
+    dataset = get_dataset(catalog, MANIFEST_DATASET) if catalog is not None else None
+    path = getattr(dataset, "_filepath", None)
+    return Path(str(path)) if path is not None else Path("data") / MANIFEST_NAME
 
 
 @dataclass
@@ -189,7 +190,7 @@ class IncrementalRunner(SequentialRunner):
     def plan(self, pipeline: Pipeline, catalog: Any) -> Plan:
         """Decide which nodes of ``pipeline`` must run, without running anything."""
         if self._manifest is None:
-            self._manifest = Manifest(self.manifest_path or default_manifest_path())
+            self._manifest = Manifest(self.manifest_path or manifest_path_of(catalog))
         nodes = pipeline.nodes  # topological order
         self._producers = {out: n for n in nodes for out in n.outputs}
         self._keys = {}
@@ -319,7 +320,7 @@ class IncrementalRunner(SequentialRunner):
         only_missing_outputs: bool = False,
     ) -> dict[str, Any]:
         del only_missing_outputs  # subsumed: a missing output always makes its node run
-        self._manifest = Manifest(self.manifest_path or default_manifest_path())
+        self._manifest = Manifest(self.manifest_path or manifest_path_of(catalog))
         pipeline = self._with_memory_producers(pipeline, catalog)
         for ds in pipeline.datasets():  # materialise factory patterns before fingerprinting
             catalog.get(ds, fallback_to_runtime_pattern=True)

@@ -270,3 +270,20 @@ def test_the_page_opens_with_its_findings_rounded_and_holds_no_dotted_keys():
     assert not re.findall(r"\b[a-z_]+\.[a-z_]+\.[a-z_]+\b", text)  # nested metrics are tables
     # a mapping of per-entry mappings is one table with a row per entry
     assert "<th></th><th>share</th><th>evaluated</th>" in page
+
+
+def test_the_pipeline_feeds_every_stage_result_the_report_reads_and_nothing_else():
+    from dataclasses import fields
+
+    from night_pipeline.pipelines.report.pipeline import create_pipeline
+    from night_pipeline.reporting.report import StageResults
+
+    (node,) = create_pipeline().nodes
+    named = set(node._inputs) - {"params", "stage_plan"}
+    assert named == {f.name for f in fields(StageResults)}
+    try:
+        build_report(**_inputs(), pairing_metric={})
+    except TypeError as exc:
+        assert "pairing_metric" in str(exc)
+    else:
+        raise AssertionError("a misspelt stage result must fail naming it")

@@ -1,6 +1,8 @@
-"""The ``report`` node: ``night_pipeline.reporting.report.build_report`` itself (one input per
-stage's result, mapped by name in ``pipeline.py``)."""
+"""The ``report`` node: every stage's result, by name (``pipeline.py`` maps them), into the page of
+``night_pipeline.reporting.report``."""
 
-from night_pipeline.reporting.report import build_report
+from night_pipeline.reporting import report
 
-__all__ = ["build_report"]
+
+def build_report(params: dict, stage_plan: dict, **results) -> str:
+    return report.build_report(params, stage_plan, report.StageResults(**results))
