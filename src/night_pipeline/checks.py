@@ -8,9 +8,10 @@ node's parameter inputs. ``name`` is the parameter's dotted name as the user wri
 
 from __future__ import annotations
 
+import copy
 import math
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from numbers import Real
 from typing import Any
 
@@ -69,3 +70,13 @@ def workers(name: str, value: Any) -> int:
     if not (_is_number(value) and float(value).is_integer() and value >= 1):
         fail(name, 'an integer >= 1 or "auto"', value)
     return int(value)
+
+
+def with_defaults(defaults: Mapping[str, Any], given: Mapping[str, Any] | None, where: str) -> dict[str, Any]:
+    """A copy of ``defaults`` updated by ``given``; a key of ``given`` that ``defaults`` lacks is an
+    error naming it and ``where`` (a typo in configuration must not pass as a default)."""
+    given = dict(given or {})
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ParameterError(f"Unknown parameter(s) {unknown} for {where}; known: {sorted(defaults)}")
+    return {**copy.deepcopy(dict(defaults)), **given}

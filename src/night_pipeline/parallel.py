@@ -49,13 +49,15 @@ def in_dask_task() -> bool:
     return True
 
 
-def _pool_context() -> Any:
+def pool_context() -> Any:
+    """Fork where the platform has it (workers inherit the loaded modules), else the default."""
     return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
 
 
 def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, chunksize: int = 8,
-                window: int | None = None, on_result: Callable[[], None] | None = None) -> Iterator[R]:
-    """``fn(item)`` for every item, in input order, computed in chunks of ``chunksize`` items.
+                on_result: Callable[[], None] | None = None) -> Iterator[R]:
+    """``fn(item)`` for every item, in input order, computed in chunks of ``chunksize`` items; at
+    most twice as many chunks as workers are in flight (items are read no further ahead).
 
     Args:
         fn: the per-item work (picklable).
@@ -63,7 +65,6 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
         workers: processes outside Dask (1: this process). Inside a Dask task the cluster's
             workers are used instead.
         chunksize: items per task.
-        window: chunks in flight at once (default: twice the workers).
         on_result: called once per item as it is yielded (e.g. a progress bar's update).
     """
     if chunksize < 1:
@@ -75,7 +76,7 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
         from distributed import worker_client
 
         with worker_client() as client:
-            limit = window or 2 * max(1, len(client.scheduler_info().get("workers", {})))
+            limit = 2 * max(1, len(client.scheduler_info().get("workers", {})))
             yield from _windowed(lambda chunk: _dask_result(client.submit(_apply, fn, chunk, pure=False)),
                                  items, chunksize, limit, tick)
         return
@@ -91,9 +92,9 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
     # OpenCV threads have run can hang); this process only collects results meanwhile
     cv2.setNumThreads(1)
     try:
-        with _pool_context().Pool(int(workers)) as pool:
+        with pool_context().Pool(int(workers)) as pool:
             yield from _windowed(lambda chunk: pool.apply_async(_apply, (fn, chunk)).get, items, chunksize,
-                                 window or 2 * int(workers), tick)
+                                 2 * int(workers), tick)
     finally:
         cv2.setNumThreads(threads)
 

@@ -118,7 +118,8 @@ def test_a_process_pool_reads_only_the_chunks_in_flight():
             consumed.append(i)
             yield i
 
-    out = ordered_map(dask_nodes.square_with_pid, items(), workers=2, chunksize=2, window=3)
+    out = ordered_map(dask_nodes.square_with_pid, items(), workers=2, chunksize=2)
     first = next(out)
-    assert first[0] == 0 and len(consumed) <= 3 * 2  # three chunks of two sent, the rest not read yet
+    # four chunks (twice the workers) of two sent, the rest not read yet
+    assert first[0] == 0 and len(consumed) <= 4 * 2
     assert [v for v, _ in [first, *out]] == [i * i for i in range(100)]

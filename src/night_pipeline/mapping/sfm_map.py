@@ -18,11 +18,13 @@ import json
 import time
 from functools import cached_property, lru_cache, partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from night_pipeline import checks
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
 from night_pipeline.ingestion.decode import load_image
 from night_pipeline.mapping.features import (
@@ -177,36 +179,46 @@ def _match_map_pair(
     return m[err <= max_epipolar_px]
 
 
+# every setting of a map build and its default (``mapping.build`` in parameters_mapping.yml)
+BUILD_DEFAULTS: dict[str, Any] = {
+    "features": "sift",  # a name of CONFS, or a dict with "base" and overrides
+    "matcher": {"ratio": 0.8, "mutual": True},
+    "pairs": {"max_distance_m": 4.0, "max_angle_deg": 30.0, "max_pairs_per_frame": 4},
+    "max_epipolar_px": 4.0,  # matches farther from their epipolar line (known poses) are dropped
+    "triangulation": {},
+    "retrieval": {},
+    "min_points": 100,
+    "workers": 1,
+    "chunksize": 4,
+    "progress": True,
+    "name": "map",  # what the messages call the map (its traversal)
+}
+
+
 def build_map(
-    frames: pd.DataFrame,
-    root: str | Path,
-    intrinsics: Intrinsics,
-    out: str | Path,
-    *,
-    features: str | dict = "sift",
-    matcher: dict | None = None,
-    pairs: dict | None = None,
-    max_epipolar_px: float = 4.0,
-    triangulation: dict | None = None,
-    retrieval: dict | None = None,
-    min_points: int = 100,
-    workers: int = 1,
-    chunksize: int = 4,
-    progress: bool = True,
-    name: str = "map",
+    frames: pd.DataFrame, root: str | Path, intrinsics: Intrinsics, out: str | Path, **conf: Any
 ) -> dict:
     """Build the map of ``frames`` (``frame_id``, ``path`` relative to ``root``, pose columns) into
     the folder ``out``: features, pairs from the poses, matches verified against the known epipolar
     geometry, points triangulated by pycolmap. Returns the statistics written to ``map.json``.
 
+    ``conf``: any key of :data:`BUILD_DEFAULTS` (``matcher`` and ``pairs`` update their defaults).
     Raises ``ValueError`` when the map has fewer than ``min_points`` 3-D points (``name`` names it).
     """
+    c = checks.with_defaults(BUILD_DEFAULTS, conf, "mapping.build")
+    name, progress, workers, chunksize, min_points = (
+        c["name"],
+        c["progress"],
+        c["workers"],
+        c["chunksize"],
+        c["min_points"],
+    )
     started = time.perf_counter()
     out, root = Path(out), Path(root)
-    conf = resolve_conf(features)
-    matcher = {"ratio": 0.8, "mutual": True, **(matcher or {})}
-    pairs = {"max_distance_m": 4.0, "max_angle_deg": 30.0, "max_pairs_per_frame": 4, **(pairs or {})}
-    retrieval = dict(retrieval or {})
+    conf = resolve_conf(c["features"])
+    matcher = {**BUILD_DEFAULTS["matcher"], **(c["matcher"] or {})}
+    pairs = {**BUILD_DEFAULTS["pairs"], **(c["pairs"] or {})}
+    retrieval, max_epipolar_px = dict(c["retrieval"] or {}), c["max_epipolar_px"]
     frames = frames.sort_values("frame_id").reset_index(drop=True)
     if len(frames) < 2:
         raise ValueError(f"mapping: {name} has {len(frames)} frame(s); a map needs at least 2")
@@ -252,7 +264,7 @@ def build_map(
     matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
     reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
     # one thread: multi-threaded triangulation sums in varying order (last-digit differences)
-    rec = triangulate(reference, keypoints, matches, num_threads=1, **(triangulation or {}))
+    rec = triangulate(reference, keypoints, matches, num_threads=1, **(c["triangulation"] or {}))
     stats = map_statistics(rec)
     if stats["points3D"] < min_points:
         raise ValueError(

@@ -22,6 +22,8 @@ from torchvision.models.detection.faster_rcnn import FastRCNNPredictor
 from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
 from torchvision.ops import misc as misc_nn_ops
 
+from night_pipeline import checks
+
 log = logging.getLogger(__name__)
 
 BACKBONES = ("resnet18", "resnet34", "resnet50", "resnet101", "resnet152")
@@ -84,12 +86,10 @@ def build_maskrcnn(class_names: list[str], pretrained_weights: str | None = None
             ``min_size``/``max_size``, the internal resize (800/1333 would upsample 640x512);
             ``box_score_thresh``, below which detections are dropped (the thesis used 0.6 for its output).
     """
-    unknown = sorted(set(kwargs) - set(ARCHITECTURE_DEFAULTS) - set(MASKRCNN_DEFAULTS))
-    if unknown:
-        raise ValueError(f"segmentation model: unknown setting(s) {unknown}")
-    # a setting given as None (YAML null) takes its default
-    arch = {k: v if kwargs.get(k) is None else kwargs[k] for k, v in ARCHITECTURE_DEFAULTS.items()}
-    options = {k: v if kwargs.get(k) is None else kwargs[k] for k, v in MASKRCNN_DEFAULTS.items()}
+    given = {k: v for k, v in kwargs.items() if v is not None}  # None (YAML null): the default
+    merged = checks.with_defaults({**ARCHITECTURE_DEFAULTS, **MASKRCNN_DEFAULTS}, given, "segmentation model")
+    arch = {k: merged[k] for k in ARCHITECTURE_DEFAULTS}
+    options = {k: merged[k] for k in MASKRCNN_DEFAULTS}
     if arch["backbone"] not in BACKBONES:
         raise ValueError(f"segmentation model: backbone must be one of {BACKBONES}, got {arch['backbone']!r}")
     if not class_names:
@@ -237,11 +237,9 @@ def build_coco_maskrcnn(
     if version not in COCO_VERSIONS:
         raise ValueError(f"segmentation model: COCO version must be one of {COCO_VERSIONS}, got {version!r}")
     unknown = sorted(set(class_names) - set(COCO_CATEGORY_IDS))
-    options = {k: v if kwargs.get(k) is None else type(v)(kwargs[k]) for k, v in COCO_OPTIONS.items()}
-    if set(kwargs) - set(COCO_OPTIONS):
-        raise ValueError(
-            f"segmentation model: unknown COCO setting(s) {sorted(set(kwargs) - set(COCO_OPTIONS))}"
-        )
+    given = {k: v for k, v in kwargs.items() if v is not None}
+    merged = checks.with_defaults(COCO_OPTIONS, given, "segmentation model (COCO)")
+    options = {k: type(COCO_OPTIONS[k])(v) for k, v in merged.items()}
     builder = maskrcnn_resnet50_fpn if version == "v1" else maskrcnn_resnet50_fpn_v2
     model = builder(weights=None, weights_backbone=None, num_classes=91, **options)
     if pretrained_weights:

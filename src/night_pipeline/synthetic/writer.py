@@ -9,9 +9,9 @@ half-written frame under its final name.
 from __future__ import annotations
 
 import hashlib
-import multiprocessing as mp
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -22,6 +22,7 @@ from tqdm.auto import tqdm
 from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.atomic import write_bytes
 from night_pipeline.geometry import Intrinsics
+from night_pipeline.parallel import pool_context
 from night_pipeline.synthetic import textures as tx
 from night_pipeline.synthetic.drive import pose_of
 from night_pipeline.synthetic.dynamics import Mover
@@ -86,15 +87,32 @@ def _jobs(metadata: dict[str, pd.DataFrame], conditions: dict[str, str]) -> Iter
             yield trav, conditions[trav], i, row
 
 
+@dataclass(frozen=True)
+class Rendering:
+    """How a drive is rendered: the camera, the lights, each traversal's condition (day | night),
+    the image format, the annotated classes (and the smallest instance kept), the seed of the
+    per-frame noise and the worker processes."""
+
+    intrinsics: Intrinsics
+    lighting: Lighting
+    conditions: dict[str, str]
+    channels: int = 1
+    ext: str = "png"
+    classes: tuple[str, ...] = ()
+    min_area_px: int = 16
+    seed: int = 0
+    workers: int = 1
+
+
 def render_drive(world: World, movers: dict[str, list[Mover]], metadata: dict[str, pd.DataFrame],
-                 conditions: dict[str, str], root: Path, *, intrinsics: Intrinsics,
-                 lighting: Lighting, channels: int, ext: str, classes: list[str],
-                 min_area_px: int, seed: int, workers: int) -> tuple[dict[str, dict], dict]:
+                 root: Path, rendering: Rendering) -> tuple[dict[str, dict], dict]:
     """Render every frame of every traversal under ``root`` in the raw layout.
 
     Returns the COCO instance annotations per traversal and a manifest of the frames written
     (relative path -> sha256), which tells later runs which files the generator owns.
     """
+    r = rendering
+    intrinsics, channels, classes = r.intrinsics, r.channels, list(r.classes)
     if channels == 1:
         for ms in movers.values():
             for m in ms:
@@ -102,10 +120,10 @@ def render_drive(world: World, movers: dict[str, list[Mover]], metadata: dict[st
                     tx.to_gray(texture)
     times = {t: (pd.to_datetime(m["timestamp"]) - pd.to_datetime(m["timestamp"].iloc[0]))
              .dt.total_seconds().to_numpy() for t, m in metadata.items()}
-    state = {"world": world, "movers": movers, "times": times, "seed": int(seed),
+    state = {"world": world, "movers": movers, "times": times, "seed": int(r.seed),
              "traversal_index": {t: i for i, t in enumerate(metadata)}, "intrinsics": intrinsics,
-             "lighting": lighting, "channels": channels, "ext": ext, "classes": set(classes),
-             "min_area_px": int(min_area_px)}
+             "lighting": r.lighting, "channels": channels, "ext": r.ext, "classes": set(classes),
+             "min_area_px": int(r.min_area_px)}
     coco = {t: _coco_skeleton(t, classes) for t in metadata}
     files = {t: dict(zip(m["frame_id"], m["file"], strict=True)) for t, m in metadata.items()}
     frame_trav = {fid: t for t, m in metadata.items() for fid in m["frame_id"]}
@@ -113,7 +131,7 @@ def render_drive(world: World, movers: dict[str, list[Mover]], metadata: dict[st
     total = sum(len(m) for m in metadata.values())
     ann_id = {t: 1 for t in metadata}
     with tqdm(total=total, desc="rendering synthetic drive", unit="frame") as bar:
-        for frame_id, png, anns in _run(state, _jobs(metadata, conditions), workers):
+        for frame_id, png, anns in _run(state, _jobs(metadata, r.conditions), r.workers):
             trav = frame_trav[frame_id]
             rel = files[trav][frame_id]
             write_bytes(root / rel, png, fsync=False)
@@ -134,8 +152,7 @@ def _run(state: dict, jobs: Iterator[tuple], workers: int):
         _init_worker(state)
         yield from map(_render_job, jobs)
         return
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+    with ProcessPoolExecutor(workers, mp_context=pool_context(), initializer=_init_worker,
                              initargs=(state,)) as pool:
         yield from pool.map(_render_job, jobs, chunksize=4)
 

@@ -10,7 +10,6 @@ grayscale or ``(H, W, C)``; a batch is an ``(N, H, W[, C])`` array or a sequence
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 from abc import ABC, abstractmethod
@@ -22,24 +21,12 @@ import numpy as np
 import pandas as pd
 import torch
 
+from night_pipeline import checks
 from night_pipeline.atomic import write_bytes
 from night_pipeline.training import resolve_device
 
 META_FILE = "translator.json"
 Images = np.ndarray | Sequence[np.ndarray]
-
-
-def merge_params(defaults: Mapping[str, Any], params: Mapping[str, Any] | None, where: str) -> dict[str, Any]:
-    """Defaults updated by ``params``; an unknown key is an error naming it (catches typos in config)."""
-    params = dict(params or {})
-    unknown = sorted(set(params) - set(defaults))
-    if unknown:
-        raise ValueError(
-            f"Unknown parameter(s) {unknown} for translation method {where!r}; known: {sorted(defaults)}"
-        )
-    merged = copy.deepcopy(dict(defaults))
-    merged.update(params)
-    return merged
 
 
 def as_image_list(images: Images, what: str = "images") -> list[np.ndarray]:
@@ -135,7 +122,7 @@ class Translator(ABC):
     def __init__(
         self, params: Mapping[str, Any] | None = None, device: str | None = "auto", seed: int = 0
     ) -> None:
-        self.params = merge_params(self.DEFAULTS, params, self.name)
+        self.params = checks.with_defaults(self.DEFAULTS, params, f"translation method {self.name!r}")
         self.device_name = device or "auto"
         self.device = resolve_device(device)
         self.seed = int(seed)

@@ -17,7 +17,7 @@ from night_pipeline.synthetic.drive import nearest_day_truth, plan_traversal
 from night_pipeline.synthetic.dynamics import place_dynamic_objects
 from night_pipeline.synthetic.render import Lighting
 from night_pipeline.synthetic.world import ANNOTATED_CLASSES, World, build_world
-from night_pipeline.synthetic.writer import MANIFEST_NAME, render_drive
+from night_pipeline.synthetic.writer import MANIFEST_NAME, Rendering, render_drive
 
 
 def _load_partitions(partitions: dict, order: list[str]) -> dict[str, pd.DataFrame]:
@@ -92,12 +92,13 @@ def render_synthetic_frames(params: dict, world: World, plan: dict) -> tuple[pd.
                                            indent=1, sort_keys=True).encode())
     known = {f.name for f in fields(Lighting)}
     lighting = Lighting(**{k: v for k, v in (params.get("lighting") or {}).items() if k in known})
-    coco, frames = render_drive(
-        world, movers, metadata, conditions, root, intrinsics=_intrinsics(params), lighting=lighting,
-        channels=int(params["image"].get("channels", 1)), ext=params["image"].get("format", "png"),
-        classes=list(params["annotation"].get("classes", ANNOTATED_CLASSES)),
+    rendering = Rendering(
+        _intrinsics(params), lighting, conditions, channels=int(params["image"].get("channels", 1)),
+        ext=params["image"].get("format", "png"),
+        classes=tuple(params["annotation"].get("classes", ANNOTATED_CLASSES)),
         min_area_px=int(params["annotation"].get("min_area_px", 16)), seed=seed,
         workers=checks.workers("synthetic.workers", params.get("workers", 1)))
+    coco, frames = render_drive(world, movers, metadata, root, rendering)
     spec.prune_stale(root, old, frames)
     manifest = {"status": "complete", "generator": "night_pipeline.synthetic", "seed": seed,
                 "frames": frames}
