@@ -7,7 +7,7 @@ from night_pipeline.localization.baselines import (
     mean_quaternion,
     nearest_neighbour,
 )
-from night_pipeline.localization.data import PoseFrameDataset
+from night_pipeline.localization.data import FrameInputs, FrameSource, PoseFrameDataset
 from night_pipeline.localization.errors import pose_targets, rotation_error_deg
 
 
@@ -32,7 +32,7 @@ def test_nearest_neighbour_finds_the_same_place(toy):
     train, test = index[index["traversal"] == "day_1"], index[index["traversal"] == "day_2"]
 
     def desc(frames):
-        ds = PoseFrameDataset(frames, toy["root"], [0.0], [1.0], 1, 1, train=False, cache=False)
+        ds = PoseFrameDataset(frames, FrameSource(toy["root"]), FrameInputs(cache=False))
         return np.stack([global_descriptor(ds.read(i), (24, 20)) for i in range(len(ds))])
 
     best, sim = nearest_neighbour(desc(train), desc(test))

@@ -4,22 +4,15 @@ import pytest
 import torch
 
 from night_pipeline.ingestion.sources import list_cambridge
-from night_pipeline.localization.data import PoseFrameDataset
+from night_pipeline.localization.data import FrameInputs, FrameSource, PoseFrameDataset
 
 
 def test_crops_standardisation_and_masking(toy):
     frames = toy["frame_index"][toy["frame_index"]["traversal"] == "day_1"]
-    kw = {
-        "records": frames,
-        "root": toy["root"],
-        "mean": [120.0],
-        "std": [60.0],
-        "resize_height": 32,
-        "crop": 24,
-        "masks": toy["masks"],
-    }
-    test_ut = PoseFrameDataset(**kw, train=False, masked=False)
-    test_mt = PoseFrameDataset(**kw, train=False, masked=True)
+    source = FrameSource(toy["root"], masks=toy["masks"])
+    unmasked = FrameInputs([120.0], [60.0], resize_height=32, crop=24)
+    test_ut = PoseFrameDataset(frames, source, unmasked)
+    test_mt = PoseFrameDataset(frames, source, FrameInputs([120.0], [60.0], 32, 24, masked=True))
     ut, mt = test_ut[0], test_mt[0]  # frame 0 carries a 'car'
     assert ut["image"].shape == (1, 24, 24) and ut["pose"].shape == (7,)
     assert ut["masked_fraction"] == mt["masked_fraction"] > 0
@@ -33,7 +26,7 @@ def test_crops_standardisation_and_masking(toy):
     expected = (image[top : top + 24, left : left + 24].astype(np.float32) - 120.0) / 60.0
     np.testing.assert_allclose(ut["image"][0].numpy(), expected, rtol=1e-6)
     # training crops are random but seeded by (seed, epoch, frame)
-    train = PoseFrameDataset(**kw, train=True, masked=False, seed=3)
+    train = PoseFrameDataset(frames, source, unmasked, train=True, seed=3)
     a, b = train[1]["image"], train[1]["image"]
     assert torch.equal(a, b)
     crops = {train[1]["image"].numpy().tobytes()}
@@ -48,16 +41,10 @@ def test_missing_masks_and_oversized_crops_are_reported(toy):
     with pytest.raises(ValueError, match="no dynamic mask"):
         PoseFrameDataset(
             frames,
-            toy["root"],
-            [0.0],
-            [1.0],
-            32,
-            24,
-            train=False,
-            masked=True,
-            masks={frames["frame_id"].iloc[0]: np.zeros((40, 48))},
+            FrameSource(toy["root"], masks={frames["frame_id"].iloc[0]: np.zeros((40, 48))}),
+            FrameInputs(resize_height=32, crop=24, masked=True),
         )
-    ds = PoseFrameDataset(frames, toy["root"], [0.0], [1.0], 16, 24, train=False)
+    ds = PoseFrameDataset(frames, FrameSource(toy["root"]), FrameInputs(resize_height=16, crop=24))
     with pytest.raises(ValueError, match="larger than the resized frame"):
         ds[0]
 
@@ -75,7 +62,8 @@ def test_cambridge_reader_feeds_the_training_dataset(tmp_path):
     (tmp_path / "dataset_train.txt").write_text("\n".join(lines) + "\n")
     listing, rejected, splits = list_cambridge(tmp_path)
     assert not rejected and splits == {"seq1": "train"}
-    ds = PoseFrameDataset(listing, tmp_path, [100.0, 100.0, 100.0], [50.0, 50.0, 50.0], 32, 24, train=True)
+    inputs = FrameInputs([100.0, 100.0, 100.0], [50.0, 50.0, 50.0], 32, 24)
+    ds = PoseFrameDataset(listing, FrameSource(tmp_path), inputs, train=True)
     item = ds[2]
     assert item["image"].shape == (3, 24, 24)
     q = np.array([0.9, -0.1, -0.2, -0.3]) / np.linalg.norm([0.9, 0.1, 0.2, 0.3])  # R_wc = R_cw^T
@@ -88,4 +76,6 @@ def test_frames_without_pose_are_rejected(toy):
     frames = toy["frame_index"].iloc[:2].copy()
     frames.loc[frames.index[1], "qw"] = np.nan
     with pytest.raises(ValueError, match="without a pose"):
-        PoseFrameDataset(pd.DataFrame(frames), toy["root"], [0.0], [1.0], 32, 24, train=False)
+        PoseFrameDataset(
+            pd.DataFrame(frames), FrameSource(toy["root"]), FrameInputs(resize_height=32, crop=24)
+        )

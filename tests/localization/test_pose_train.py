@@ -2,7 +2,7 @@ import torch
 from torch import nn
 
 from night_pipeline.localization.baselines import mean_pose
-from night_pipeline.localization.data import PoseFrameDataset
+from night_pipeline.localization.data import FrameInputs, FrameSource, PoseFrameDataset
 from night_pipeline.localization.regressor import PoseRegressor
 from night_pipeline.localization.train import TrainConfig, predict_poses, train_regressor
 from night_pipeline.training import RunOptions
@@ -10,8 +10,9 @@ from night_pipeline.training import RunOptions
 
 def _setup(toy):
     frames = toy["frame_index"][toy["frame_index"]["traversal"] == "day_1"]
+    source = FrameSource(toy["root"], masks=toy["masks"])
     ds = PoseFrameDataset(
-        frames, toy["root"], [120.0], [60.0], 32, 24, train=True, masked=True, masks=toy["masks"], seed=0
+        frames, source, FrameInputs([120.0], [60.0], 32, 24, masked=True), train=True, seed=0
     )
     torch.manual_seed(0)
     trunk = nn.Sequential(

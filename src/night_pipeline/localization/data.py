@@ -10,7 +10,8 @@ The masked fraction is measured on the crop the network sees, whether or not it 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -63,31 +64,47 @@ def crop_origin(shape: tuple[int, int], crop: int, rng: np.random.Generator | No
     return int(rng.integers(0, h - crop + 1)), int(rng.integers(0, w - crop + 1))
 
 
-class PoseFrameDataset(torch.utils.data.Dataset):
-    """Frames of ``records`` (columns ``frame_id``, ``path`` and the pose) as network inputs.
+@dataclass(frozen=True)
+class FrameSource:
+    """Where frames come from: files under ``root`` (the ``path`` column is relative to it), or
+    ``images`` (``frame_id -> image``, array or loader; e.g. converted frames) in their place;
+    ``masks``: ``frame_id -> mask`` (array or loader, nonzero = dynamic), needed for masked inputs
+    and for the masked fraction (NaN without)."""
 
-    ``root``: folder the ``path`` column is relative to; ``images``: optional mapping
-    ``frame_id -> image`` (array or loader) used instead of the files (e.g. converted frames);
-    ``masks``: mapping ``frame_id -> mask`` (array or loader, nonzero = dynamic), needed for
-    ``masked=True`` and for the masked fraction (NaN without). ``mean``/``std``: the per-channel
-    statistics (pixel units). Resized frames and masks are cached in memory (``cache``).
-    """
+    root: str | Path | None = None
+    images: Mapping[str, Callable | np.ndarray] | None = None
+    masks: Mapping[str, Callable | np.ndarray] | None = None
+
+
+@dataclass(frozen=True)
+class FrameInputs:
+    """How frames become network inputs: per-channel ``mean``/``std`` (pixel units), the resize
+    to ``resize_height`` and the square ``crop`` (random in training, central otherwise);
+    ``masked``: dynamic pixels standardised to zero (MT); ``cache``: resized frames and masks kept
+    in memory."""
+
+    mean: Sequence[float] = (0.0,)
+    std: Sequence[float] = (1.0,)
+    resize_height: int = 1
+    crop: int = 1
+    masked: bool = False
+    cache: bool = True
+
+
+class PoseFrameDataset(torch.utils.data.Dataset):
+    """Frames of ``records`` (columns ``frame_id``, ``path`` and the pose) from ``source`` as
+    network inputs (``inputs``); training crops are random, seeded by ``(seed, epoch, frame)``."""
 
     def __init__(
         self,
         records: pd.DataFrame,
-        root: str | Path | None,
-        mean,
-        std,
-        resize_height: int,
-        crop: int,
-        train: bool,
-        masked: bool = False,
-        masks: Mapping[str, Callable | np.ndarray] | None = None,
-        images: Mapping[str, Callable | np.ndarray] | None = None,
+        source: FrameSource,
+        inputs: FrameInputs = FrameInputs(),  # noqa: B008  (frozen: a shared default is safe)
+        train: bool = False,
         seed: int = 0,
-        cache: bool = True,
     ):
+        root, masks, images = source.root, source.masks, source.images
+        mean, std, masked = inputs.mean, inputs.std, inputs.masked
         self.records = records.reset_index(drop=True)
         self.frame_ids = self.records["frame_id"].astype(str).tolist()
         self.poses = pose_targets(self.records)
@@ -95,11 +112,11 @@ class PoseFrameDataset(torch.utils.data.Dataset):
         self.mean = np.asarray(mean, np.float32).ravel()
         self.std = np.asarray(std, np.float32).ravel()
         self.channels = len(self.mean)
-        self.resize_height, self.crop = int(resize_height), int(crop)
+        self.resize_height, self.crop = int(inputs.resize_height), int(inputs.crop)
         self.train, self.masked = bool(train), bool(masked)
         self.masks, self.images = masks, images
         self.seed, self.epoch = int(seed), 0
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray | None]] | None = {} if cache else None
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray | None]] | None = {} if inputs.cache else None
         if masked and masks is None:
             raise ValueError("localization: masked inputs (MT) need the dynamic masks")
         if masks is not None:

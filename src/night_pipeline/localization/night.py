@@ -12,8 +12,8 @@ from night_pipeline.ingestion.sources import POSE_COLUMNS
 from night_pipeline.localization.errors import pose_errors, pose_targets
 from night_pipeline.localization.settings import (
     bootstrap_settings,
+    frame_inputs,
     load_models,
-    pose_dataset,
     thresholds,
 )
 from night_pipeline.localization.stats import summarise_errors
@@ -44,6 +44,7 @@ def evaluate_night_localization(
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     from scipy.spatial import cKDTree
 
+    from night_pipeline.localization.data import FrameSource, PoseFrameDataset
     from night_pipeline.localization.train import predict_poses
 
     night_p = params.get("night", {})
@@ -89,9 +90,8 @@ def evaluate_night_localization(
     rows, per_frame = [], []
     for backbone, model in load_models(pose_models_ut).items():
         for name, method, trav, frames, images, night_trav in sets:
-            ds = pose_dataset(
-                frames, params, channel_statistics, train=False, masked=False, masks=None, images=images
-            )
+            source = FrameSource(params.get("image_root"), images=images)
+            ds = PoseFrameDataset(frames, source, frame_inputs(params, channel_statistics))
             pred, _ = predict_poses(model, ds, bs, params.get("device", "auto"))
             t, r = pose_errors(pred, ds.poses)
             rows.append(

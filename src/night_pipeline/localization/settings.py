@@ -7,14 +7,12 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING
 
-import pandas as pd
-
 from night_pipeline.localization.errors import BENCHMARK_THRESHOLDS
 
 if TYPE_CHECKING:
     from torch import nn
 
-    from night_pipeline.localization.data import PoseFrameDataset
+    from night_pipeline.localization.data import FrameInputs
     from night_pipeline.localization.train import TrainConfig
 
 
@@ -24,32 +22,14 @@ def channel_stats(channel_statistics: dict) -> tuple[list[float], list[float]]:
     return list(channel_statistics["mean"]), list(channel_statistics["std"])
 
 
-def pose_dataset(
-    frames: pd.DataFrame,
-    params: dict,
-    channel_statistics: dict,
-    train: bool,
-    masked: bool,
-    masks: Mapping | None,
-    images: Mapping | None = None,
-) -> PoseFrameDataset:
-    from night_pipeline.localization.data import PoseFrameDataset
+def frame_inputs(params: dict, channel_statistics: dict, masked: bool = False) -> FrameInputs:
+    """How the study's frames become network inputs: ``params['input']``'s size, the run's channel
+    statistics, masked (MT) or not."""
+    from night_pipeline.localization.data import FrameInputs
 
     mean, std = channel_stats(channel_statistics)
     inp = params["input"]
-    return PoseFrameDataset(
-        frames,
-        params.get("image_root"),
-        mean,
-        std,
-        int(inp["resize_height"]),
-        int(inp["crop"]),
-        train=train,
-        masked=masked,
-        masks=masks,
-        images=images,
-        seed=int(params.get("seed", 0)),
-    )
+    return FrameInputs(mean, std, int(inp["resize_height"]), int(inp["crop"]), masked=masked)
 
 
 def train_config(params: dict) -> TrainConfig:

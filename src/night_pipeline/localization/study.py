@@ -28,9 +28,9 @@ from night_pipeline.localization.errors import pose_errors, pose_targets
 from night_pipeline.localization.plots import box_figure, cdf_figure, fraction_bins_figure, saliency_figure
 from night_pipeline.localization.settings import (
     bootstrap_settings,
+    frame_inputs,
     lazy,
     load_models,
-    pose_dataset,
     thresholds,
     train_config,
 )
@@ -114,13 +114,16 @@ def train_pose_models(
     Returns ``{backbone: loader}`` for the partitioned model dataset."""
     import torch
 
+    from night_pipeline.localization.data import FrameSource, PoseFrameDataset
     from night_pipeline.localization.regressor import build_pose_regressor
     from night_pipeline.localization.train import train_regressor
     from night_pipeline.training import RunOptions
 
     tag = "MT" if masked else "UT"
     train = pose_frames[pose_frames["role"] == "train"]
-    dataset = pose_dataset(train, params, channel_statistics, train=True, masked=masked, masks=dynamic_masks)
+    source = FrameSource(params.get("image_root"), masks=dynamic_masks)
+    inputs = frame_inputs(params, channel_statistics, masked)
+    dataset = PoseFrameDataset(train, source, inputs, train=True, seed=int(params.get("seed", 0)))
     config = train_config(params)
     m = params.get("model", {})
     offset = mean_pose(dataset.poses).tolist() if m.get("init_output_to_mean_pose", True) else None
@@ -173,13 +176,15 @@ def predict_test_poses(
     channel_statistics: dict,
     params: dict,
 ) -> pd.DataFrame:
+    from night_pipeline.localization.data import FrameSource, PoseFrameDataset
     from night_pipeline.localization.train import predict_poses
 
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
     bs = int(params.get("eval", {}).get("batch_size", 32))
     device, progress = params.get("device", "auto"), bool(params.get("progress", True))
     rows = []
-    dataset = pose_dataset(test, params, channel_statistics, train=False, masked=False, masks=dynamic_masks)
+    source = FrameSource(params.get("image_root"), masks=dynamic_masks)
+    dataset = PoseFrameDataset(test, source, frame_inputs(params, channel_statistics))
     for test_tag in MASKINGS:
         dataset.masked = test_tag == "MT"  # one dataset: the resized frames are cached once
         for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
@@ -201,14 +206,14 @@ def predict_test_poses(
 def predict_baseline_poses(pose_frames: pd.DataFrame, params: dict) -> pd.DataFrame:
     """The mean training pose, and the pose of the nearest training frame (global descriptor), for
     every test frame (``params``: ``baselines`` and ``image_root``)."""
-    from night_pipeline.localization.data import PoseFrameDataset
+    from night_pipeline.localization.data import FrameInputs, FrameSource, PoseFrameDataset
 
     train = pose_frames[pose_frames["role"] == "train"].reset_index(drop=True)
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
     size = tuple(int(s) for s in params.get("baselines", {}).get("descriptor_size", (16, 12)))
 
     def descriptors(frames: pd.DataFrame) -> np.ndarray:
-        ds = PoseFrameDataset(frames, params.get("image_root"), [0.0], [1.0], 1, 1, train=False, cache=False)
+        ds = PoseFrameDataset(frames, FrameSource(params.get("image_root")), FrameInputs(cache=False))
         return np.stack([global_descriptor(ds.read(i), size) for i in range(len(ds))])
 
     train_poses = pose_targets(train)
@@ -345,6 +350,7 @@ def compute_saliency(
     channel_statistics: dict,
     params: dict,
 ) -> tuple[dict, dict]:
+    from night_pipeline.localization.data import FrameSource, PoseFrameDataset
     from night_pipeline.localization.saliency import TARGETS, attribute
 
     s = params.get("saliency", {})
@@ -366,9 +372,9 @@ def compute_saliency(
         },
     )
     for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
-        dataset = pose_dataset(
-            chosen, params, channel_statistics, train=False, masked=train_tag == "MT", masks=dynamic_masks
-        )
+        source = FrameSource(params.get("image_root"), masks=dynamic_masks)
+        inputs = frame_inputs(params, channel_statistics, masked=train_tag == "MT")
+        dataset = PoseFrameDataset(chosen, source, inputs)
         for backbone, model in load_models(partitions).items():
             for i in range(len(dataset)):
                 item = dataset[i]
