@@ -2,7 +2,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from night_pipeline.localization.saliency import PoseScalar, attribute
+from night_pipeline.localization.saliency import PoseScalar, SaliencyConfig, attribute
 
 
 class Tiny(nn.Module):
@@ -25,8 +25,9 @@ def test_saliency_map_shape_and_convergence():
     truth = np.array([7.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     black = np.array([-2.0])
     for target in ("position", "rotation"):
+        scalar = PoseScalar(model, target, truth, np.zeros(3))
         res = attribute(
-            model, image, truth, np.zeros(3), black, target, n_steps=40, nt_samples=3, internal_batch_size=16
+            scalar, image, black, SaliencyConfig(n_steps=40, nt_samples=3, internal_batch_size=16)
         )
         assert res.attributions.shape == (1, 16, 20) and res.saliency.shape == (16, 20)
         assert np.all(res.saliency >= 0) and res.saliency.sum() > 0

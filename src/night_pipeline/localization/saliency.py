@@ -71,46 +71,51 @@ class SaliencyResult:
     baseline_output: float  # f(baseline)
 
 
+@dataclass(frozen=True)
+class SaliencyConfig:
+    """Integrated Gradients over ``n_steps`` (in batches of ``internal_batch_size``), averaged by
+    SmoothGrad over ``nt_samples`` noisy copies (sigma: ``noise_fraction`` of the input's range)."""
+
+    n_steps: int = 40
+    nt_samples: int = 35
+    noise_fraction: float = 0.10
+    internal_batch_size: int = 32
+    seed: int = 0
+
+
 def attribute(
-    model: nn.Module,
+    scalar: PoseScalar,
     image: torch.Tensor,
-    truth: np.ndarray | torch.Tensor,
-    reference_position: np.ndarray | torch.Tensor,
     black_value: np.ndarray,
-    target: str,
-    n_steps: int = 40,
-    nt_samples: int = 35,
-    noise_fraction: float = 0.10,
-    internal_batch_size: int = 32,
-    seed: int = 0,
+    config: SaliencyConfig = SaliencyConfig(),  # noqa: B008  (frozen: a shared default is safe)
     device: str | None = None,
 ) -> SaliencyResult:
-    """Integrated Gradients + SmoothGrad map of one standardised input ``image`` ``(C, H, W)``."""
+    """Integrated Gradients + SmoothGrad map of ``scalar`` (one pose output of its model) at one
+    standardised input ``image`` ``(C, H, W)``, against the all-black input (``black_value`` per
+    channel). A rotation target's quaternion is first turned to the prediction's hemisphere."""
     dev = resolve_device(device)
-    model = model.eval().to(dev)
+    model = scalar.model.eval().to(dev)
     x = image.unsqueeze(0).to(dev) if image.dim() == 3 else image.to(dev)
     baseline = torch.as_tensor(np.asarray(black_value, np.float32), device=dev).view(1, -1, 1, 1).expand_as(x)
-    truth = torch.as_tensor(np.asarray(truth, np.float32))
-    scalar = PoseScalar(model, target, truth.clone(), torch.as_tensor(np.asarray(reference_position)))
-    if target == "rotation":
+    if scalar.target == "rotation":
         with torch.no_grad():
             q = model(x)[0, 3:7].cpu()
-        if float(q @ truth[3:7]) < 0:
+        if float(q @ scalar.quaternion) < 0:
             scalar.quaternion.neg_()
     scalar = scalar.to(dev).eval()
     with torch.no_grad():
         fx, fb = float(scalar(x)[0]), float(scalar(baseline.contiguous())[0])
-    sigma = float(noise_fraction) * float(x.max() - x.min())
-    torch.manual_seed(seed)
+    sigma = float(config.noise_fraction) * float(x.max() - x.min())
+    torch.manual_seed(config.seed)
     method = NoiseTunnel(IntegratedGradients(scalar))
     attr, delta = method.attribute(
         x,
         nt_type="smoothgrad",
-        nt_samples=int(nt_samples),
+        nt_samples=int(config.nt_samples),
         stdevs=sigma,
         baselines=baseline.contiguous(),
-        n_steps=int(n_steps),
-        internal_batch_size=int(internal_batch_size),
+        n_steps=int(config.n_steps),
+        internal_batch_size=int(config.internal_batch_size),
         return_convergence_delta=True,
     )
     attr = attr[0].detach().cpu().numpy()

@@ -351,7 +351,7 @@ def compute_saliency(
     params: dict,
 ) -> tuple[dict, dict]:
     from night_pipeline.localization.data import FrameSource, PoseFrameDataset
-    from night_pipeline.localization.saliency import TARGETS, attribute
+    from night_pipeline.localization.saliency import TARGETS, PoseScalar, SaliencyConfig, attribute
 
     s = params.get("saliency", {})
     test = pose_frames[pose_frames["role"] == "test"].reset_index(drop=True)
@@ -371,6 +371,10 @@ def compute_saliency(
             "maps": [],
         },
     )
+    config = SaliencyConfig(
+        report["n_steps"], report["nt_samples"], report["noise_fraction"],
+        int(s.get("internal_batch_size", 32)), int(params.get("seed", 0)),
+    )
     for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
         source = FrameSource(params.get("image_root"), masks=dynamic_masks)
         inputs = frame_inputs(params, channel_statistics, masked=train_tag == "MT")
@@ -381,20 +385,9 @@ def compute_saliency(
                 fid = dataset.frame_ids[i]
                 maps = {}
                 for target in report["targets"]:
-                    res = attribute(
-                        model,
-                        item["image"],
-                        dataset.poses[i],
-                        reference,
-                        dataset.black_value(),
-                        target,
-                        n_steps=report["n_steps"],
-                        nt_samples=report["nt_samples"],
-                        noise_fraction=report["noise_fraction"],
-                        internal_batch_size=int(s.get("internal_batch_size", 32)),
-                        seed=int(params.get("seed", 0)),
-                        device=params.get("device", "auto"),
-                    )
+                    scalar = PoseScalar(model, target, dataset.poses[i], reference)
+                    device = params.get("device", "auto")
+                    res = attribute(scalar, item["image"], dataset.black_value(), config, device)
                     maps[target] = res.saliency
                     report["maps"].append(
                         {
