@@ -9,11 +9,14 @@ method's converted sign patches pasted in.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.mapping.features import resolve_conf
 from night_pipeline.mapping.localize import Query
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
@@ -42,15 +45,16 @@ def split_converted_keys(keys: Iterable[str]) -> dict[str, set[str]]:
 def select_query_frames(
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
+    night_frames: set[str],
     *,
     day_traversals: list[str],
-    night_frames: set[str],
-    stride: int = 1,
-    split: str = "test",
+    **selection: Any,
 ) -> pd.DataFrame:
     """Query frames: the ``split`` frames of ``day_traversals`` and the night frames in
     ``night_frames`` (those every compared input exists for), every ``stride``-th per traversal in
-    frame order, with ``place_id`` for resampling."""
+    frame order, with ``place_id`` for resampling; ``selection``: ``stride`` (1), ``split`` (test)."""
+    sel = checks.with_defaults({"stride": 1, "split": "test"}, selection, "map_localization.queries")
+    stride, split = sel["stride"], sel["split"]
     if int(stride) < 1:
         raise ValueError(f"map_localization.stride must be >= 1, got {stride!r}")
     unknown_days = sorted(set(day_traversals) - set(frame_index["traversal"]))
@@ -105,17 +109,23 @@ def _value(item):
     return item() if callable(item) else item
 
 
-def build_queries(
-    frames: pd.DataFrame,
-    inputs: list[tuple],
-    *,
-    raw_root: str | Path,
-    converted_frames: Mapping,
-    converted_patches: Mapping | None = None,
-    patches: pd.DataFrame | None = None,
-) -> Iterator[Query]:
+@dataclass(frozen=True)
+class QuerySources:
+    """Where query images come from: raw frames under ``raw_root``; converted frames
+    (``<method>/<frame_id>``); for composites, converted patches (``<method>/<patch_id>``) and the
+    patches index that places them."""
+
+    raw_root: str | Path
+    converted_frames: Mapping
+    converted_patches: Mapping | None = None
+    patches: pd.DataFrame | None = None
+
+
+def build_queries(frames: pd.DataFrame, inputs: list[tuple], sources: QuerySources) -> Iterator[Query]:
     """:class:`Query` objects for ``inputs`` (from :func:`query_inputs`), converted images loaded
     one at a time as the queries are consumed (raw frames are read by the worker)."""
+    raw_root, converted_frames = sources.raw_root, sources.converted_frames
+    converted_patches, patches = sources.converted_patches, sources.patches
     rows = frames.set_index("frame_id")
     for fid, name, source, conf in inputs:
         r = rows.loc[fid]
@@ -157,25 +167,29 @@ def paste_converted_patches(
     return paste_patches(frame, images, origins)
 
 
+# every setting of the query plan and its default (``map_localization.queries``)
+QUERY_DEFAULTS: dict[str, Any] = {
+    "features": None,  # None: the map's own configuration
+    "day_traversals": [],  # day traversals whose test frames are the day control
+    "stride": 1,
+    "methods": None,  # None: every method that converted frames
+    "baselines": {},  # name -> feature configuration, on the raw night frames
+    "composites": {},  # name -> {frame: <method>, patches: <method>}
+    "split": "test",
+}
+
+
 def plan_queries(
-    frame_index: pd.DataFrame,
-    data_split: pd.DataFrame,
-    converted_frames: Mapping,
-    sfm: SfMMap,
-    *,
-    features: str | dict | None = None,
-    day_traversals: list[str] | None = None,
-    stride: int = 1,
-    methods: list[str] | None = None,
-    baselines: Mapping[str, str] | None = None,
-    composites: Mapping[str, Mapping[str, str]] | None = None,
-    split: str = "test",
+    frame_index: pd.DataFrame, data_split: pd.DataFrame, converted_frames: Mapping, sfm: SfMMap, **conf: Any
 ) -> tuple[pd.DataFrame, list[tuple]]:
-    """The query frames (:func:`select_query_frames`) and their inputs (:func:`query_inputs`).
+    """The query frames (:func:`select_query_frames`) and their inputs (:func:`query_inputs`);
+    ``conf``: any key of :data:`QUERY_DEFAULTS`.
 
     Night frames are those every compared method converted, so every input is tested on the same
     frames. ``features`` defaults to the map's own configuration (baselines name theirs). Frames of
     a size other than the map camera's stop the run here, before any work."""
+    c = checks.with_defaults(QUERY_DEFAULTS, conf, "map_localization.queries")
+    methods, baselines, composites, features = c["methods"], c["baselines"], c["composites"], c["features"]
     intrinsics = sfm.intrinsics
     per_method = split_converted_keys(converted_frames)
     if methods is not None:
@@ -198,10 +212,10 @@ def plan_queries(
     frames = select_query_frames(
         frame_index,
         data_split,
-        day_traversals=list(day_traversals or []),
-        night_frames=shared,
-        stride=stride,
-        split=split,
+        shared,
+        day_traversals=list(c["day_traversals"] or []),
+        stride=c["stride"],
+        split=c["split"],
     )
     wrong = frames[(frames["width"] != intrinsics.width) | (frames["height"] != intrinsics.height)]
     if len(wrong):

@@ -99,7 +99,7 @@ def test_every_input_is_localized_from_its_own_pixels(per_frame):
 
 
 def test_the_composite_pastes_the_converted_patches_into_the_clahe_frame(wall_map, scene, run_params):
-    from night_pipeline.mapping.queries import build_queries, plan_queries
+    from night_pipeline.mapping.queries import QuerySources, build_queries, plan_queries
 
     sfm, _ = wall_map
     frames, inputs = plan_queries(
@@ -110,10 +110,7 @@ def test_the_composite_pastes_the_converted_patches_into_the_clahe_frame(wall_ma
         for q in build_queries(
             frames,
             inputs,
-            raw_root=scene["root"],
-            converted_frames=scene["converted"],
-            converted_patches=scene["converted_patches"],
-            patches=scene["patches"],
+            QuerySources(scene["root"], scene["converted"], scene["converted_patches"], scene["patches"]),
         )
         if q.input.endswith("signs") and q.frame_id == "night_1_00001"
     ]

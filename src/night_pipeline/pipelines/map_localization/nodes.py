@@ -9,14 +9,14 @@ import pandas as pd
 
 from night_pipeline.mapping.evaluate import cumulative_error_figure, per_frame_errors, summarise_localization
 from night_pipeline.mapping.localize import localize_queries
-from night_pipeline.mapping.queries import build_queries, plan_queries
+from night_pipeline.mapping.queries import QuerySources, build_queries, plan_queries
 from night_pipeline.mapping.sfm_map import SfMMap
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
-def localize_on_map(
+def localize_on_map(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     sfm_map: SfMMap,
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
@@ -29,14 +29,8 @@ def localize_on_map(
     as each translation method (and composite) converted it, localized against the day map; one
     row per frame, input and retrieval, with its errors."""
     frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_map, **params["queries"])
-    queries = build_queries(
-        frames,
-        inputs,
-        raw_root=params["raw_root"],
-        converted_frames=converted_frames,
-        converted_patches=converted_patches,
-        patches=patches,
-    )
+    sources = QuerySources(params["raw_root"], converted_frames, converted_patches, patches)
+    queries = build_queries(frames, inputs, sources)
     records = localize_queries(queries, sfm_map, total=len(inputs), **params["localize"])
     return per_frame_errors(records, frames)
 
