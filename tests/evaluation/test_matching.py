@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from night_pipeline.evaluation.matching import count_matches, image_quality, make_orb
-from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
+from night_pipeline.evaluation.statistics import Resampling, grouped_bootstrap_ci, paired_comparison
 
 ORB = {
     "nfeatures": 500,
@@ -85,8 +85,8 @@ def test_grouped_bootstrap_is_wider_than_the_patch_level_one():
     rng = np.random.default_rng(0)
     groups = np.repeat(np.arange(5), 10)
     values = np.repeat(rng.normal(50, 20, 5), 10) + rng.normal(0, 1, 50)
-    mean, lo, hi = grouped_bootstrap_ci(values, groups, seed=1)
-    _, plo, phi = grouped_bootstrap_ci(values, np.arange(50), seed=1)
+    mean, lo, hi = grouped_bootstrap_ci(values, groups, Resampling(seed=1))
+    _, plo, phi = grouped_bootstrap_ci(values, np.arange(50), Resampling(seed=1))
     assert lo < mean < hi and (hi - lo) > 2 * (phi - plo)
     assert mean == pytest.approx(values.mean())
 

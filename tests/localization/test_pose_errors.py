@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from night_pipeline.evaluation.statistics import Resampling
 from night_pipeline.geometry import camera_rotation, rotation_to_quaternion
 from night_pipeline.localization.errors import pose_errors, share_within, translation_error
 from night_pipeline.localization.stats import bootstrap_interval, summarise_errors
@@ -39,8 +40,8 @@ def test_binning_of_masked_fractions():
 
 def test_bootstrap_interval_brackets_the_median():
     v = np.random.default_rng(0).normal(10.0, 1.0, 400)
-    lo, hi = bootstrap_interval(v, np.median, n_boot=500, seed=1)
+    lo, hi = bootstrap_interval(v, np.median, Resampling(500, seed=1))
     assert lo < np.median(v) < hi and hi - lo < 0.5
-    s = summarise_errors(v, v / 10, n_boot=100)
+    s = summarise_errors(v, v / 10, Resampling(100))
     assert s["median_translation_m_lo"] <= s["median_translation_m"] <= s["median_translation_m_hi"]
     assert s["frames"] == 400

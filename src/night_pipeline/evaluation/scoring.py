@@ -21,7 +21,7 @@ from night_pipeline.evaluation.matching import (
     image_quality,
     make_orb,
 )
-from night_pipeline.evaluation.statistics import grouped_bootstrap_ci, paired_comparison
+from night_pipeline.evaluation.statistics import Resampling, grouped_bootstrap_ci, paired_comparison
 from night_pipeline.frames import read_frame
 from night_pipeline.parallel import ordered_map
 from night_pipeline.stages import StageSkipped
@@ -124,7 +124,7 @@ def _score_patch(job: tuple, params: dict) -> list[dict]:
 
 
 def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
-    n_boot, seed = int(params["bootstrap_samples"]), int(params["seed"])
+    resampling = Resampling(int(params["bootstrap_samples"]), seed=int(params["seed"]))
     proposed = params["proposed_method"]
     metrics = [
         "aligned_matches",
@@ -151,19 +151,19 @@ def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
         s = scores[scores["method"] == method]
         row = {"method": method, "patches": int(len(s)), "signs": int(s[group_col].nunique())}
         for m in metrics:
-            mean, lo, hi = grouped_bootstrap_ci(s[m].to_numpy(), s[group_col].to_numpy(), n_boot, seed=seed)
+            mean, lo, hi = grouped_bootstrap_ci(s[m].to_numpy(), s[group_col].to_numpy(), resampling)
             row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
         true = s[s["true_object"]]
         row["true_object_patches"] = int(len(true))
         mean, lo, hi = (grouped_bootstrap_ci(true["aligned_matches"].to_numpy(), true[group_col].to_numpy(),
-                                             n_boot, seed=seed) if len(true) else (np.nan,) * 3)
+                                             resampling) if len(true) else (np.nan,) * 3)
         row.update({"true_object_aligned_matches": mean, "true_object_aligned_matches_ci_low": lo,
                     "true_object_aligned_matches_ci_high": hi})
         row["thesis_reported_matches"] = reported.get(method)
         if base is not None and method != proposed:
             other = s.set_index("patch_id").loc[base.index]
             test = paired_comparison(
-                base["aligned_matches"], other["aligned_matches"], base[group_col], n_boot, seed
+                base["aligned_matches"], other["aligned_matches"], base[group_col], resampling
             )
             row.update({f"proposed_minus_this_{k}": v for k, v in test.items()})
         rows.append(row)
@@ -339,16 +339,11 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
 
 def summarise_frame_scores(frame_scores: pd.DataFrame, params: dict) -> pd.DataFrame:
     """A row per method: means with bootstrap intervals over test frames."""
-    rows = []
+    resampling, rows = Resampling(int(params["bootstrap_samples"]), seed=int(params["seed"])), []
     for method, s in frame_scores.groupby("method", sort=False):
         row = {"method": method, "frames": int(len(s))}
         for m in ["aligned_matches", "ransac_inliers", "thesis_matches", "ssim", "psnr", "mae"]:
-            mean, lo, hi = grouped_bootstrap_ci(
-                s[m].to_numpy(),
-                s["frame_id"].to_numpy(),
-                int(params["bootstrap_samples"]),
-                seed=int(params["seed"]),
-            )
+            mean, lo, hi = grouped_bootstrap_ci(s[m].to_numpy(), s["frame_id"].to_numpy(), resampling)
             row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
         rows.append(row)
     return pd.DataFrame(rows)

@@ -101,7 +101,7 @@ def evaluate_night_localization(
                     "method": method or "",
                     "traversal": trav,
                     "night_traversal": night_trav,  # the day row: at that traversal's places
-                    **summarise_errors(t, r, thresholds=thr, **boot),
+                    **summarise_errors(t, r, boot, thresholds=thr),
                 }
             )
             table = frames[["frame_id", "traversal", "condition"]].copy()

@@ -12,6 +12,7 @@ from night_pipeline.localization.errors import BENCHMARK_THRESHOLDS
 if TYPE_CHECKING:
     from torch import nn
 
+    from night_pipeline.evaluation.statistics import Resampling
     from night_pipeline.localization.data import FrameInputs
     from night_pipeline.localization.train import TrainConfig
 
@@ -46,13 +47,12 @@ def thresholds(params: dict) -> list[tuple[float, float]]:
     return [tuple(map(float, t)) for t in params.get("thresholds", BENCHMARK_THRESHOLDS)]
 
 
-def bootstrap_settings(params: dict) -> dict:
+def bootstrap_settings(params: dict) -> Resampling:
+    from night_pipeline.evaluation.statistics import Resampling
+
     b = params.get("bootstrap", {})
-    return {
-        "n_boot": int(b.get("n_boot", 1000)),
-        "confidence": float(b.get("confidence", 0.95)),
-        "seed": int(params.get("seed", 0)),
-    }
+    n_boot, level = int(b.get("n_boot", 1000)), float(b.get("confidence", 0.95))
+    return Resampling(n_boot, level, int(params.get("seed", 0)))
 
 
 def load_models(partitions: Mapping[str, Callable | nn.Module]) -> dict[str, nn.Module]:

@@ -285,8 +285,8 @@ def evaluate_poses(
                 **summarise_errors(
                     group["translation_error_m"].to_numpy(),
                     group["rotation_error_deg"].to_numpy(),
+                    boot,
                     thresholds=thr,
-                    **boot,
                 ),
             }
         )

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.evaluation.statistics import (
+    Resampling,
     grouped_bootstrap_ci,
     grouped_bootstrap_interval,
     paired_comparison,
@@ -48,15 +50,18 @@ def summarise_localization(
     thresholds: Sequence[Sequence[float]],
     references: Sequence[str] = (),
     comparison_threshold: Sequence[float] = (0.5, 5.0),
-    n_boot: int = 1000,
-    confidence: float = 0.95,
-    seed: int = 0,
+    **bootstrap: Any,
 ) -> pd.DataFrame:
     """One row per (traversal, retrieval, input): frames, failures by reason, median errors with
     intervals resampled by place, the share within each threshold (with its interval for
     ``comparison_threshold``), and for every input a paired comparison on the same frames against
     each of ``references`` (inputs named in advance): the difference in the share within
-    ``comparison_threshold``, its place-resampled interval and a Wilcoxon test over places."""
+    ``comparison_threshold``, its place-resampled interval and a Wilcoxon test over places.
+    ``bootstrap``: ``n_boot`` (1000), ``confidence`` (0.95), ``seed`` (0)."""
+    b = checks.with_defaults(
+        {"n_boot": 1000, "confidence": 0.95, "seed": 0}, bootstrap, "map_localization.summary"
+    )
+    resampling = Resampling(int(b["n_boot"]), float(b["confidence"]), int(b["seed"]))
     m, d = (float(v) for v in comparison_threshold)
     label = threshold_label(m, d)
     df = per_frame.assign(
@@ -76,19 +81,17 @@ def summarise_localization(
         for reason in FAILURE_REASONS:
             row[f"failures_{reason}"] = int(reasons.get(reason, 0))
         for col, short in (("translation_error_m", "translation_m"), ("rotation_error_deg", "rotation_deg")):
-            med, lo, hi = grouped_bootstrap_interval(
-                g[col], g["place_id"], np.median, n_boot, confidence, seed
-            )
+            med, lo, hi = grouped_bootstrap_interval(g[col], g["place_id"], np.median, resampling)
             row[f"median_{short}"], row[f"median_{short}_lo"], row[f"median_{short}_hi"] = med, lo, hi
         row.update(share_within(g["translation_error_m"], g["rotation_error_deg"], thresholds))
-        _, lo, hi = grouped_bootstrap_ci(g["_ok"], g["place_id"], n_boot, confidence, seed)
+        _, lo, hi = grouped_bootstrap_ci(g["_ok"], g["place_id"], resampling)
         row[f"{label}_lo"], row[f"{label}_hi"] = lo, hi
         for ref in references:
             other = df[(df["traversal"] == trav) & (df["retrieval"] == retrieval) & (df["input"] == ref)]
             if not len(other):
                 continue
             both = g.merge(other[["frame_id", "_ok"]], on="frame_id", suffixes=("", "_ref"))
-            cmp = paired_comparison(both["_ok"], both["_ok_ref"], both["place_id"], n_boot=n_boot, seed=seed)
+            cmp = paired_comparison(both["_ok"], both["_ok_ref"], both["place_id"], resampling)
             key = "vs_" + re.sub(r"[^0-9a-z]+", "_", ref.lower()).strip("_")
             row[f"{key}_difference"] = cmp["mean_difference"]
             row[f"{key}_lo"], row[f"{key}_hi"] = cmp["ci_low"], cmp["ci_high"]
