@@ -59,7 +59,7 @@ def summarise_localization(
     ``comparison_threshold``, its place-resampled interval and a Wilcoxon test over places.
     ``bootstrap``: ``n_boot`` (1000), ``confidence`` (0.95), ``seed`` (0)."""
     b = checks.with_defaults(
-        {"n_boot": 1000, "confidence": 0.95, "seed": 0}, bootstrap, "map_localization.summary"
+        {"n_boot": 1000, "confidence": 0.95, "seed": 0}, bootstrap, "map_localization.evaluation"
     )
     resampling = Resampling(int(b["n_boot"]), float(b["confidence"]), int(b["seed"]))
     m, d = (float(v) for v in comparison_threshold)

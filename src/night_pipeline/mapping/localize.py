@@ -8,14 +8,16 @@ never an exception.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from functools import partial
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from night_pipeline import checks
 from night_pipeline.geometry import rotation_to_quaternion
 from night_pipeline.ingestion.decode import load_image
 from night_pipeline.mapping.features import LocalFeatures, extract, to_colmap
@@ -59,26 +61,27 @@ def retrieve_nearest(sfm: SfMMap, centre: np.ndarray, k: int) -> list[str]:
     return sfm.frames["frame_id"].iloc[np.argsort(d, kind="stable")[: int(k)]].astype(str).tolist()
 
 
+# the settings of each step of localizing one query, and their defaults (hloc's confs: one dict per
+# step; ``map_localization.localize`` in parameters_map_localization.yml names what differs)
+MATCH_DEFAULTS: dict[str, Any] = {"ratio": 0.8, "mutual": True}  # descriptor matching to map frames
+POSE_DEFAULTS: dict[str, Any] = {"max_error_px": 12.0, "min_matches": 12, "min_inliers": 12}  # PnP
+QUERY_DEFAULTS: dict[str, Any] = {"k": 5, "retrievals": ("global", "oracle"), "match": {}, "pose": {}}
+
+
 def matches_2d3d(
-    query: LocalFeatures,
-    sfm: SfMMap,
-    map_frames: list[str],
-    *,
-    ratio: float = 0.8,
-    mutual: bool = True,
-    cache: dict | None = None,
+    query: LocalFeatures, sfm: SfMMap, map_frames: list[str], cache: dict | None = None, **match: Any
 ) -> tuple[np.ndarray, np.ndarray]:
     """2-D query points (COLMAP pixel coordinates) and the 3-D map points they match, through every
     map frame in ``map_frames``; a query keypoint matched to one 3-D point twice counts once.
-    ``cache`` (a dict kept for one query) saves matching a map frame twice, e.g. for two retrievals."""
+    ``cache`` (a dict kept for one query) saves matching a map frame twice, e.g. for two retrievals.
+    ``match``: the keys of :data:`MATCH_DEFAULTS`."""
+    match = checks.with_defaults(MATCH_DEFAULTS, match, "map_localization.localize.match")
     pairs: set[tuple[int, int]] = set()
     cache = {} if cache is None else cache
     for fid in map_frames:
         if fid not in cache:
             ids = sfm.points3D_of(fid)
-            m = match_descriptors(
-                query.descriptors, sfm.features(fid).descriptors, ratio=ratio, mutual=mutual
-            )
+            m = match_descriptors(query.descriptors, sfm.features(fid).descriptors, **match)
             m = m[ids[m[:, 1]] >= 0]
             cache[fid] = list(zip(m[:, 0].tolist(), ids[m[:, 1]].tolist(), strict=True))
         pairs.update(cache[fid])
@@ -88,17 +91,13 @@ def matches_2d3d(
     return to_colmap(query.points[q_idx]), sfm.xyz(p_ids)
 
 
-def estimate_pose(
-    points2d: np.ndarray,
-    points3d: np.ndarray,
-    sfm: SfMMap,
-    *,
-    max_error_px: float = 12.0,
-    min_matches: int = 12,
-    min_inliers: int = 12,
-) -> QueryResult:
-    """Absolute pose of the map's camera from 2-D–3-D correspondences (pycolmap LO-RANSAC)."""
+def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, **pose: Any) -> QueryResult:
+    """Absolute pose of the map's camera from 2-D–3-D correspondences (pycolmap LO-RANSAC);
+    ``pose``: the keys of :data:`POSE_DEFAULTS`."""
     import pycolmap
+
+    pose = checks.with_defaults(POSE_DEFAULTS, pose, "map_localization.localize.pose")
+    max_error_px, min_matches, min_inliers = pose["max_error_px"], pose["min_matches"], pose["min_inliers"]
 
     n = len(points2d)
     if n < max(4, min_matches):
@@ -124,18 +123,13 @@ def estimate_pose(
 
 
 def localize(
-    query: LocalFeatures,
-    sfm: SfMMap,
-    map_frames: list[str],
-    *,
-    ratio: float = 0.8,
-    mutual: bool = True,
-    cache: dict | None = None,
-    **pose_options,
+    query: LocalFeatures, sfm: SfMMap, map_frames: list[str], cache: dict | None = None, **options: Any
 ) -> QueryResult:
-    """The pose of one query from its features and its retrieved map frames."""
-    p2d, p3d = matches_2d3d(query, sfm, map_frames, ratio=ratio, mutual=mutual, cache=cache)
-    return estimate_pose(p2d, p3d, sfm, **pose_options)
+    """The pose of one query from its features and its retrieved map frames; ``options``: keys of
+    :data:`MATCH_DEFAULTS` and of :data:`POSE_DEFAULTS`."""
+    match = {k: v for k, v in options.items() if k in MATCH_DEFAULTS}
+    p2d, p3d = matches_2d3d(query, sfm, map_frames, cache, **match)
+    return estimate_pose(p2d, p3d, sfm, **{k: v for k, v in options.items() if k not in MATCH_DEFAULTS})
 
 
 @dataclass(frozen=True)
@@ -151,18 +145,13 @@ class Query:
     image: np.ndarray | None = None
 
 
-def localize_query(
-    query: Query,
-    *,
-    sfm: SfMMap,
-    k: int = 5,
-    retrievals: Sequence[str] = ("global", "oracle"),
-    match: dict | None = None,
-    pose: dict | None = None,
-) -> list[dict]:
+def localize_query(query: Query, sfm: SfMMap, **options: Any) -> list[dict]:
     """Localize one query with each retrieval (``global``: the map frames of most similar global
     descriptor, computed on the input as given with the map's own descriptor settings; ``oracle``:
-    the map frames nearest its true position). One record per retrieval."""
+    the map frames nearest its true position). One record per retrieval. ``options``: the keys
+    of :data:`QUERY_DEFAULTS` (``k`` map frames retrieved; ``match`` and ``pose`` settings)."""
+    o = checks.with_defaults(QUERY_DEFAULTS, options, "map_localization.localize")
+    k, retrievals, match, pose = o["k"], o["retrievals"], o["match"], o["pose"]
     image = query.image if query.image is not None else load_image(query.path)
     check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
     feats = extract(image, query.features)
@@ -189,17 +178,13 @@ def localize_query(
 
 
 def localize_queries(
-    queries: Iterable[Query],
-    sfm: SfMMap,
-    *,
-    workers: int = 1,
-    chunksize: int = 4,
-    progress: bool = True,
-    total: int | None = None,
-    **options,
+    queries: Iterable[Query], sfm: SfMMap, total: int | None = None, **options: Any
 ) -> pd.DataFrame:
-    """Every query localized (:func:`localize_query` with ``options``) on ``workers`` processes, in
-    order; one row per query and retrieval."""
+    """Every query localized (:func:`localize_query` with ``options``) in order, one row per query
+    and retrieval; ``workers`` processes (1), ``chunksize`` queries per task (4) and ``progress``
+    (a bar over ``total`` queries) are taken from ``options`` first."""
+    workers, chunksize = options.pop("workers", 1), options.pop("chunksize", 4)
+    progress = options.pop("progress", True)
     with tqdm(total=total, desc="map localization", unit="query", disable=not progress) as bar:
         records = [
             rec
