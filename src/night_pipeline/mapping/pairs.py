@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+from night_pipeline import checks
 
 
 def viewing_angles_deg(rotations: np.ndarray, i: int, others: np.ndarray) -> np.ndarray:
@@ -12,19 +16,23 @@ def viewing_angles_deg(rotations: np.ndarray, i: int, others: np.ndarray) -> np.
     return np.degrees(np.arccos(cos))
 
 
-def pairs_from_poses(
-    centres: np.ndarray,
-    rotations: np.ndarray,
-    *,
-    max_distance_m: float,
-    max_angle_deg: float,
-    max_pairs_per_frame: int | None = None,
-    min_distance_m: float = 0.0,
-) -> list[tuple[int, int]]:
+PAIR_DEFAULTS: dict[str, Any] = {
+    "max_distance_m": 4.0,
+    "max_angle_deg": 30.0,
+    "max_pairs_per_frame": None,  # None: all
+    "min_distance_m": 0.0,
+}
+
+
+def pairs_from_poses(centres: np.ndarray, rotations: np.ndarray, **conf: Any) -> list[tuple[int, int]]:
     """Pairs ``(i, j)``, ``i < j``, of cameras whose centres lie between ``min_distance_m`` and
     ``max_distance_m`` apart and whose optical axes differ by at most ``max_angle_deg``; each frame
-    keeps its ``max_pairs_per_frame`` nearest partners (None: all)."""
+    keeps its ``max_pairs_per_frame`` nearest partners. ``conf``: the keys of :data:`PAIR_DEFAULTS`."""
     from scipy.spatial import cKDTree
+
+    c = checks.with_defaults(PAIR_DEFAULTS, conf, "mapping.build.pairs")
+    max_distance_m, max_angle_deg = c["max_distance_m"], c["max_angle_deg"]
+    max_pairs_per_frame, min_distance_m = c["max_pairs_per_frame"], c["min_distance_m"]
 
     if max_distance_m <= 0 or max_angle_deg <= 0:
         raise ValueError(

@@ -183,9 +183,9 @@ def _match_map_pair(
 BUILD_DEFAULTS: dict[str, Any] = {
     "features": "sift",  # a name of CONFS, or a dict with "base" and overrides
     "matcher": {"ratio": 0.8, "mutual": True},
-    "pairs": {"max_distance_m": 4.0, "max_angle_deg": 30.0, "max_pairs_per_frame": 4},
+    "pairs": {"max_pairs_per_frame": 4},  # updates mapping.pairs.PAIR_DEFAULTS
     "max_epipolar_px": 4.0,  # matches farther from their epipolar line (known poses) are dropped
-    "triangulation": {},
+    "triangulation": {},  # see mapping.triangulation.TRIANGULATION_DEFAULTS
     "retrieval": {},
     "min_points": 100,
     "workers": 1,
@@ -264,7 +264,7 @@ def build_map(
     matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
     reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
     # one thread: multi-threaded triangulation sums in varying order (last-digit differences)
-    rec = triangulate(reference, keypoints, matches, num_threads=1, **(c["triangulation"] or {}))
+    rec = triangulate(reference, keypoints, matches, **{**(c["triangulation"] or {}), "num_threads": 1})
     stats = map_statistics(rec)
     if stats["points3D"] < min_points:
         raise ValueError(

@@ -11,9 +11,11 @@ import contextlib
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from night_pipeline import checks
 from night_pipeline.geometry import Intrinsics
 
 
@@ -75,19 +77,29 @@ def reference_reconstruction(
     return rec
 
 
+# pycolmap's point triangulation settings used here, and their defaults (``mapping.build.triangulation``)
+TRIANGULATION_DEFAULTS: dict[str, Any] = {
+    "min_angle_deg": 1.5,  # smallest triangulation angle kept
+    "max_reprojection_px": 4.0,  # observations farther from their point are filtered
+    "num_threads": 1,
+    "verbose": False,  # COLMAP's own log
+}
+
+
 def triangulate(
     reference,
     keypoints: Mapping[str, np.ndarray],
     matches: Mapping[tuple[str, str], np.ndarray],
-    *,
-    min_angle_deg: float = 1.5,
-    max_reprojection_px: float = 4.0,
-    num_threads: int = 1,
-    verbose: bool = False,
+    **options: Any,
 ):
     """Triangulate the verified ``matches`` (``{(name0, name1): (M, 2) indices}``) into
-    ``reference`` with its poses fixed; returns the triangulated reconstruction."""
+    ``reference`` with its poses fixed; returns the triangulated reconstruction. ``options``: the
+    keys of :data:`TRIANGULATION_DEFAULTS`."""
     import pycolmap
+
+    o = checks.with_defaults(TRIANGULATION_DEFAULTS, options, "mapping.build.triangulation")
+    min_angle_deg, max_reprojection_px = o["min_angle_deg"], o["max_reprojection_px"]
+    num_threads, verbose = o["num_threads"], o["verbose"]
 
     ids = {image.name: image_id for image_id, image in reference.images.items()}
     with tempfile.TemporaryDirectory(prefix="night_pipeline_colmap_") as tmp:
