@@ -11,10 +11,12 @@ points near the image border by a few per cent of the diagonal.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
 
+from night_pipeline import checks
 from night_pipeline.pairing.features import Features
 
 NO_HOMOGRAPHY = [float("nan")] * 9
@@ -63,9 +65,12 @@ def homography_deviation(h: np.ndarray, width: int, height: int) -> float:
 RANSAC_METHODS = {"usac": cv2.USAC_DEFAULT, "ransac": cv2.RANSAC, "magsac": cv2.USAC_MAGSAC}
 
 
-def verify_pair(night: Features, day: Features, *, ratio: float = 0.8, ransac_px: float = 4.0,
-                min_matches: int = 8, method: str = "usac") -> Verification:
-    """Ratio-test matches, then a RANSAC homography from the day frame onto the night frame.
+VERIFY_DEFAULTS: dict[str, Any] = {"ratio": 0.8, "ransac_px": 4.0, "min_matches": 8, "method": "usac"}
+
+
+def verify_pair(night: Features, day: Features, **conf: Any) -> Verification:
+    """Ratio-test matches, then a RANSAC homography from the day frame onto the night frame
+    (``conf``: the keys of :data:`VERIFY_DEFAULTS`).
 
     ``ransac_px`` is the reprojection threshold in working-image pixels (scaled to the
     originals). ``method``: ``usac`` (OpenCV's USAC RANSAC with local optimisation; about 100x
@@ -73,14 +78,17 @@ def verify_pair(night: Features, day: Features, *, ratio: float = 0.8, ransac_px
     it to its iteration limit), ``ransac`` (classic) or ``magsac``. Returns zero inliers when
     no homography can be fitted.
     """
+    c = checks.with_defaults(VERIFY_DEFAULTS, conf, "pairing verification")
+    ratio, ransac_px, min_matches, method = c["ratio"], c["ransac_px"], c["min_matches"], c["method"]
     day_pts, night_pts = ratio_matches(night, day, ratio)
     if len(day_pts) < max(4, int(min_matches)):
         return Verification(0, len(day_pts), None, float("inf"), float("inf"))
     thresh = float(ransac_px) / max(night.scale, 1e-9)
     if method not in RANSAC_METHODS:
         raise ValueError(f"RANSAC method {method!r}: expected one of {sorted(RANSAC_METHODS)}")
-    h, mask = cv2.findHomography(day_pts, night_pts, RANSAC_METHODS[method], thresh, maxIters=2000,
-                                 confidence=0.995)
+    h, mask = cv2.findHomography(
+        day_pts, night_pts, RANSAC_METHODS[method], thresh, maxIters=2000, confidence=0.995
+    )
     if h is None or mask is None or not np.isfinite(h).all():
         return Verification(0, len(day_pts), None, float("inf"), float("inf"))
     inl = mask.ravel().astype(bool)
@@ -89,7 +97,15 @@ def verify_pair(night: Features, day: Features, *, ratio: float = 0.8, ransac_px
         if refined is not None and np.isfinite(refined).all():
             h = refined
     diag = float(np.hypot(night.width, night.height))
-    flow = float(np.median(np.linalg.norm(night_pts[inl] - day_pts[inl], axis=1)) / diag) if inl.any() \
+    flow = (
+        float(np.median(np.linalg.norm(night_pts[inl] - day_pts[inl], axis=1)) / diag)
+        if inl.any()
         else float("inf")
-    return Verification(int(inl.sum()), len(day_pts), h / h[2, 2] if h[2, 2] else h, flow,
-                        homography_deviation(h, night.width, night.height))
+    )
+    return Verification(
+        int(inl.sum()),
+        len(day_pts),
+        h / h[2, 2] if h[2, 2] else h,
+        flow,
+        homography_deviation(h, night.width, night.height),
+    )
