@@ -47,8 +47,8 @@ def test_refinement_recovers_a_parallax_shift_the_frame_homography_misses():
     assert aligned.score > 0.5
     assert aligned.shift_px == pytest.approx((5.0, -4.0), abs=1.0)
     x0, y0 = centred_window(164, 114, 64, 320, 240)
-    night_patch, day_patch, inside = cut_pair(night, day, aligned.night_to_day, x0, y0, 64)
-    _, naive_patch, _ = cut_pair(night, day, np.linalg.inv(h), x0, y0, 64)
+    night_patch, day_patch, inside = cut_pair(night, day, aligned.night_to_day, (x0, y0), 64)
+    _, naive_patch, _ = cut_pair(night, day, np.linalg.inv(h), (x0, y0), 64)
     assert inside == 1.0
     sign_region = (slice(100 - y0, 128 - y0), slice(150 - x0, 178 - x0))
     face = np.zeros((28, 28), bool)
@@ -73,7 +73,7 @@ def test_an_object_with_no_counterpart_in_the_day_frame_scores_low():
 def test_cut_pair_reports_day_pixels_from_outside_the_frame():
     night, day, _, _ = _scene()
     far = np.array([[1.0, 0, 200.0], [0, 1, 0], [0, 0, 1]])  # night -> far right of the day frame
-    _, _, inside = cut_pair(night, day, far, 100, 50, 64)
+    _, _, inside = cut_pair(night, day, far, (100, 50), 64)
     assert 0.0 < inside < 1.0
 
 
@@ -88,6 +88,6 @@ def test_a_frame_homography_that_is_wrong_at_the_object_falls_back_to_its_local_
     assert aligned.model == "local_similarity"
     assert aligned.score > 0.5
     x0, y0 = centred_window(164, 114, 64, 320, 240)
-    night_patch, day_patch, _ = cut_pair(night, day, aligned.night_to_day, x0, y0, 64)
+    night_patch, day_patch, _ = cut_pair(night, day, aligned.night_to_day, (x0, y0), 64)
     region = (slice(100 - y0, 128 - y0), slice(150 - x0, 178 - x0))
     assert np.corrcoef(night_patch[region].ravel(), day_patch[region].ravel())[0, 1] > 0.8

@@ -16,9 +16,12 @@ keypoints, off by the sign's parallax.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
+
+from night_pipeline import checks
 
 
 def centred_window(cx: float, cy: float, size: int, width: int, height: int) -> tuple[int, int]:
@@ -76,15 +79,27 @@ def _local_similarity(day_to_night: np.ndarray, cx: float, cy: float) -> np.ndar
     return np.linalg.inv(night_to_day)
 
 
-def align_object(night: np.ndarray, day: np.ndarray, day_to_night: np.ndarray,
-                 box: tuple[int, int, int, int], margin_px: int = 8, search_px: int = 24,
-                 scales: tuple[float, ...] = (0.92, 0.96, 1.0, 1.04, 1.08)) -> Alignment:
+# the template around the object (``margin_px``), the translations searched (``search_px``) and
+# the scales tried, with their defaults
+SEARCH_DEFAULTS: dict[str, Any] = {"margin_px": 8, "search_px": 24, "scales": (0.92, 0.96, 1.0, 1.04, 1.08)}
+
+
+def align_object(
+    night: np.ndarray,
+    day: np.ndarray,
+    day_to_night: np.ndarray,
+    box: tuple[int, int, int, int],
+    **search: Any,
+) -> Alignment:
     """Refine the day->night frame homography around the object in ``box`` (night pixels,
-    ``x0, y0, x1, y1`` exclusive) and return the night->day mapping of the object's region.
+    ``x0, y0, x1, y1`` exclusive) and return the night->day mapping of the object's region;
+    ``search``: the keys of :data:`SEARCH_DEFAULTS`.
 
     Two starting models are searched — the frame homography and its similarity reduction at the
     object — and the better fit is kept.
     """
+    c = checks.with_defaults(SEARCH_DEFAULTS, search, "patches alignment")
+    margin_px, search_px, scales = c["margin_px"], c["search_px"], c["scales"]
     h, w = night.shape[:2]
     x0, y0, x1, y1 = box
     tx0, ty0 = max(x0 - margin_px, 0), max(y0 - margin_px, 0)
@@ -96,8 +111,10 @@ def align_object(night: np.ndarray, day: np.ndarray, day_to_night: np.ndarray,
     sx0, sy0 = max(tx0 - search_px, 0), max(ty0 - search_px, 0)
     sx1, sy1 = min(tx1 + search_px, w), min(ty1 + search_px, h)
     found = []
-    for name, start in (("frame_homography", day_to_night),
-                        ("local_similarity", _local_similarity(day_to_night, cx, cy))):
+    for name, start in (
+        ("frame_homography", day_to_night),
+        ("local_similarity", _local_similarity(day_to_night, cx, cy)),
+    ):
         warped = cv2.warpPerspective(day, start, (w, h), flags=cv2.INTER_LINEAR)
         valid = cv2.warpPerspective(np.ones(day.shape[:2], np.uint8), start, (w, h)) > 0
         best = (-2.0, 0.0, 0.0, 1.0)
@@ -118,16 +135,19 @@ def align_object(night: np.ndarray, day: np.ndarray, day_to_night: np.ndarray,
             score = min(score, float(ok_region.mean()) * score)
         # night pixel x -> position in the warped day frame: c + s (x - c) + d
         a_full = np.array([[s, 0, (1 - s) * cx + dx], [0, s, (1 - s) * cy + dy], [0, 0, 1.0]])
-        found.append(Alignment(np.linalg.inv(start) @ a_full, float(score), (float(dx), float(dy)),
-                               float(s), name))
+        found.append(
+            Alignment(np.linalg.inv(start) @ a_full, float(score), (float(dx), float(dy)), float(s), name)
+        )
     return max(found, key=lambda a: a.score)
 
 
-def cut_pair(night: np.ndarray, day: np.ndarray, night_to_day: np.ndarray, x0: int, y0: int,
-             size: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """The night patch at ``(x0, y0)`` and the day patch resampled onto it through
+def cut_pair(
+    night: np.ndarray, day: np.ndarray, night_to_day: np.ndarray, origin: tuple[int, int], size: int
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The night patch at ``origin = (x0, y0)`` and the day patch resampled onto it through
     ``night_to_day``; also the share of day-patch pixels that came from inside the day frame."""
-    night_patch = night[y0:y0 + size, x0:x0 + size]
+    x0, y0 = origin
+    night_patch = night[y0 : y0 + size, x0 : x0 + size]
     shift = np.array([[1, 0, x0], [0, 1, y0], [0, 0, 1]], np.float64)
     to_day = night_to_day @ shift  # patch pixel -> day pixel
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP

@@ -119,10 +119,12 @@ def _object_splits(objects: pd.DataFrame) -> pd.Series:
     return best.set_index("object_id")["split"]
 
 
-def _frame_patch_pairs(job: tuple, *, root: Path, size: int, min_area: int, threshold: float, align_on: str,
-                       margin: int, search: int) -> tuple[list[dict], dict[str, np.ndarray], Counter]:
-    """The patch pairs of one verified night frame: its rows, ``night | day`` images and drop reasons."""
+def _frame_patch_pairs(job: tuple, cut: dict) -> tuple[list[dict], dict[str, np.ndarray], Counter]:
+    """The patch pairs of one verified night frame: its rows, ``night | day`` images and drop
+    reasons; ``cut``: root, size, min_area, threshold, align_on, margin, search."""
     frame_id, group, night_path, day_frame_id, day_path, day_to_night = job
+    root, size, min_area, threshold = cut["root"], cut["size"], cut["min_area"], cut["threshold"]
+    align_on, margin, search = cut["align_on"], cut["margin"], cut["search"]
     night, day = _load(root, night_path), _load(root, day_path)
     h, w = night.shape
     rows, images, dropped = [], {}, Counter()
@@ -135,14 +137,15 @@ def _frame_patch_pairs(job: tuple, *, root: Path, size: int, min_area: int, thre
             continue
         x0, y0 = centred_window(obj.cx, obj.cy, size, w, h)
         if align_on == "patch":  # the whole window, where the pair's keypoints are
-            aligned = align_object(night, day, day_to_night, (x0, y0, x0 + size, y0 + size), 0, search)
+            window = (x0, y0, x0 + size, y0 + size)
+            aligned = align_object(night, day, day_to_night, window, margin_px=0, search_px=search)
         else:  # the object's box and a margin: the sign itself, whatever its background does
             box = tuple(int(round(v)) for v in (obj.x0, obj.y0, obj.x1, obj.y1))
-            aligned = align_object(night, day, day_to_night, box, margin, search)
+            aligned = align_object(night, day, day_to_night, box, margin_px=margin, search_px=search)
         if aligned.score < threshold:
             dropped["alignment_below_threshold"] += 1
             continue
-        night_patch, day_patch, inside = cut_pair(night, day, aligned.night_to_day, x0, y0, size)
+        night_patch, day_patch, inside = cut_pair(night, day, aligned.night_to_day, (x0, y0), size)
         if inside < 1.0:
             dropped["day_patch_leaves_day_frame"] += 1
             continue
@@ -167,14 +170,12 @@ def extract_patch_pairs(
     frame_index: pd.DataFrame,
     frame_pairs: pd.DataFrame,
     params: dict,
-    size_check: dict | None = None,
     *,
     one_split_per_object: bool = True,
 ) -> tuple[dict[str, Callable[[], np.ndarray]], pd.DataFrame, dict]:
     """Square patches around every patch-class object in a verified night frame, each with the
     pixel-aligned day patch of the same place (the frame homography refined on the patch window,
     or on the object's box with ``align_on: object``).
-    ``size_check`` only orders this node after :func:`check_translation_sizes`.
     ``one_split_per_object``: a sign's patches all go to the split of the frame where it looks
     largest (unseen places); off for a protocol whose test drive revisits the training signs.
 
@@ -210,9 +211,9 @@ def extract_patch_pairs(
         jobs.append((frame_id, group, paths[frame_id], pair["day_frame_id"], paths[pair["day_frame_id"]],
                      np.asarray(pair["homography"], float).reshape(3, 3)))
     bar = tqdm(total=len(jobs), desc="patch pairs", unit="frame")
-    work = partial(_frame_patch_pairs, root=root, size=size, min_area=min_area, threshold=threshold,
-                   align_on=align_on, margin=int(params.get("margin_px", 8)),
-                   search=int(params.get("search_px", 24)))
+    cut = {"root": root, "size": size, "min_area": min_area, "threshold": threshold, "align_on": align_on,
+           "margin": int(params.get("margin_px", 8)), "search": int(params.get("search_px", 24))}
+    work = partial(_frame_patch_pairs, cut=cut)
     try:
         for frame_rows, frame_images, frame_dropped in ordered_map(
                 work, jobs, workers=_workers(params), chunksize=int(params.get("chunksize", 4)),

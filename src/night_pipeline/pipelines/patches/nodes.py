@@ -41,7 +41,7 @@ def collect_semantic_objects(
     return extract.collect_semantic_objects(frame_index, annotations, instances, data_split, params)
 
 
-def extract_patch_pairs(
+def extract_patch_pairs(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     semantic_objects: pd.DataFrame,
     frame_index: pd.DataFrame,
     frame_pairs: pd.DataFrame,
@@ -50,10 +50,12 @@ def extract_patch_pairs(
     size_check: dict | None = None,
 ) -> tuple[dict[str, Callable[[], np.ndarray]], pd.DataFrame, dict]:
     """Aligned night/day patch pairs around every sign in a verified night frame (test patches
-    thinned as the protocol says; ``None``: every one), and the report."""
+    thinned as the protocol says; ``None``: every one), and the report. ``size_check`` only
+    orders this node after ``check_translation_sizes``."""
+    del size_check
     conf = None if protocol is None else protocols.Protocol.from_params(protocol)
     pairs, index, report = extract.extract_patch_pairs(
-        semantic_objects, frame_index, frame_pairs, params, size_check,
+        semantic_objects, frame_index, frame_pairs, params,
         one_split_per_object=conf is None or conf.split == "by_place",
     )
     return (pairs, index, report) if conf is None else protocols.thin_patch_set(pairs, index, report, conf)
