@@ -105,7 +105,9 @@ def main() -> None:
         frames = {name: catalog.load(name) for name in FRAME_DATA}
         params = catalog.load("params:patches")
     patches, pairs, control = known_map_patches(protocol, frames, params)
-    data = [patches, pairs, frames["frame_pairs"], frames["frame_index"], frames["split"]]
+    data = fitting.TranslationData(
+        patches, pairs, frames["frame_pairs"], frames["frame_index"], frames["split"]
+    )
     name = "_".join(f"{k}{v}" for k, v in sorted(recipe.items())) or "default"
     translation["enabled"] = ["patch_pix2pix", "clahe"]
     translation["methods"]["patch_pix2pix"].update(recipe)
@@ -113,12 +115,12 @@ def main() -> None:
     translation["data"]["max_test_frames"] = 0  # patches only: no whole frame is converted beyond theirs
 
     start = time.perf_counter()
-    translators, _ = fitting.fit_translators(*data, translation)
+    translators, _ = fitting.fit_translators(data, translation)
     fit_s = time.perf_counter() - start
-    converted, _ = fitting.convert_test_set(translators, *data, translation)
+    converted, _ = fitting.convert_test_set(translators, data, translation)
     result = {
         "recipe": recipe,
-        "train_pairs": int((data[0]["split"] == "train").sum()),
+        "train_pairs": int((patches["split"] == "train").sum()),
         "fit_s": round(fit_s),
         "map_day": _target(converted, pairs, patches, evaluation),
         "control_day": _target(converted, *control, evaluation),

@@ -5,6 +5,7 @@ converting the test patches and night test frames, and the loss figure (no Kedro
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -52,17 +53,25 @@ def _frame_pairs(
     return verified[verified["split"] == split].sort_values("night_frame_id")
 
 
-def _training_data(  # noqa: PLR0913  (every source a method may fit on)
-    kind: str,
-    patches: pd.DataFrame | None,
-    patch_pairs: dict,
-    frame_pairs: pd.DataFrame,
-    frame_index: pd.DataFrame,
-    data_split: pd.DataFrame,
-    root: Path,
-    data: dict,
+@dataclass(frozen=True)
+class TranslationData:
+    """What the methods fit on and convert: the patches index (``None``: no patches were cut, e.g.
+    a drive without labels) with its ``night | day`` images, the frame pairing, the frame index and
+    the split (the protocol's)."""
+
+    patches: pd.DataFrame | None
+    patch_pairs: dict
+    frame_pairs: pd.DataFrame
+    frame_index: pd.DataFrame
+    data_split: pd.DataFrame
+
+
+def _training_data(
+    kind: str, run: TranslationData, root: Path, data: dict
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Night and day training images of one kind of ``Translator.fits_on`` (empty when the run has none)."""
+    patches, patch_pairs, frame_pairs = run.patches, run.patch_pairs, run.frame_pairs
+    frame_index, data_split = run.frame_index, run.data_split
     from night_pipeline.translation.base import FIT_DATA
     from night_pipeline.translation.global_pix2pix import warp_day_onto_night
 
@@ -75,8 +84,10 @@ def _training_data(  # noqa: PLR0913  (every source a method may fit on)
             return [], []
         return _halves(patch_pairs, patches.loc[patches["split"] == "train", "patch_id"].tolist())
     if kind == "frame_pairs":
-        rows = _spread(list(_frame_pairs(frame_pairs, frame_index, data_split, "train").itertuples()),
-                       data.get("max_frame_pairs"))
+        rows = _spread(
+            list(_frame_pairs(frame_pairs, frame_index, data_split, "train").itertuples()),
+            data.get("max_frame_pairs"),
+        )
         night, day = [], []
         for r in rows:
             n = _gray(root / paths[r.night_frame_id])
@@ -96,24 +107,19 @@ def _training_data(  # noqa: PLR0913  (every source a method may fit on)
 
 
 def fit_translators(
-    patches: pd.DataFrame | None,
-    patch_pairs: dict,
-    frame_pairs: pd.DataFrame,
-    frame_index: pd.DataFrame,
-    data_split: pd.DataFrame,
-    params: dict,
+    run: TranslationData, params: dict
 ) -> tuple[dict[str, Translator], dict[str, pd.DataFrame]]:
     """Fit each enabled method on the first kind of data it fits on (``Translator.fits_on``) that
     this run has: paired training patches, whole aligned frame pairs, unpaired frames, or none.
 
-    ``patches`` is ``None`` for a drive without labels (no patches were cut). A method whose data
+    ``run.patches`` is ``None`` for a drive without labels (no patches were cut). A method whose data
     the run lacks, or a learned one with fewer than ``data.min_training_images`` night training
     images, is left out with a log line (and is absent from the fitted methods). Returns the
     fitted methods and their per-epoch loss tables.
     """
     from night_pipeline.translation.registry import build_translator, configured_method, get_translator_class
 
-    root = Path(params["raw_root"])
+    root, patches = Path(params["raw_root"]), run.patches
     data = params.get("data", {})
     minimum = checks.integer("translation.data.min_training_images", data.get("min_training_images", 1), 1)
     if patches is not None and not (patches["split"] == "train").any():
@@ -125,23 +131,35 @@ def fit_translators(
         cls = get_translator_class(method)
         for kind in cls.fits_on:
             if kind not in cache:
-                cache[kind] = _training_data(kind, patches, patch_pairs, frame_pairs, frame_index,
-                                             data_split, root, data)
+                cache[kind] = _training_data(kind, run, root, data)
             if kind == "nothing" or cache[kind][0]:
                 break
         else:
-            logger.warning("translation: %s left out: it fits on %s and this run has none", name,
-                           " or ".join(cls.fits_on))
+            logger.warning(
+                "translation: %s left out: it fits on %s and this run has none",
+                name,
+                " or ".join(cls.fits_on),
+            )
             continue
         night, day = cache[kind]
         if cls.trainable and len(night) < minimum:
-            logger.warning("translation: %s left out: %d night training image(s) of %s, fewer than "
-                           "translation.data.min_training_images (%d)", name, len(night), kind, minimum)
+            logger.warning(
+                "translation: %s left out: %d night training image(s) of %s, fewer than "
+                "translation.data.min_training_images (%d)",
+                name,
+                len(night),
+                kind,
+                minimum,
+            )
             continue
         translator = build_translator(method, settings, params.get("device", "auto"), int(params["seed"]))
         ckpt = Path(params["checkpoint_dir"]) / name if cls.trainable else None
-        table = translator.fit(night, day if kind != "nothing" else None, checkpoint_dir=ckpt,
-                               progress=bool(params.get("progress", True)))
+        table = translator.fit(
+            night,
+            day if kind != "nothing" else None,
+            checkpoint_dir=ckpt,
+            progress=bool(params.get("progress", True)),
+        )
         translators[name] = translator
         if cls.trainable and table is not None and len(table):
             losses[name] = table.assign(method=name)
@@ -149,13 +167,7 @@ def fit_translators(
 
 
 def convert_test_set(
-    translators: dict[str, Translator],
-    patches: pd.DataFrame,
-    patch_pairs: dict,
-    frame_pairs: pd.DataFrame,
-    frame_index: pd.DataFrame,
-    data_split: pd.DataFrame,
-    params: dict,
+    translators: dict[str, Translator], run: TranslationData, params: dict
 ) -> tuple[dict, dict]:
     """Convert the test patches and the night test frames with every fitted method.
 
@@ -165,6 +177,8 @@ def convert_test_set(
     """
     from night_pipeline.translation.registry import configured_method, get_translator_class
 
+    patches, patch_pairs, frame_pairs = run.patches, run.patch_pairs, run.frame_pairs
+    frame_index, data_split = run.frame_index, run.data_split
     root = Path(params["raw_root"])
     paths = frame_index.set_index("frame_id")["path"]
     if patches is None:  # a drive without labels: whole frames only

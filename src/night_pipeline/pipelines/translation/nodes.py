@@ -23,7 +23,7 @@ def _settings(params: dict, protocol: dict | None) -> dict:
     return protocols.translation_settings(params, protocols.Protocol.from_params(protocol))
 
 
-def fit_translators(
+def fit_translators(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     patches: pd.DataFrame | None,
     patch_pairs: dict,
     frame_pairs: pd.DataFrame,
@@ -34,11 +34,11 @@ def fit_translators(
 ) -> tuple[dict[str, Translator], dict[str, pd.DataFrame]]:
     """Every enabled method fitted on the data it declares (the protocol's training side, with the
     protocol's settings); the per-epoch loss tables."""
-    settings = _settings(params, protocol)
-    return fitting.fit_translators(patches, patch_pairs, frame_pairs, frame_index, protocol_split, settings)
+    run = fitting.TranslationData(patches, patch_pairs, frame_pairs, frame_index, protocol_split)
+    return fitting.fit_translators(run, _settings(params, protocol))
 
 
-def convert_test_set(  # noqa: PLR0913  (the methods, the patches and frames they convert, settings)
+def convert_test_set(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     translators: dict[str, Translator],
     patches: pd.DataFrame | None,
     patch_pairs: dict,
@@ -49,10 +49,8 @@ def convert_test_set(  # noqa: PLR0913  (the methods, the patches and frames the
     protocol: dict | None = None,
 ) -> tuple[dict, dict]:
     """The protocol's test patches and night test frames converted by every fitted method."""
-    settings = _settings(params, protocol)
-    return fitting.convert_test_set(
-        translators, patches, patch_pairs, frame_pairs, frame_index, protocol_split, settings
-    )
+    run = fitting.TranslationData(patches, patch_pairs, frame_pairs, frame_index, protocol_split)
+    return fitting.convert_test_set(translators, run, _settings(params, protocol))
 
 
 def plot_translation_losses(translation_losses: dict) -> Figure:
