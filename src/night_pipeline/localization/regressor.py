@@ -26,10 +26,13 @@ without the scale: only the step size of the optimiser changes.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import torch
 import torchvision
 from torch import nn
+
+from night_pipeline import checks
 
 BACKBONES = ("googlenet", "resnet18", "resnet34", "resnet50", "resnet152")
 BUILDER = "night_pipeline.localization.regressor.build_pose_regressor"
@@ -134,22 +137,33 @@ class PoseRegressor(nn.Module):
                 self.output_scale.copy_(new)
 
 
-def build_pose_regressor(
-    backbone: str = "resnet18",
-    in_channels: int = 3,
-    fc_units: int = 2048,
-    dropout: float = 0.12,
-    bn_momentum: float = 0.01,
-    checkpoint: str | None = None,
-    output_offset: list[float] | None = None,
-    output_scale: list[float] | None = None,
-) -> PoseRegressor:
-    """A ready pose regressor.
+# the head and input settings of the regressor, and their defaults (``localization.regressor.model``)
+HEAD_DEFAULTS: dict[str, Any] = {
+    "in_channels": 3,
+    "fc_units": 2048,
+    "dropout": 0.12,
+    "bn_momentum": 0.01,
+    "output_offset": None,  # the fixed output affine (see the module docstring)
+    "output_scale": None,
+}
 
-    ``checkpoint``: optional local torchvision weights for the backbone (``weights_only=True``);
-    ``output_offset`` / ``output_scale``: the fixed output affine (see the module docstring).
-    The model carries its config as ``night_pipeline_config`` (``TorchModelDataset`` rebuilds it).
+
+def build_pose_regressor(
+    backbone: str = "resnet18", checkpoint: str | None = None, **kwargs: Any
+) -> PoseRegressor:
+    """A ready pose regressor, as torchvision's builders: the backbone by name, its optional local
+    torchvision weights (``checkpoint``, ``weights_only=True``), and any key of
+    :data:`HEAD_DEFAULTS`. The model carries its config as ``night_pipeline_config``
+    (``TorchModelDataset`` rebuilds it).
     """
+    h = checks.with_defaults(HEAD_DEFAULTS, kwargs, "pose regressor")
+    in_channels, fc_units, dropout, bn_momentum = (
+        h["in_channels"],
+        h["fc_units"],
+        h["dropout"],
+        h["bn_momentum"],
+    )
+    output_offset, output_scale = h["output_offset"], h["output_scale"]
     net, features = _backbone(backbone)
     if checkpoint:
         _load_checkpoint(net, checkpoint)

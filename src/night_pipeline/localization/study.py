@@ -169,13 +169,14 @@ def train_pose_models(
 
 
 def predict_test_poses(
-    pose_models_ut: Mapping,
-    pose_models_mt: Mapping,
+    pose_models: Mapping[str, Mapping],
     pose_frames: pd.DataFrame,
     dynamic_masks: Mapping,
     channel_statistics: dict,
     params: dict,
 ) -> pd.DataFrame:
+    """Poses of every test frame by each model of ``pose_models`` (``{"UT": ..., "MT": ...}``, each
+    ``{backbone: model}``), on unmasked and masked inputs."""
     from night_pipeline.localization.data import FrameSource, PoseFrameDataset
     from night_pipeline.localization.train import predict_poses
 
@@ -187,7 +188,7 @@ def predict_test_poses(
     dataset = PoseFrameDataset(test, source, frame_inputs(params, channel_statistics))
     for test_tag in MASKINGS:
         dataset.masked = test_tag == "MT"  # one dataset: the resized frames are cached once
-        for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
+        for train_tag, partitions in ((tag, pose_models[tag]) for tag in MASKINGS):
             for backbone, model in load_models(partitions).items():
                 label = f"{_label(backbone, train_tag, test_tag)} inference"
                 pred, frac = predict_poses(model, dataset, bs, device, label if progress else None)
@@ -343,8 +344,7 @@ def _saliency_frames(test: pd.DataFrame, n: int, prefer: str | None) -> pd.DataF
 
 
 def compute_saliency(
-    pose_models_ut: Mapping,
-    pose_models_mt: Mapping,
+    pose_models: Mapping[str, Mapping],
     pose_frames: pd.DataFrame,
     dynamic_masks: Mapping,
     channel_statistics: dict,
@@ -375,7 +375,7 @@ def compute_saliency(
         report["n_steps"], report["nt_samples"], report["noise_fraction"],
         int(s.get("internal_batch_size", 32)), int(params.get("seed", 0)),
     )
-    for train_tag, partitions in (("UT", pose_models_ut), ("MT", pose_models_mt)):
+    for train_tag, partitions in ((tag, pose_models[tag]) for tag in MASKINGS):
         source = FrameSource(params.get("image_root"), masks=dynamic_masks)
         inputs = frame_inputs(params, channel_statistics, masked=train_tag == "MT")
         dataset = PoseFrameDataset(chosen, source, inputs)

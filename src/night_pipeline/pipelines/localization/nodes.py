@@ -53,7 +53,7 @@ def train_pose_models_mt(
         return study.train_pose_models(pose_frames, dynamic_masks, channel_statistics, params, masked=True)
 
 
-def predict_test_poses(  # noqa: PLR0913  (the two model sets, the frames, masks, statistics, settings)
+def predict_test_poses(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     pose_models_ut: Mapping,
     pose_models_mt: Mapping,
     pose_frames: pd.DataFrame,
@@ -65,9 +65,8 @@ def predict_test_poses(  # noqa: PLR0913  (the two model sets, the frames, masks
     """Poses of every test frame for the four combinations of every backbone."""
     params = regressor_params(regressor, image_root)
     with torch_threads(regressor):
-        return study.predict_test_poses(
-            pose_models_ut, pose_models_mt, pose_frames, dynamic_masks, channel_statistics, params
-        )
+        models = {"UT": pose_models_ut, "MT": pose_models_mt}
+        return study.predict_test_poses(models, pose_frames, dynamic_masks, channel_statistics, params)
 
 
 def predict_baseline_poses(pose_frames: pd.DataFrame, baselines: dict, image_root: str) -> pd.DataFrame:
@@ -92,7 +91,7 @@ def plot_pose_errors(
     return study.plot_pose_errors(pose_errors, pose_errors_by_masked_fraction, params)
 
 
-def compute_saliency(  # noqa: PLR0913  (the two model sets, the frames, masks, statistics, settings)
+def compute_saliency(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     pose_models_ut: Mapping,
     pose_models_mt: Mapping,
     pose_frames: pd.DataFrame,
@@ -105,6 +104,5 @@ def compute_saliency(  # noqa: PLR0913  (the two model sets, the frames, masks, 
     """Integrated Gradients + SmoothGrad maps of the UT and MT models, and their report."""
     params = regressor_params(regressor, image_root, saliency=saliency)
     with torch_threads(regressor):
-        return study.compute_saliency(
-            pose_models_ut, pose_models_mt, pose_frames, dynamic_masks, channel_statistics, params
-        )
+        models = {"UT": pose_models_ut, "MT": pose_models_mt}
+        return study.compute_saliency(models, pose_frames, dynamic_masks, channel_statistics, params)
