@@ -27,12 +27,13 @@ import pandas as pd
 import torch
 
 from night_pipeline.annotation.split import split_by_place
-from night_pipeline.segmentation.data import FrameDataset
+from night_pipeline.segmentation.data import FrameDataset, Sampling
 from night_pipeline.segmentation.evaluate import evaluate_predictions
 from night_pipeline.segmentation.inference import predict
 from night_pipeline.segmentation.model import build_maskrcnn
 from night_pipeline.segmentation.records import FrameRecord
 from night_pipeline.segmentation.train import TrainConfig, train_detector
+from night_pipeline.training import RunOptions
 
 RAW = Path("data/01_raw/synthetic_drive")
 CLASSES = ["traffic_sign", "street_lamp", "car", "person", "bicycle"]
@@ -103,7 +104,7 @@ def run(budget_min: float, out: str, eval_at: list[int], wall_cap_min: float, da
         seed=0,
     )
     model = build_maskrcnn(**model_kw)
-    ds = FrameDataset(train, hflip=0.5, crop=[256, 256], seed=0)
+    ds = FrameDataset(train, Sampling(hflip=0.5, crop=[256, 256]), seed=0)
     state = {"rows": [], "eval_cpu": 0.0, "cpu0": time.process_time(), "wall0": time.perf_counter()}
 
     def on_epoch_end(epoch, m, history):
@@ -153,7 +154,7 @@ def run(budget_min: float, out: str, eval_at: list[int], wall_cap_min: float, da
             raise _Stop
 
     try:
-        train_detector(model, ds, cfg, checkpoint_dir=None, progress=False, on_epoch_end=on_epoch_end)
+        train_detector(model, ds, cfg, RunOptions(progress=False), on_epoch_end=on_epoch_end)
     except _Stop:
         pass
 

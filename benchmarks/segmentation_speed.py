@@ -24,7 +24,7 @@ import yaml
 from torchvision.models.detection import maskrcnn_resnet50_fpn
 
 from night_pipeline.annotation.masks import encode_rle
-from night_pipeline.segmentation.data import FrameDataset, collate
+from night_pipeline.segmentation.data import FrameDataset, Sampling, collate
 from night_pipeline.segmentation.model import build_maskrcnn
 from night_pipeline.segmentation.records import FrameRecord
 
@@ -110,7 +110,7 @@ def main() -> None:
     demo = params["segmentation"]["models"]["detector"]
     classes, train = demo["classes"], demo["train"]
     records = _frames()
-    crops = FrameDataset(records, crop=train["crop"], object_bias=train["object_bias"], seed=0)
+    crops = FrameDataset(records, Sampling(crop=train["crop"], object_bias=train["object_bias"]), seed=0)
     torch.manual_seed(0)
     models = {
         "demo (resnet18 GroupNorm FPN-128, anchors 16-256)": build_maskrcnn(classes, **demo["model"]),

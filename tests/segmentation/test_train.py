@@ -2,7 +2,7 @@
 
 import torch
 
-from night_pipeline.segmentation.data import FrameDataset
+from night_pipeline.segmentation.data import FrameDataset, Sampling
 from night_pipeline.segmentation.model import build_maskrcnn
 from night_pipeline.segmentation.train import CHECKPOINT_NAME, TrainConfig, train_detector
 from night_pipeline.training import RunOptions
@@ -18,7 +18,7 @@ def _fresh(tiny_model: dict):
 def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tiny_model, tmp_path):
     full, history = train_detector(
         _fresh(tiny_model),
-        FrameDataset(tiny_frames, hflip=0.5),
+        FrameDataset(tiny_frames, Sampling(hflip=0.5)),
         CONFIG,
         RunOptions(checkpoint_dir=tmp_path / "a", progress=False),
     )
@@ -27,7 +27,7 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tiny_model, tm
     # a run killed after epoch 1 ...
     train_detector(
         _fresh(tiny_model),
-        FrameDataset(tiny_frames, hflip=0.5),
+        FrameDataset(tiny_frames, Sampling(hflip=0.5)),
         CONFIG,
         RunOptions(checkpoint_dir=tmp_path / "b", progress=False, stop_after_epochs=1),
     )
@@ -36,7 +36,7 @@ def test_resume_after_kill_matches_uninterrupted_run(tiny_frames, tiny_model, tm
     # ... continues from its checkpoint and ends in the same state
     resumed, history_b = train_detector(
         _fresh(tiny_model),
-        FrameDataset(tiny_frames, hflip=0.5),
+        FrameDataset(tiny_frames, Sampling(hflip=0.5)),
         CONFIG,
         RunOptions(checkpoint_dir=tmp_path / "b", progress=False),
     )
@@ -79,7 +79,7 @@ def test_nan_loss_stops_with_a_message_and_saves_nothing(tiny_frames, tiny_model
 
 
 def test_crops_keep_full_detail(tiny_frames):
-    dataset = FrameDataset(tiny_frames, crop=[32, 32], object_bias=1.0, seed=1)
+    dataset = FrameDataset(tiny_frames, Sampling(crop=[32, 32], object_bias=1.0), seed=1)
     image, target = dataset[0]
     assert image.shape == (3, 32, 32)
     assert len(target["boxes"]) >= 1 and target["masks"].shape[1:] == (32, 32)

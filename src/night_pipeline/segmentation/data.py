@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -48,26 +49,34 @@ def target_tensors(record: FrameRecord, height: int, width: int) -> dict[str, to
     }
 
 
-class FrameDataset(Dataset):
-    """Map-style dataset of ``(image, target)`` for training, seeded per ``(seed, epoch, index)``.
+@dataclass(frozen=True)
+class Sampling:
+    """How training frames become inputs. ``scale`` resizes frames (and masks) first, the way the
+    model's transform would at inference; ``crop`` (``[h, w]``) then cuts a window at full detail,
+    centred on a random instance with probability ``object_bias`` (small objects are rare pixels),
+    else anywhere; instances left with fewer than ``min_mask_px`` pixels are dropped. ``hflip`` is
+    the flip probability."""
 
-    ``scale`` resizes frames (and masks) first, the way the model's transform would at inference;
-    ``crop`` (``[h, w]``) then cuts a window at full detail, centred on a random instance with
-    probability ``object_bias`` (small objects are rare pixels), else anywhere; instances left with
-    fewer than ``min_mask_px`` pixels are dropped. ``hflip`` is the flip probability. With crops the
-    model must not resize again in training: ``train_detector`` sets ``transform._skip_resize``.
-    """
+    hflip: float = 0.0
+    crop: tuple[int, int] | list[int] | None = None
+    scale: float = 1.0
+    object_bias: float = 0.75
+    min_mask_px: int = 4
+
+
+class FrameDataset(Dataset):
+    """Map-style dataset of ``(image, target)`` for training (``sampling``), seeded per
+    ``(seed, epoch, index)``. With crops the model must not resize again in training:
+    ``train_detector`` sets ``transform._skip_resize``."""
 
     def __init__(
         self,
         records: list[FrameRecord],
-        hflip: float = 0.0,
+        sampling: Sampling = Sampling(),  # noqa: B008  (frozen: a shared default is safe)
         seed: int = 0,
-        crop: list[int] | None = None,
-        scale: float = 1.0,
-        object_bias: float = 0.75,
-        min_mask_px: int = 4,
     ):
+        hflip, crop, scale = sampling.hflip, sampling.crop, sampling.scale
+        object_bias, min_mask_px = sampling.object_bias, sampling.min_mask_px
         self.records = records
         self.hflip = float(hflip)
         self.seed = int(seed)

@@ -13,6 +13,8 @@ from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.segmentation.data import image_tensor
 from night_pipeline.segmentation.records import FrameRecord
 
+MASK_THRESHOLD = 0.5  # the mask head gives per-pixel probabilities; Mask R-CNN's own cut
+
 
 @torch.no_grad()
 def predict(
@@ -21,7 +23,6 @@ def predict(
     batch_size: int = 2,
     device: str | torch.device | None = None,
     progress: bool = True,
-    mask_threshold: float = 0.5,
 ) -> Iterator[tuple[FrameRecord, dict[str, torch.Tensor]]]:
     """Yield ``(record, prediction)``: ``boxes``, ``scores``, ``labels`` and binary ``masks`` (N, H, W)."""
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
@@ -39,7 +40,7 @@ def predict(
                     "boxes": out["boxes"].cpu(),
                     "scores": out["scores"].cpu(),
                     "labels": out["labels"].cpu(),
-                    "masks": (out["masks"][:, 0] > mask_threshold).cpu(),
+                    "masks": (out["masks"][:, 0] > MASK_THRESHOLD).cpu(),
                 },
             )
 

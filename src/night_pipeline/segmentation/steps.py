@@ -7,6 +7,7 @@ modules that need torch are imported inside the functions that use them.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -88,13 +89,17 @@ def _input_scale(frame_index: pd.DataFrame, model_params: dict) -> float:
     return min(model_params["min_size"] / min(h, w), model_params["max_size"] / max(h, w))
 
 
-def train_segmentation_model(
-    frame_index: pd.DataFrame,
-    annotations: dict,
-    data_split: pd.DataFrame,
-    shared: dict,
-    params: dict,
-) -> nn.Module:
+@dataclass(frozen=True)
+class LabelledFrames:
+    """The drive a detector learns from and is tested on: the frame index, the COCO labels (may be
+    empty: a drive without labels) and the split."""
+
+    frame_index: pd.DataFrame
+    annotations: dict
+    data_split: pd.DataFrame
+
+
+def train_segmentation_model(frames: LabelledFrames, shared: dict, params: dict) -> nn.Module:
     """Build the Mask R-CNN of ``params['model']`` and train it on the labelled train frames.
 
     Checkpoints go to ``<shared.checkpoint_dir>/<params.name>/last.pt`` after every epoch; a rerun
@@ -102,11 +107,12 @@ def train_segmentation_model(
     """
     import torch
 
-    from night_pipeline.segmentation.data import FrameDataset
+    from night_pipeline.segmentation.data import FrameDataset, Sampling
     from night_pipeline.segmentation.model import build_coco_maskrcnn, build_maskrcnn
     from night_pipeline.segmentation.train import TrainConfig, train_detector
     from night_pipeline.training import RunOptions
 
+    frame_index, annotations, data_split = frames.frame_index, frames.annotations, frames.data_split
     classes = list(params["classes"])
     model_params = dict(params["model"])
     label_set = model_params.pop("pretrained_label_set", None)
@@ -130,14 +136,9 @@ def train_segmentation_model(
     records = _records(frame_index, annotations, classes, shared["raw_root"], _split_ids(data_split, "train"))
     if not records:
         raise ValueError(f"segmentation[{params['name']}]: no labelled frame in the train split")
-    dataset = FrameDataset(
-        records,
-        hflip=config.hflip,
-        seed=config.seed,
-        crop=crop,
-        object_bias=object_bias,
-        scale=_input_scale(frame_index, params["model"]),
-    )
+    scale = _input_scale(frame_index, params["model"])
+    sampling = Sampling(hflip=config.hflip, crop=crop, scale=scale, object_bias=object_bias)
+    dataset = FrameDataset(records, sampling, seed=config.seed)
     if int(config.epochs) == 0:
         return model.eval()
     run = RunOptions(
@@ -151,16 +152,10 @@ def train_segmentation_model(
     return model
 
 
-def evaluate_segmentation_model(
-    model: nn.Module,
-    frame_index: pd.DataFrame,
-    annotations: dict,
-    data_split: pd.DataFrame,
-    shared: dict,
-    params: dict,
-) -> dict:
+def evaluate_segmentation_model(model: nn.Module, frames: LabelledFrames, shared: dict, params: dict) -> dict:
     """mAP, AP50, AP75 (bbox, segm) overall, per class and per condition on the test split (every
     ``eval_every[condition]``-th frame of it)."""
+    frame_index, annotations, data_split = frames.frame_index, frames.annotations, frames.data_split
     from night_pipeline.segmentation.evaluate import evaluate_stream
     from night_pipeline.segmentation.inference import class_labels, predict
 

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from torch import nn
 
 
-def train_segmentation_model(  # noqa: PLR0913  (frames, labels, split, plan, shared and model settings)
+def train_segmentation_model(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     frame_index: pd.DataFrame,
     annotations: dict,
     data_split: pd.DataFrame,
@@ -29,10 +29,11 @@ def train_segmentation_model(  # noqa: PLR0913  (frames, labels, split, plan, sh
 ) -> nn.Module:
     """The model trained on the labelled train frames (or a COCO checkpoint used as it is)."""
     require(stage_plan, "segmentation")
-    return steps.train_segmentation_model(frame_index, annotations, data_split, shared, params)
+    frames = steps.LabelledFrames(frame_index, annotations, data_split)
+    return steps.train_segmentation_model(frames, shared, params)
 
 
-def evaluate_segmentation_model(  # noqa: PLR0913  (the model, frames, labels, split, plan, settings)
+def evaluate_segmentation_model(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
     model: nn.Module,
     frame_index: pd.DataFrame,
     annotations: dict,
@@ -43,7 +44,8 @@ def evaluate_segmentation_model(  # noqa: PLR0913  (the model, frames, labels, s
 ) -> dict:
     """mAP, AP50, AP75 on the test split; left out when no test frame is labelled."""
     require(stage_plan, "segmentation_metrics")
-    return steps.evaluate_segmentation_model(model, frame_index, annotations, data_split, shared, params)
+    frames = steps.LabelledFrames(frame_index, annotations, data_split)
+    return steps.evaluate_segmentation_model(model, frames, shared, params)
 
 
 def predict_instances(
