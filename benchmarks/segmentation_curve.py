@@ -62,7 +62,7 @@ def load(place_length_m: float = 50.0, seed: int = 0):
             )
     frames = pd.concat(frames, ignore_index=True)
     split, summary = split_by_place(
-        frames, {"train": 0.7, "val": 0.15, "test": 0.15}, place_length_m, seed=seed
+        frames, {"train": 0.7, "val": 0.15, "test": 0.15}, seed, place_length_m=place_length_m
     )
     return frames, split, summary, recs
 

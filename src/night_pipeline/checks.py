@@ -37,9 +37,12 @@ def integer(name: str, value: Any, minimum: int | None = None) -> int:
     return int(value)
 
 
-def number(name: str, value: Any, *, low: float | None = None, high: float | None = None,
-           low_open: bool = False, high_open: bool = False) -> float:
-    """``value`` as a float within ``[low, high]`` (``(`` / ``)`` where open)."""
+def number(
+    name: str, value: Any, low: float | None = None, high: float | None = None, open_ends: str = ""
+) -> float:
+    """``value`` as a float within ``[low, high]``; ``open_ends`` ``low``, ``high`` or ``both``
+    excludes those ends (``(`` / ``)``)."""
+    low_open, high_open = open_ends in ("low", "both"), open_ends in ("high", "both")
     lo = "" if low is None else ("(" if low_open else "[") + f"{low}"
     hi = "" if high is None else f"{high}" + (")" if high_open else "]")
     expected = f"a number in {lo or '(-inf'}, {hi or 'inf)'}"
@@ -53,7 +56,7 @@ def number(name: str, value: Any, *, low: float | None = None, high: float | Non
 
 
 def positive(name: str, value: Any) -> float:
-    return number(name, value, low=0, low_open=True)
+    return number(name, value, low=0, open_ends="low")
 
 
 def one_of(name: str, value: Any, allowed: Iterable[Any]) -> Any:

@@ -8,6 +8,8 @@ of one stretch share a ``place_id`` and always land in the same split.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -81,19 +83,20 @@ def assign_places(
     return pd.Series(ids, index=frames.index), used
 
 
+PLACE_DEFAULTS: dict[str, Any] = {"place_length_m": 25.0, "block_frames": 25, "method": "auto"}
+
+
 def split_by_place(
-    frames: pd.DataFrame,
-    fractions: dict[str, float],
-    place_length_m: float = 25.0,
-    block_frames: int = 25,
-    method: str = "auto",
-    seed: int = 0,
+    frames: pd.DataFrame, fractions: dict[str, float], seed: int = 0, **places: Any
 ) -> tuple[pd.DataFrame, dict]:
-    """``frame_id, split, place_id`` for every frame of ``frames`` and a summary.
+    """``frame_id, split, place_id`` for every frame of ``frames`` and a summary; ``places``: how
+    frames are grouped into places (the keys of :data:`PLACE_DEFAULTS`).
 
     Places are visited in a seeded random order and each goes to the split furthest below its target
     share of frames, summed over conditions (so day and night are both split by ``fractions``).
     """
+    p = checks.with_defaults(PLACE_DEFAULTS, places, "annotation.split")
+    place_length_m, block_frames, method = p["place_length_m"], p["block_frames"], p["method"]
     if not isinstance(fractions, dict) or set(fractions) - set(SPLITS):
         checks.fail("annotation.split.fractions", f"a mapping of {list(SPLITS)} to shares", fractions)
     checks.positive("annotation.split.place_length_m", place_length_m)

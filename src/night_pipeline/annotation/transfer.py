@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 import pandas as pd
@@ -27,8 +29,7 @@ def transfer_labels(
     pairs: pd.DataFrame,
     classes: list[str],
     statuses: list[str],
-    min_area_px: int = 4,
-    iou_threshold: float = 0.5,
+    **thresholds: Any,
 ) -> tuple[dict, dict]:
     """Night annotations made from day labels of ``classes`` over pairs whose ``status`` is in ``statuses``.
 
@@ -36,7 +37,12 @@ def transfer_labels(
     ``transferred_from``) and agreement with the night ground truth where the night frame is labelled:
     per transferred object, mask IoU with the night annotation of the same ``object_id`` (static objects
     keep their id across traversals), else the best IoU with any night annotation of the class.
+    ``thresholds``: ``min_area_px`` (4), the smallest transferred mask, and ``iou_threshold`` (0.5).
     """
+    t = checks.with_defaults(
+        {"min_area_px": 4, "iou_threshold": 0.5}, thresholds, "annotation.label_transfer"
+    )
+    min_area_px, iou_threshold = t["min_area_px"], t["iou_threshold"]
     checks.integer("annotation.label_transfer.min_area_px", min_area_px, 0)
     checks.number("annotation.label_transfer.iou_threshold", iou_threshold, low=0, high=1)
     cat_ids = {c["name"]: c["id"] for c in coco["categories"]}

@@ -36,7 +36,7 @@ class IngestionConfig:
         object.__setattr__(self, "chunksize", checks.integer("ingestion.chunksize", self.chunksize, 1))
         checks.number("ingestion.max_bad_fraction", self.max_bad_fraction, low=0, high=1)
         checks.number("ingestion.night_luminance_threshold", self.night_luminance_threshold,
-                      low=0, high=1, low_open=True, high_open=True)
+                      low=0, high=1, open_ends="both")
         object.__setattr__(self, "max_pixels", checks.integer("ingestion.max_pixels", self.max_pixels, 1))
         object.__setattr__(self, "min_side", checks.integer("ingestion.min_side", self.min_side, 1))
         checks.one_of("ingestion.allow_outside_root", self.allow_outside_root, (True, False))

@@ -14,9 +14,8 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
+from night_pipeline.ingestion.config import IngestionConfig
 from night_pipeline.ingestion.decode import (
-    DEFAULT_MAX_PIXELS,
-    DEFAULT_MIN_SIDE,
     FrameError,
     FrameStats,
     inspect_frame,
@@ -33,18 +32,23 @@ def _inspect(path: str, max_pixels: int, min_side: int) -> Result:
         return None, exc.reason, exc.detail
 
 
-def inspect_frames(paths: Iterable[str | Path], *, workers: int = 1, chunksize: int = 8,
-                   total: int | None = None, desc: str = "ingesting frames",
-                   max_pixels: int = DEFAULT_MAX_PIXELS,
-                   min_side: int = DEFAULT_MIN_SIDE) -> Iterator[Result]:
-    """Inspect every path in order, on ``workers`` processes (1: in this process).
+def inspect_frames(
+    paths: Iterable[str | Path], config: IngestionConfig, total: int | None = None
+) -> Iterator[Result]:
+    """Inspect every path in order, on ``config.workers`` processes (1: in this process), each frame
+    checked against ``config``'s size limits; a progress bar over ``total`` frames.
 
     Yields ``(stats, None, "")`` for a good frame and ``(None, reason, detail)`` for a bad one.
     """
-    bar = tqdm(total=total, desc=desc, unit="frame")
+    bar = tqdm(total=total, desc="ingesting frames", unit="frame")
     try:
-        work = partial(_inspect, max_pixels=int(max_pixels), min_side=int(min_side))
-        yield from ordered_map(work, (str(p) for p in paths), workers=int(workers),
-                               chunksize=max(1, int(chunksize)), on_result=bar.update)
+        work = partial(_inspect, max_pixels=int(config.max_pixels), min_side=int(config.min_side))
+        yield from ordered_map(
+            work,
+            (str(p) for p in paths),
+            workers=int(config.workers),
+            chunksize=max(1, int(config.chunksize)),
+            on_result=bar.update,
+        )
     finally:
         bar.close()

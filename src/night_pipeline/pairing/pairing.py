@@ -75,7 +75,7 @@ class PairingConfig:
         checks.integer("pairing.neighbour_frames", self.neighbour_frames, 0)
         if self.max_heading_diff_deg is not None:
             checks.number("pairing.max_heading_diff_deg", self.max_heading_diff_deg, low=0, high=180)
-        checks.number("pairing.ratio", self.ratio, low=0, high=1, low_open=True)
+        checks.number("pairing.ratio", self.ratio, low=0, high=1, open_ends="low")
         checks.positive("pairing.ransac_px", self.ransac_px)
         checks.one_of("pairing.ransac_method", self.ransac_method, RANSAC_METHODS)
         checks.positive("pairing.clahe_clip", self.clahe_clip)

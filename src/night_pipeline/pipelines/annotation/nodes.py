@@ -53,10 +53,10 @@ def split_frames(frame_index: pd.DataFrame, params: dict) -> tuple[pd.DataFrame,
     return split_by_place(
         frame_index,
         split["fractions"],
-        float(split.get("place_length_m", 25.0)),
-        int(split.get("block_frames", 25)),
-        split.get("method", "auto"),
         int(params.get("seed", 0)),
+        place_length_m=float(split.get("place_length_m", 25.0)),
+        block_frames=int(split.get("block_frames", 25)),
+        method=split.get("method", "auto"),
     )
 
 
@@ -71,8 +71,8 @@ def transfer_day_labels(annotations: dict, frame_pairs: pd.DataFrame, params: di
         frame_pairs,
         classes,
         list(cfg.get("statuses", ["verified"])),
-        int(cfg.get("min_area_px", 4)),
-        float(cfg.get("iou_threshold", 0.5)),
+        min_area_px=int(cfg.get("min_area_px", 4)),
+        iou_threshold=float(cfg.get("iou_threshold", 0.5)),
     )
 
 

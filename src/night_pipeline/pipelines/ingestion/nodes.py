@@ -46,9 +46,7 @@ def inspect_listed_frames(listing: dict, params: dict) -> dict:
     config = IngestionConfig.from_params(params)
     root = Path(listing["root"])
     frames = listing["frames"]
-    results = inspect_frames((root / p for p in frames["path"]), workers=config.workers,
-                             chunksize=config.chunksize, total=len(frames), max_pixels=config.max_pixels,
-                             min_side=config.min_side)
+    results = inspect_frames((root / p for p in frames["path"]), config, total=len(frames))
     inspected, rejected = attach_stats(frames, results)
     return {**listing, "frames": inspected, "rejected": listing["rejected"] + rejected}
 
