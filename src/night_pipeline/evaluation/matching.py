@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from night_pipeline import checks
+
 # OpenCV's ORB defaults: a 31-px border and 31-px patch leave only the centre of a 128-px patch
 OPENCV_DEFAULT_ORB = {
     "nfeatures": 500,
@@ -94,17 +96,18 @@ def count_matches(
     query: np.ndarray,
     reference: np.ndarray,
     orb: cv2.ORB,
-    tolerance_px: float = 3.0,
-    ransac_threshold_px: float = 3.0,
     offset: tuple[float, float] = (0.0, 0.0),
+    **thresholds: float,
 ) -> MatchCounts:
     """Match counts between ``query`` (a converted image) and ``reference`` (the day image).
 
     ``offset`` is where a query pixel lands in the reference when they are aligned (zero for
-    pixel-aligned pairs).
+    pixel-aligned pairs); ``thresholds``: ``tolerance_px`` (3) of an aligned match and
+    ``ransac_threshold_px`` (3) of the homography's inliers.
     """
+    t = checks.with_defaults({"tolerance_px": 3.0, "ransac_threshold_px": 3.0}, thresholds, "match counting")
     return count_feature_matches(
-        detect(query, orb), detect(reference, orb), tolerance_px, ransac_threshold_px, offset
+        detect(query, orb), detect(reference, orb), t["tolerance_px"], t["ransac_threshold_px"], offset
     )
 
 

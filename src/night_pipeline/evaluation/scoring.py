@@ -37,12 +37,13 @@ def as_gray(partition) -> np.ndarray:
     return img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
 
 
-def _scores(query, day, chance_day, orb, default_orb, params) -> dict:
-    """``day`` and ``chance_day`` are dicts of features per detector name ("tuned", "default")."""
+def _scores(query, day, chance_day, orbs, params) -> dict:
+    """``orbs``, ``day`` and ``chance_day`` are dicts of detectors and their features per detector
+    name ("tuned", "default")."""
     tol, thr = float(params["tolerance_px"]), float(params["ransac_threshold_px"])
-    tuned = detect(query, orb)
+    tuned = detect(query, orbs["tuned"])
     c = count_feature_matches(tuned, day["tuned"], tol, thr)
-    d = count_feature_matches(detect(query, default_orb), day["default"], tol, thr)
+    d = count_feature_matches(detect(query, orbs["default"]), day["default"], tol, thr)
     f = count_feature_matches(tuned, chance_day["tuned"], tol, thr)
     return {
         "keypoints_query": c.keypoints_query,
@@ -102,11 +103,11 @@ def score_patches(
 def _score_patch(job: tuple, params: dict) -> list[dict]:
     """The rows of one test patch: the night input and every method against its day patch."""
     patch_id, object_id, true_object, chance_id, pair, chance_pair, queries = job
-    orb, default_orb = make_orb(params["orb"]), make_orb(OPENCV_DEFAULT_ORB)
+    orbs = {"tuned": make_orb(params["orb"]), "default": make_orb(OPENCV_DEFAULT_ORB)}
     size = pair.shape[0]
     night, day = pair[:, :size], pair[:, size:]
-    chance_day = {"tuned": detect(chance_pair[:, size:], orb)}
-    day_features = {"tuned": detect(day, orb), "default": detect(day, default_orb)}
+    chance_day = {"tuned": detect(chance_pair[:, size:], orbs["tuned"])}
+    day_features = {name: detect(day, orb) for name, orb in orbs.items()}
     return [
         {
             "patch_id": patch_id,
@@ -116,7 +117,7 @@ def _score_patch(job: tuple, params: dict) -> list[dict]:
             "true_object": true_object,
             "method": method,
             "chance_patch_id": chance_id,
-            **_scores(query, day_features, chance_day, orb, default_orb, params),
+            **_scores(query, day_features, chance_day, orbs, params),
             **image_quality(query, day),
         }
         for method, query in {NIGHT_INPUT: night, **queries}.items()
@@ -321,7 +322,8 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
     for method, query in {NIGHT_INPUT: night, **converted}.items():
         q = np.where(valid, query, 0).astype(np.uint8)
         c = count_matches(
-            q, aligned_day, orb, float(params["frame_tolerance_px"]), float(params["ransac_threshold_px"])
+            q, aligned_day, orb, tolerance_px=float(params["frame_tolerance_px"]),
+            ransac_threshold_px=float(params["ransac_threshold_px"]),
         )
         rows.append(
             {
