@@ -7,7 +7,7 @@ import pytest
 
 from night_pipeline.geometry import Intrinsics, Pose, camera_rotation, project
 from night_pipeline.synthetic import textures as tx
-from night_pipeline.synthetic.render import Lighting, geometry_pass, render
+from night_pipeline.synthetic.render import Lighting, Shot, geometry_pass, render
 from night_pipeline.synthetic.world import Surface, build_world, vertical_quad
 
 INTR = Intrinsics.from_fov(320, 256, 60.0)
@@ -42,9 +42,9 @@ def test_mask_covers_exactly_the_pixels_the_object_was_drawn_on(world):
     pose, sign, gb = _sign_in_view(world)
     mask = gb.instance == sign.instance
     rng = np.random.default_rng
-    with_sign, _ = render(world.all_surfaces(), pose, INTR, "day", world.lamp_lights, NO_NOISE, rng(0))
+    with_sign, _ = render(world.all_surfaces(), Shot(pose, INTR, "day"), world.lamp_lights, NO_NOISE, rng(0))
     others = [s for s in world.all_surfaces() if s.instance != sign.instance]
-    without, _ = render(others, pose, INTR, "day", world.lamp_lights, NO_NOISE, rng(0))
+    without, _ = render(others, Shot(pose, INTR, "day"), world.lamp_lights, NO_NOISE, rng(0))
     changed = with_sign != without
     assert not (changed & ~mask).any(), "pixels outside the mask changed when the sign was drawn"
     assert changed[mask].mean() > 0.9, "the mask claims pixels the sign did not change"
@@ -83,10 +83,11 @@ def test_night_is_darker_and_noisier_yet_signs_stay_visible(world):
     pose, sign, gb = _sign_in_view(world)
     mask = gb.instance == sign.instance
     rng = np.random.default_rng
-    day, _ = render(world.all_surfaces(), pose, INTR, "day", world.lamp_lights, Lighting(), rng(0))
-    night_a, _ = render(world.all_surfaces(), pose, INTR, "night", world.lamp_lights, Lighting(), rng(0))
-    night_b, _ = render(world.all_surfaces(), pose, INTR, "night", world.lamp_lights, Lighting(), rng(1))
-    day_b, _ = render(world.all_surfaces(), pose, INTR, "day", world.lamp_lights, Lighting(), rng(1))
+    day, _ = render(world.all_surfaces(), Shot(pose, INTR, "day"), world.lamp_lights, Lighting(), rng(0))
+    night = Shot(pose, INTR, "night")
+    night_a, _ = render(world.all_surfaces(), night, world.lamp_lights, Lighting(), rng(0))
+    night_b, _ = render(world.all_surfaces(), night, world.lamp_lights, Lighting(), rng(1))
+    day_b, _ = render(world.all_surfaces(), Shot(pose, INTR, "day"), world.lamp_lights, Lighting(), rng(1))
     assert night_a.mean() < 0.5 * day.mean()
     night_noise = np.std(night_a.astype(float) - night_b)
     day_noise = np.std(day.astype(float) - day_b)
@@ -118,9 +119,9 @@ def test_no_global_tone_curve_undoes_the_night(world):
     r2, hist_err = [], []
     for s in (15.0, 35.0, 55.0):
         pose = _pose(world, s)
-        day, _ = render(world.all_surfaces(), pose, INTR, "day", world.lamp_lights, Lighting(),
+        day, _ = render(world.all_surfaces(), Shot(pose, INTR, "day"), world.lamp_lights, Lighting(),
                         np.random.default_rng(0))
-        night, _ = render(world.all_surfaces(), pose, INTR, "night", world.lamp_lights, Lighting(),
+        night, _ = render(world.all_surfaces(), Shot(pose, INTR, "night"), world.lamp_lights, Lighting(),
                           np.random.default_rng(0))
         r2.append(_best_lut_r2(night, day))
         matched = match_histograms(night, day)

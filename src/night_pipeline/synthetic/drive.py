@@ -25,13 +25,16 @@ METADATA_COLUMNS = [
 ]
 
 
-def plan_traversal(world: World, trav: dict, camera: dict, gps: dict, image_ext: str,
-                   rng: np.random.Generator) -> pd.DataFrame:
-    """Frame table of one traversal: one row per frame with its file, time, GPS and true pose.
+def plan_traversal(
+    world: World, trav: dict, rig: dict, image_ext: str, rng: np.random.Generator
+) -> pd.DataFrame:
+    """Frame table of one traversal: one row per frame with its file, time, GPS and true pose;
+    ``rig``: the ``camera`` and ``gps`` blocks of the synthetic parameters.
 
     Frame times jitter around ``frame_interval_s`` and the speed drifts slowly, so frames of
     different traversals never line up; the lateral position weaves a little inside the lane.
     """
+    camera, gps = rig["camera"], rig["gps"]
     name, cam = trav["name"], camera["name"]
     interval, speed = float(trav["frame_interval_s"]), float(trav["speed_mps"])
     s = float(trav.get("start_offset_m", 0.0))

@@ -75,8 +75,10 @@ def place_dynamic_objects(world: World, rng: np.random.Generator, densities: dic
     instance = first_instance
     counts = {"car": 0, "person": 0, "bicycle": 0}
 
-    def add(category, s0, lateral, speed, heading_sign, textures):
+    def add(category, motion, textures):
+        """``motion``: start arc length, lateral offset, speed and heading sign."""
         nonlocal instance
+        s0, lateral, speed, heading_sign = motion
         movers.append(Mover(instance, category, f"{category}_{counts[category]:03d}", float(s0),
                             float(lateral), float(speed), heading_sign, textures))
         counts[category] += 1
@@ -101,19 +103,20 @@ def place_dynamic_objects(world: World, rng: np.random.Generator, densities: dic
     n = rng.poisson(densities.get("parked_cars", 0.0) * length / 100)
     for s0 in spaced(int(n), 5, length + 30, 6.0):
         side = 1 if rng.random() < 0.4 else -1
-        add("car", s0, side * (half - 1.0), 0.0, 1 if rng.random() < 0.8 else -1, car_textures())
+        add("car", (s0, side * (half - 1.0), 0.0, 1 if rng.random() < 0.8 else -1), car_textures())
     n = rng.poisson(densities.get("oncoming_cars", 0.0) * length / 100)
     for s0 in spaced(int(n), 20, 2.5 * length, 12.0):
-        add("car", s0, lane / 2, -rng.uniform(6, 12), -1, car_textures())
+        add("car", (s0, lane / 2, -rng.uniform(6, 12), -1), car_textures())
     n = rng.poisson(densities.get("pedestrians", 0.0) * length / 100)
     for s0 in spaced(int(n), 3, length + 30, 1.0):
         side = 1 if rng.random() < 0.5 else -1
         lateral = side * (half + rng.uniform(0.4, 2.0))
         direction = 1 if rng.random() < 0.5 else -1
-        add("person", s0, lateral, direction * rng.uniform(0.0, 1.5), direction, {"body": tx.pedestrian(rng)})
+        motion = (s0, lateral, direction * rng.uniform(0.0, 1.5), direction)
+        add("person", motion, {"body": tx.pedestrian(rng)})
     n = rng.poisson(densities.get("bicycles", 0.0) * length / 100)
     for s0 in spaced(int(n), 3, length + 30, 3.0):
         side = 1 if rng.random() < 0.5 else -1
         speed = rng.uniform(0, 5) if side < 0 else 0.0
-        add("bicycle", s0, side * (half - 0.6), speed, 1, {"body": tx.bicycle(rng)})
+        add("bicycle", (s0, side * (half - 0.6), speed, 1), {"body": tx.bicycle(rng)})
     return movers

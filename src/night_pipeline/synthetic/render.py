@@ -176,9 +176,22 @@ class Lighting:
     day_noise: float = 0.006
 
 
-def shade(gb: GBuffer, pose: Pose, intr: Intrinsics, condition: str, lamp_lights: np.ndarray,
-          lighting: Lighting, rng: np.random.Generator) -> np.ndarray:
-    """Shade a geometry buffer into an 8-bit frame for ``condition`` ``day`` or ``night``."""
+@dataclass(frozen=True)
+class Shot:
+    """One frame to render: the camera's pose and intrinsics, the condition (``day`` | ``night``)
+    and the image's channels (1 grayscale, 3 RGB)."""
+
+    pose: Pose
+    intr: Intrinsics
+    condition: str
+    channels: int = 1
+
+
+def shade(
+    gb: GBuffer, shot: Shot, lamp_lights: np.ndarray, lighting: Lighting, rng: np.random.Generator
+) -> np.ndarray:
+    """Shade a geometry buffer into an 8-bit frame for ``shot.condition`` ``day`` or ``night``."""
+    pose, intr, condition = shot.pose, shot.intr, shot.condition
     h, w = gb.inv_depth.shape
     ch = gb.albedo.shape[2]
     n = gb.normals[gb.surface]
@@ -239,9 +252,9 @@ def shade(gb: GBuffer, pose: Pose, intr: Intrinsics, condition: str, lamp_lights
     return out[..., 0] if ch == 1 else out
 
 
-def render(surfaces: list[Surface], pose: Pose, intr: Intrinsics, condition: str,
-           lamp_lights: np.ndarray, lighting: Lighting, rng: np.random.Generator,
-           channels: int = 1) -> tuple[np.ndarray, GBuffer]:
+def render(
+    surfaces: list[Surface], shot: Shot, lamp_lights: np.ndarray, lighting: Lighting, rng: np.random.Generator
+) -> tuple[np.ndarray, GBuffer]:
     """Render one frame; returns the 8-bit image and the geometry buffer (for masks)."""
-    gb = geometry_pass(surfaces, pose, intr, channels)
-    return shade(gb, pose, intr, condition, lamp_lights, lighting, rng), gb
+    gb = geometry_pass(surfaces, shot.pose, shot.intr, shot.channels)
+    return shade(gb, shot, lamp_lights, lighting, rng), gb

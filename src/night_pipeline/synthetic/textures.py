@@ -48,9 +48,11 @@ def _finish(img: np.ndarray) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
-def asphalt(rng: np.random.Generator, length_px: int, width_px: int, px_per_m: float,
+def asphalt(rng: np.random.Generator, size_px: tuple[int, int], px_per_m: float,
             lane_width_m: float, dash_phase_m: float) -> Texture:
-    """Road surface along +u (length) and across +v (width), with lane markings."""
+    """Road surface of ``size_px = (length, width)`` along +u (length) and across +v (width), with
+    lane markings."""
+    length_px, width_px = size_px
     h, w = width_px, length_px
     base = rng.uniform(70, 95)
     img = base + _noise(rng, h, w, 30, 10) + _noise(rng, h, w, 3, 8) + rng.normal(0, 6, (h, w))

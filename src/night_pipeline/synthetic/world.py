@@ -123,9 +123,12 @@ def vertical_quad(centre_bottom: np.ndarray, facing: np.ndarray, width: float, h
                      top_left - UP * height])
 
 
-def ground_quad(route: Route, s0: float, s1: float, lat_a: float, lat_b: float,
-                z: float = 0.0) -> np.ndarray:
-    """Ground strip between arc lengths ``s0..s1`` and lateral offsets ``lat_a > lat_b``."""
+def ground_quad(
+    route: Route, span: tuple[float, float], lateral: tuple[float, float], z: float = 0.0
+) -> np.ndarray:
+    """Ground strip between arc lengths ``span = (s0, s1)`` and lateral offsets
+    ``lateral = (lat_a, lat_b)``, ``lat_a > lat_b``."""
+    (s0, s1), (lat_a, lat_b) = span, lateral
     (a0, _), (a1, _) = route.at(s0, lat_a), route.at(s1, lat_a)
     (b0, _), (b1, _) = route.at(s0, lat_b), route.at(s1, lat_b)
     q = np.array([a0, a1, b1, b0])
@@ -152,9 +155,11 @@ class World:
         return out
 
 
-def _cross_pole(base: np.ndarray, facing: np.ndarray, width: float, height: float,
-                texture: tx.Texture, instance: int) -> list[Surface]:
-    """A pole as two crossed upright quads, so it never vanishes edge-on."""
+def _cross_pole(
+    base: np.ndarray, facing: np.ndarray, size: tuple[float, float], texture: tx.Texture, instance: int
+) -> list[Surface]:
+    """A pole of ``size = (width, height)`` as two crossed upright quads, so it never vanishes edge-on."""
+    width, height = size
     f = np.asarray(facing, float) / np.linalg.norm(facing)
     side = np.cross(UP, f)
     out = []
@@ -183,19 +188,19 @@ def build_world(params: dict, seed: int, rgb: bool = False) -> World:
     s = s_min
     while s < s_max:
         s1 = s + seg
-        road = tx.asphalt(rng, int(seg * ppm), int(2 * half * ppm), ppm, lane, s % 9.0)
-        surfaces.append(Surface(ground_quad(route, s, s1, half, -half), road, ppm))
+        road = tx.asphalt(rng, (int(seg * ppm), int(2 * half * ppm)), ppm, lane, s % 9.0)
+        surfaces.append(Surface(ground_quad(route, (s, s1), (half, -half)), road, ppm))
         for sign in (1, -1):
             walk_tex = tx.sidewalk(rng, int(seg * ppm), int(walk * ppm), ppm)
             a, b = (half + walk, half) if sign > 0 else (-half, -half - walk)
-            surfaces.append(Surface(ground_quad(route, s, s1, a, b, 0.0), walk_tex, ppm))
+            surfaces.append(Surface(ground_quad(route, (s, s1), (a, b), 0.0), walk_tex, ppm))
         s = s1
     verge = tx.plain((95, 105, 80), 64, 64, rng, 12)
     s = s_min
     while s < s_max:
         for sign in (1, -1):
             a, b = (40.0, half + walk) if sign > 0 else (-half - walk, -40.0)
-            surfaces.append(Surface(ground_quad(route, s, s + 10.0, a, b, -0.01), verge, 8.0))
+            surfaces.append(Surface(ground_quad(route, (s, s + 10.0), (a, b), -0.01), verge, 8.0))
         s += 10.0
 
     lit_share = float(params.get("lit_window_share", 0.3))
@@ -245,7 +250,7 @@ def build_world(params: dict, seed: int, rgb: bool = False) -> World:
         face, label = tx.sign_face(rng, design)
         face_quad = vertical_quad(base, face_dir, size, size, bottom) + face_dir * 0.06
         surfaces_obj = [Surface(face_quad, face, 128 / size, instance, "retro", back_tex)]
-        surfaces.extend(_cross_pole(base, face_dir, 0.06, bottom + size / 2, pole_tex, 0))
+        surfaces.extend(_cross_pole(base, face_dir, (0.06, bottom + size / 2), pole_tex, 0))
         objects.append(WorldObject(instance, "traffic_sign", f"traffic_sign_{k:03d}", surfaces_obj,
                                    face_quad.mean(0), {"design": design, "label": label,
                                                        "s": float(s), "side": side}))
@@ -266,7 +271,7 @@ def build_world(params: dict, seed: int, rgb: bool = False) -> World:
         toward_road = np.array([*(route.at(s, 0)[0][:2] - base[:2]), 0.0])
         toward_road /= np.linalg.norm(toward_road)
         pole_h, arm = 7.0, 1.6
-        surf = _cross_pole(base, -route.tangent(s), 0.16, pole_h, lamp_pole, instance)
+        surf = _cross_pole(base, -route.tangent(s), (0.16, pole_h), lamp_pole, instance)
         end = base + toward_road * arm + UP * pole_h
         tang = route.tangent(s)
         arm_quad = np.array([base + UP * (pole_h + 0.15) - tang * 0.05, end + UP * 0.15 - tang * 0.05,
@@ -294,7 +299,7 @@ def build_world(params: dict, seed: int, rgb: bool = False) -> World:
             side = 1 if rng.random() < 0.5 else -1
             base, _ = route.at(s, side * (half + walk - 0.6))
             t = tx.tree(rng)
-            for surf in _cross_pole(base, route.tangent(s), 3.0, 5.0, t, 0):
+            for surf in _cross_pole(base, route.tangent(s), (3.0, 5.0), t, 0):
                 surf.px_per_m = 40.0
                 surfaces.append(surf)
             s += tree_every * rng.uniform(0.6, 1.4)

@@ -26,7 +26,7 @@ from night_pipeline.parallel import pool_context
 from night_pipeline.synthetic import textures as tx
 from night_pipeline.synthetic.drive import pose_of
 from night_pipeline.synthetic.dynamics import Mover
-from night_pipeline.synthetic.render import Lighting, render
+from night_pipeline.synthetic.render import Lighting, Shot, render
 from night_pipeline.synthetic.world import ANNOTATED_CLASSES, World
 
 CATEGORY_IDS = {name: i + 1 for i, name in enumerate(ANNOTATED_CLASSES)}
@@ -47,8 +47,8 @@ def _render_job(job: tuple) -> tuple[str, bytes, list[dict]]:
     t = _STATE["times"][trav][frame_index]
     dyn = [m.at(world, t) for m in movers]
     rng = np.random.default_rng([_STATE["seed"], _STATE["traversal_index"][trav], frame_index])
-    img, gb = render(world.all_surfaces(dyn), pose_of(row), _STATE["intrinsics"], condition,
-                     world.lamp_lights, _STATE["lighting"], rng, _STATE["channels"])
+    shot = Shot(pose_of(row), _STATE["intrinsics"], condition, _STATE["channels"])
+    img, gb = render(world.all_surfaces(dyn), shot, world.lamp_lights, _STATE["lighting"], rng)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
     ok, buf = cv2.imencode("." + _STATE["ext"], img)

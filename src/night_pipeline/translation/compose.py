@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 
-def _check_window(frame: np.ndarray, x0: int, y0: int, h: int, w: int, i: int) -> None:
+def _check_window(frame: np.ndarray, origin: tuple[int, int], shape: tuple[int, int], i: int) -> None:
+    (x0, y0), (h, w) = origin, shape
     if x0 < 0 or y0 < 0 or y0 + h > frame.shape[0] or x0 + w > frame.shape[1]:
         raise ValueError(
             f"patch {i} at (x0={x0}, y0={y0}) of {h}x{w} px does not fit in the "
@@ -27,7 +28,7 @@ def crop_patches(frame: np.ndarray, origins: Sequence[tuple[int, int]], size: in
     out = []
     for i, origin in enumerate(origins):
         x0, y0 = int(origin[0]), int(origin[1])
-        _check_window(frame, x0, y0, size, size, i)
+        _check_window(frame, (x0, y0), (size, size), i)
         out.append(frame[y0 : y0 + size, x0 : x0 + size].copy())
     return out
 
@@ -41,7 +42,7 @@ def paste_patches(
     out = frame.copy()
     for i, (patch, origin) in enumerate(zip(patches, origins, strict=True)):
         x0, y0 = int(origin[0]), int(origin[1])
-        _check_window(frame, x0, y0, patch.shape[0], patch.shape[1], i)
+        _check_window(frame, (x0, y0), patch.shape[:2], i)
         if patch.shape[2:] != frame.shape[2:]:
             raise ValueError(f"patch {i} has shape {patch.shape}, the frame {frame.shape}: channels differ")
         out[y0 : y0 + patch.shape[0], x0 : x0 + patch.shape[1]] = patch

@@ -60,7 +60,7 @@ def plan_synthetic_traversals(params: dict, world: World) -> dict:
     metadata = {}
     for i, trav in enumerate(params["traversals"]):
         rng = np.random.default_rng([int(params["seed"]), i, 1])
-        metadata[trav["name"]] = plan_traversal(world, trav, params["camera"], params["gps"], ext, rng)
+        metadata[trav["name"]] = plan_traversal(world, trav, params, ext, rng)
     cam = params["camera"].get("name", "cam0")
     traversals = pd.DataFrame([
         {"traversal": t["name"], "condition": t["condition"], "cameras": cam,
