@@ -42,18 +42,16 @@ def synthetic_params(test_parameters, tmp_path) -> dict:
     return params
 
 
+TOY_SIZE, TOY_MASKED_EVERY = (48, 40), 3  # frame (w, h); every third frame shows a 'car'
+
+
 def _toy_frames(
-    root,
-    traversal: str,
-    n: int,
-    offset: float = 0.0,
-    size=(48, 40),
-    night: bool = False,
-    masked_every: int = 3,
+    root, traversal: str, n: int, offset: float = 0.0, night: bool = False
 ) -> tuple[pd.DataFrame, dict[str, np.ndarray]]:
     """``n`` frames 1 m apart along x; each shows stripes whose phase follows the position, and
-    every ``masked_every``-th frame a bright 'car' box that its dynamic mask covers."""
-    w, h = size
+    every ``TOY_MASKED_EVERY``-th frame a bright 'car' box that its dynamic mask covers."""
+    w, h = TOY_SIZE
+    masked_every = TOY_MASKED_EVERY
     rows, masks = [], {}
     (root / traversal).mkdir(parents=True, exist_ok=True)
     xs = np.arange(w)[None, :]

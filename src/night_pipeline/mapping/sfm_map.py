@@ -156,10 +156,13 @@ def open_map(path: str, version: int = 0) -> SfMMap:
     return SfMMap(path)
 
 
-def _extract_map_frame(
-    job: tuple[str, str, str], *, root: Path, out: Path, conf: dict, intrinsics: Intrinsics, retrieval: dict
-) -> tuple[np.ndarray, np.ndarray]:
+def _extract_map_frame(job: tuple[str, str, str], work: dict) -> tuple[np.ndarray, np.ndarray]:
+    """One map frame's features (saved) and global descriptor; ``work``: root, out, conf,
+    intrinsics, retrieval."""
     frame_id, rel, file = job
+    root, out, conf, intrinsics, retrieval = (
+        work[k] for k in ("root", "out", "conf", "intrinsics", "retrieval")
+    )
     image = load_image(root / rel)
     check_size(image, intrinsics, f"map frame {frame_id} ({root / rel})")
     feats = extract(image, conf)
@@ -230,11 +233,13 @@ def build_map(
             ordered_map(
                 partial(
                     _extract_map_frame,
-                    root=root,
-                    out=out,
-                    conf=conf,
-                    intrinsics=intrinsics,
-                    retrieval=retrieval,
+                    work={
+                        "root": root,
+                        "out": out,
+                        "conf": conf,
+                        "intrinsics": intrinsics,
+                        "retrieval": retrieval,
+                    },
                 ),
                 zip(frames["frame_id"], frames["path"], files, strict=True),
                 workers=workers,

@@ -88,19 +88,21 @@ class LayoutIndependentDropout(nn.Module):
 
 
 class UnetSkipBlock(nn.Module):
-    """One U-Net level: down-sample, the inner levels (``submodule``), up-sample, concatenate the input."""
+    """One U-Net level: down-sample, the inner levels (``submodule``; none: the innermost level),
+    up-sample, concatenate the input. ``channels``: ``(outer, inner)`` filters; the outermost level
+    takes ``input_nc`` channels (the image's) and returns ``outer`` without concatenating."""
 
     def __init__(
         self,
-        outer_nc: int,
-        inner_nc: int,
-        input_nc: int | None = None,
+        channels: tuple[int, int],
         submodule: nn.Module | None = None,
         outermost: bool = False,
-        innermost: bool = False,
+        input_nc: int | None = None,
         use_dropout: bool = False,
     ) -> None:
         super().__init__()
+        outer_nc, inner_nc = channels
+        innermost = submodule is None
         self.outermost = outermost
         input_nc = outer_nc if input_nc is None else input_nc
         downconv = nn.Conv2d(input_nc, inner_nc, kernel_size=4, stride=2, padding=1, bias=False)
@@ -162,17 +164,12 @@ class UnetGenerator(nn.Module):
         if use_dropout and not dropout_levels and depth >= 3:
             dropout_levels = {depth - 2}
         self.dropout_levels = sorted(dropout_levels) if use_dropout else []
-        block = UnetSkipBlock(width[depth - 2], width[depth - 1], innermost=True)
+        block = UnetSkipBlock((width[depth - 2], width[depth - 1]))
         for level in range(depth - 2, 0, -1):
             block = UnetSkipBlock(
-                width[level - 1],
-                width[level],
-                submodule=block,
-                use_dropout=use_dropout and level in dropout_levels,
+                (width[level - 1], width[level]), block, use_dropout=use_dropout and level in dropout_levels
             )
-        self.model = UnetSkipBlock(
-            out_channels, width[0], input_nc=in_channels, submodule=block, outermost=True
-        )
+        self.model = UnetSkipBlock((out_channels, width[0]), block, outermost=True, input_nc=in_channels)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.model(x)

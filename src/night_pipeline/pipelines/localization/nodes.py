@@ -53,7 +53,7 @@ def train_pose_models_mt(
         return study.train_pose_models(pose_frames, dynamic_masks, channel_statistics, params, masked=True)
 
 
-def predict_test_poses(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def predict_test_poses(
     pose_models_ut: Mapping,
     pose_models_mt: Mapping,
     pose_frames: pd.DataFrame,
@@ -91,7 +91,7 @@ def plot_pose_errors(
     return study.plot_pose_errors(pose_errors, pose_errors_by_masked_fraction, params)
 
 
-def compute_saliency(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def compute_saliency(
     pose_models_ut: Mapping,
     pose_models_mt: Mapping,
     pose_frames: pd.DataFrame,

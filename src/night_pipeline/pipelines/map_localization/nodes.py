@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
-def localize_on_map(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def localize_on_map(
     sfm_map: SfMMap,
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,

@@ -14,7 +14,7 @@ from night_pipeline.localization.settings import regressor_params, torch_threads
 __all__ = ["AS_IS", "DAY", "evaluate_night_localization"]
 
 
-def evaluate_night_localization(  # noqa: PLR0913  (models, frames, statistics and their settings)
+def evaluate_night_localization(
     pose_models_ut: Mapping,
     converted_frames: Mapping,
     frame_index: pd.DataFrame,

@@ -41,7 +41,7 @@ def collect_semantic_objects(
     return extract.collect_semantic_objects(frame_index, annotations, instances, data_split, params)
 
 
-def extract_patch_pairs(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def extract_patch_pairs(
     semantic_objects: pd.DataFrame,
     frame_index: pd.DataFrame,
     frame_pairs: pd.DataFrame,
@@ -61,7 +61,7 @@ def extract_patch_pairs(  # noqa: PLR0913  (a node's arguments are its catalog i
     return (pairs, index, report) if conf is None else protocols.thin_patch_set(pairs, index, report, conf)
 
 
-def extract_control_patch_pairs(  # noqa: PLR0913  (the objects, frames, both pairings' results, settings)
+def extract_control_patch_pairs(
     semantic_objects: pd.DataFrame,
     frame_index: pd.DataFrame,
     control_frame_pairs: pd.DataFrame,

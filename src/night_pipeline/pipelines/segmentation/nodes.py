@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from torch import nn
 
 
-def train_segmentation_model(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def train_segmentation_model(
     frame_index: pd.DataFrame,
     annotations: dict,
     data_split: pd.DataFrame,
@@ -33,7 +33,7 @@ def train_segmentation_model(  # noqa: PLR0913  (a node's arguments are its cata
     return steps.train_segmentation_model(frames, shared, params)
 
 
-def evaluate_segmentation_model(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def evaluate_segmentation_model(
     model: nn.Module,
     frame_index: pd.DataFrame,
     annotations: dict,

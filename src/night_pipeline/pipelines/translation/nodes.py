@@ -23,7 +23,7 @@ def _settings(params: dict, protocol: dict | None) -> dict:
     return protocols.translation_settings(params, protocols.Protocol.from_params(protocol))
 
 
-def fit_translators(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def fit_translators(
     patches: pd.DataFrame | None,
     patch_pairs: dict,
     frame_pairs: pd.DataFrame,
@@ -38,7 +38,7 @@ def fit_translators(  # noqa: PLR0913  (a node's arguments are its catalog input
     return fitting.fit_translators(run, _settings(params, protocol))
 
 
-def convert_test_set(  # noqa: PLR0913  (a node's arguments are its catalog inputs)
+def convert_test_set(
     translators: dict[str, Translator],
     patches: pd.DataFrame | None,
     patch_pairs: dict,
