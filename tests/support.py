@@ -150,7 +150,10 @@ def ingest(traversals, metadata: dict, params: dict, cameras: dict | None = None
 
 
 def stage_plan_running_all() -> dict:
-    """A ``stage_plan`` in which every gated stage runs (a labelled, posed drive)."""
+    """A ``stage_plan`` in which every gated stage and every protocol runs (a labelled, posed drive
+    with two night traversals)."""
+    from night_pipeline.protocols import PROTOCOLS, protocol_gate
     from night_pipeline.stages import GATES
 
-    return {gate: {"runs": True, "needs": needs, "reason": None} for gate, needs in GATES.items()}
+    gates = {**GATES, **{protocol_gate(p): "the night traversals it names" for p in PROTOCOLS}}
+    return {gate: {"runs": True, "needs": needs, "reason": None} for gate, needs in gates.items()}

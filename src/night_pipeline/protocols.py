@@ -94,6 +94,25 @@ class Protocol:
         )
 
 
+def protocol_gate(name: str) -> str:
+    """The stage plan's gate of protocol ``name``."""
+    return f"protocol:{name}"
+
+
+def cannot_run(protocol: Protocol, frame_index: pd.DataFrame) -> str | None:
+    """Why the drive cannot run ``protocol`` (a night traversal it names is absent), or ``None``."""
+    if protocol.split == "by_place":
+        return None
+    present = set(frame_index.loc[frame_index["condition"] == "night", "traversal"])
+    missing = [t for t in (*protocol.train_traversals, *protocol.test_traversals) if t not in present]
+    if not missing:
+        return None
+    return (
+        f"night traversal(s) {missing} not in this drive (night traversals: {sorted(present) or 'none'}); "
+        f"it needs one night drive to fit on and another to test on (protocols.{protocol.name})"
+    )
+
+
 def protocol_split(protocol: Protocol, frame_index: pd.DataFrame, data_split: pd.DataFrame) -> pd.DataFrame:
     """``data_split`` as this protocol assigns it (same columns; night frames it leaves unused get
     split ``unused``).
@@ -107,16 +126,10 @@ def protocol_split(protocol: Protocol, frame_index: pd.DataFrame, data_split: pd
     """
     if protocol.split == "by_place":
         return data_split.copy()
+    why_not = cannot_run(protocol, frame_index)
+    if why_not:
+        raise StageSkipped(protocol_gate(protocol.name), why_not)
     night = frame_index.loc[frame_index["condition"] == "night", ["frame_id", "traversal"]]
-    present = set(night["traversal"])
-    missing = [t for t in (*protocol.train_traversals, *protocol.test_traversals) if t not in present]
-    if missing:
-        raise StageSkipped(
-            f"protocol {protocol.name}",
-            f"night traversal(s) {missing} not in this drive "
-            f"(night traversals: {sorted(present) or 'none'}); it needs one night drive to fit on "
-            f"and another to test on (protocols.{protocol.name})",
-        )
     role = night.set_index("frame_id")["traversal"].map(
         {
             **dict.fromkeys(protocol.train_traversals, "train"),

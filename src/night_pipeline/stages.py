@@ -16,9 +16,12 @@ as every bad input does: leaving out is for what the dataset does not claim to h
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.ingestion.sources import POSE_COLUMNS
 
 # what to add, in a left-out gate's reason
@@ -79,20 +82,28 @@ def plan_stages(
     frame_index: pd.DataFrame,
     annotations: dict,
     data_split: pd.DataFrame,
-    *,
-    map_traversal: str | None = None,
-    segmentation_models: dict | None = None,
+    **settings: Any,
 ) -> dict[str, dict]:
-    """``{gate: {"runs": bool, "needs": str, "reason": str | None}}`` for every gate in :data:`GATES`.
+    """``{gate: {"runs": bool, "needs": str, "reason": str | None}}`` for every gate in :data:`GATES`,
+    and one gate ``protocol:<name>`` per evaluation protocol.
 
     Args:
         frame_index: the ingested frames (poses are NaN where the metadata has none).
+        settings: ``map_traversal``, ``segmentation_models`` and ``protocols`` below (each may be
+            absent).
         annotations: the canonical label set (possibly without any annotation).
         data_split: ``frame_id`` -> ``split`` (train / val / test).
         map_traversal: the traversal the map is built from (its frames need poses).
         segmentation_models: ``segmentation.models``; a model whose ``model`` block names a local
             ``pretrained_weights`` with ``pretrained_label_set: coco`` needs no labels (inference only).
+        protocols: the ``protocols`` block; a protocol naming a night traversal the drive lacks is
+            left out.
     """
+    s = checks.with_defaults(
+        {"map_traversal": None, "segmentation_models": None, "protocols": None}, settings, "the stage plan"
+    )
+    map_traversal, segmentation_models = s["map_traversal"], s["segmentation_models"]
+    protocols = s["protocols"]
     labelled = _labelled_frames(annotations)
     split = data_split.set_index("frame_id")["split"] if len(data_split) else pd.Series(dtype=str)
     train_labelled = sum(split.get(f) == "train" for f in labelled)
@@ -129,10 +140,23 @@ def plan_stages(
         )
     else:  # posed (a map traversal that does not exist fails in mapping, naming it)
         decisions["mapping"] = (True, None)
-    return {
+    plan = {
         gate: {"runs": bool(runs), "needs": GATES[gate], "reason": reason}
         for gate, (runs, reason) in decisions.items()
     }
+    return {**plan, **_protocol_gates(frame_index, protocols or {})}
+
+
+def _protocol_gates(frame_index: pd.DataFrame, blocks: dict) -> dict[str, dict]:
+    from night_pipeline import protocols  # it imports this module (StageSkipped)
+
+    gates = {}
+    for name, block in blocks.items():
+        protocol = protocols.Protocol.from_params(block)
+        why_not = protocols.cannot_run(protocol, frame_index)
+        needs = "the night traversals it names" if protocol.split == "by_traversal" else "nothing more"
+        gates[protocols.protocol_gate(name)] = {"runs": why_not is None, "needs": needs, "reason": why_not}
+    return gates
 
 
 def require(stage_plan: dict, gate: str) -> None:

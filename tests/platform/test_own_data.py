@@ -66,6 +66,7 @@ def test_the_labels_free_path_runs_end_to_end_on_robotcar_frames(tmp_path, proje
         "segmentation_metrics",
         "pose_regression",
         "mapping",
+        "protocol:known_map",  # RobotCar's sample has one night drive
     }
     table = pd.read_csv(data / "08_reporting" / "frame_matching_table.csv")
     assert set(table["method"]) == TRAINING_FREE  # 1 night training frame: the learned ones left out
@@ -84,6 +85,8 @@ def test_the_labels_free_path_runs_end_to_end_on_robotcar_frames(tmp_path, proje
     page = (data / "08_reporting" / "report.html").read_text()
     assert "<h2>Left out of this run</h2>" in page and f"ingestion ran on {raw}" in page
     assert "segmentation is left out: no instance label on a training frame" in page
+    known_map = "<b>protocol:known_map</b> (needs the night traversals it names): night traversal(s) ["
+    assert known_map in page and "night_2&#x27;] not in this drive" in page
     assert "evaluation ran on" in page and "on whole frames only" in page
     assert not (raw / "truth").exists() and not any(raw.rglob("*.tmp"))  # the user's folder untouched
     # a second run has nothing to do: the left-out stages are remembered as such

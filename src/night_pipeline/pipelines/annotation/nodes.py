@@ -78,11 +78,12 @@ def transfer_day_labels(annotations: dict, frame_pairs: pd.DataFrame, params: di
 
 def plan_stages(
     frame_index: pd.DataFrame, annotations: dict, data_split: pd.DataFrame, map_traversal: str,
-    segmentation_models: dict,
+    segmentation_models: dict, protocols: dict,
 ) -> dict:
-    """``stage_plan.json``: which label- and pose-dependent stages this drive can feed, and why not."""
+    """``stage_plan.json``: which label- and pose-dependent stages and which evaluation protocols
+    this drive can feed, and why not."""
     return stages.plan_stages(frame_index, annotations, data_split, map_traversal=map_traversal,
-                              segmentation_models=segmentation_models)
+                              segmentation_models=segmentation_models, protocols=protocols)
 
 
 def report_annotations(import_report: dict, split_summary: dict, transfer_report: dict) -> dict:

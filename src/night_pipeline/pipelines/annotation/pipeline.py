@@ -40,6 +40,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                     "data_split",
                     "params:mapping.traversal",
                     "params:segmentation.models",
+                    "params:protocols",
                 ],
                 "stage_plan",
                 name="plan_stages",

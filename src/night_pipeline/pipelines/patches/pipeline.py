@@ -17,6 +17,7 @@ from night_pipeline.protocols import PROTOCOLS
 
 SHARED_INPUTS = {
     "frame_index",
+    "stage_plan",
     "data_split",
     "instances",
     "annotations",
@@ -32,7 +33,7 @@ def protocol_pipeline() -> Pipeline:
         [
             Node(
                 split_for_protocol,
-                ["frame_index", "data_split", "params:protocol"],
+                ["frame_index", "data_split", "stage_plan", "params:protocol"],
                 "protocol_split",
                 name="split_for_protocol",
             ),
