@@ -55,7 +55,7 @@ def pool_context() -> Any:
 
 
 def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, chunksize: int = 8,
-                on_result: Callable[[], None] | None = None) -> Iterator[R]:
+                progress: dict | None = None) -> Iterator[R]:
     """``fn(item)`` for every item, in input order, computed in chunks of ``chunksize`` items; at
     most twice as many chunks as workers are in flight (items are read no further ahead).
 
@@ -65,13 +65,25 @@ def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int = 1, c
         workers: processes outside Dask (1: this process). Inside a Dask task the cluster's
             workers are used instead.
         chunksize: items per task.
-        on_result: called once per item as it is yielded (e.g. a progress bar's update).
+        progress: the progress bar's ``tqdm`` arguments (``desc``, ``total``, ``unit``, ``disable``);
+            ``None``: no bar. It advances once per item yielded and closes with the iteration.
     """
     if chunksize < 1:
         raise ValueError(f"chunksize must be >= 1, got {chunksize}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    tick = on_result or (lambda: None)
+    if progress is None:
+        yield from _ordered_map(fn, items, workers, chunksize, lambda: None)
+        return
+    from tqdm.auto import tqdm
+
+    with tqdm(**progress) as bar:
+        yield from _ordered_map(fn, items, workers, chunksize, bar.update)
+
+
+def _ordered_map(
+    fn: Callable[[T], R], items: Iterable[T], workers: int, chunksize: int, tick: Callable[[], Any]
+) -> Iterator[R]:
     if in_dask_task():
         from distributed import worker_client
 

@@ -3,6 +3,7 @@ workers when a node runs inside a Dask task (the DaskRunner case)."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import pickle
@@ -51,11 +52,11 @@ def test_results_keep_input_order_and_every_item_ticks(workers, tmp_path, monkey
     if workers == 2:  # both pool processes must take chunks (see dask_nodes)
         (tmp_path / "rendezvous").mkdir()
         monkeypatch.setenv(dask_nodes.RENDEZVOUS, str(tmp_path / "rendezvous"))
-    ticks = []
+    bar = io.StringIO()
     out = list(ordered_map(dask_nodes.square_with_pid, range(13), workers=workers, chunksize=3,
-                           on_result=lambda: ticks.append(1)))
+                           progress={"total": 13, "file": bar, "mininterval": 0, "ascii": True}))
     assert [v for v, _ in out] == [i * i for i in range(13)]
-    assert len(ticks) == 13
+    assert "13/13" in bar.getvalue()  # the bar advanced once per item
     pids = {pid for _, pid in out}
     assert (pids == {os.getpid()}) if workers == 1 else (os.getpid() not in pids and len(pids) == 2)
     assert not in_dask_task()

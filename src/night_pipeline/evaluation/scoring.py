@@ -10,7 +10,6 @@ from functools import partial
 import cv2
 import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
 
 from night_pipeline import checks
 from night_pipeline.evaluation.matching import (
@@ -90,14 +89,10 @@ def score_patches(
             pair, chance = as_gray(patch_pairs[patch_id]), as_gray(patch_pairs[chance_id])
             yield patch_id, object_id, true_object, chance_id, pair, chance, queries
 
-    bar = tqdm(total=len(jobs), desc="scoring patches", unit="patch")
-    try:
-        per_patch = ordered_map(partial(_score_patch, params=params), inputs(),
-                                workers=_workers(params), chunksize=4, on_result=bar.update)
-        rows = [r for patch_rows in per_patch for r in patch_rows]
-    finally:
-        bar.close()
-    return pd.DataFrame(rows)
+    bar = {"total": len(jobs), "desc": "scoring patches", "unit": "patch"}
+    per_patch = ordered_map(partial(_score_patch, params=params), inputs(), workers=_workers(params),
+                            chunksize=4, progress=bar)
+    return pd.DataFrame([r for patch_rows in per_patch for r in patch_rows])
 
 
 def _score_patch(job: tuple, params: dict) -> list[dict]:
@@ -298,14 +293,10 @@ def score_frames(
          {m: as_gray(v[fid]) for m, v in methods.items()})
         for fid in frame_ids
     )
-    bar = tqdm(total=len(frame_ids), desc="scoring frames", unit="frame")
-    try:
-        per_frame = ordered_map(partial(_score_frame, params=params), jobs,
-                                workers=_workers(params), chunksize=2, on_result=bar.update)
-        rows = [r for frame_rows in per_frame for r in frame_rows]
-    finally:
-        bar.close()
-    return pd.DataFrame(rows)
+    bar = {"total": len(frame_ids), "desc": "scoring frames", "unit": "frame"}
+    per_frame = ordered_map(partial(_score_frame, params=params), jobs, workers=_workers(params),
+                            chunksize=2, progress=bar)
+    return pd.DataFrame([r for frame_rows in per_frame for r in frame_rows])
 
 
 def _score_frame(job: tuple, params: dict) -> list[dict]:

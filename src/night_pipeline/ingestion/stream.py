@@ -12,8 +12,6 @@ from collections.abc import Iterable, Iterator
 from functools import partial
 from pathlib import Path
 
-from tqdm.auto import tqdm
-
 from night_pipeline.ingestion.config import IngestionConfig
 from night_pipeline.ingestion.decode import (
     FrameError,
@@ -40,15 +38,11 @@ def inspect_frames(
 
     Yields ``(stats, None, "")`` for a good frame and ``(None, reason, detail)`` for a bad one.
     """
-    bar = tqdm(total=total, desc="ingesting frames", unit="frame")
-    try:
-        work = partial(_inspect, max_pixels=int(config.max_pixels), min_side=int(config.min_side))
-        yield from ordered_map(
-            work,
-            (str(p) for p in paths),
-            workers=int(config.workers),
-            chunksize=max(1, int(config.chunksize)),
-            on_result=bar.update,
-        )
-    finally:
-        bar.close()
+    work = partial(_inspect, max_pixels=int(config.max_pixels), min_side=int(config.min_side))
+    yield from ordered_map(
+        work,
+        (str(p) for p in paths),
+        workers=int(config.workers),
+        chunksize=max(1, int(config.chunksize)),
+        progress={"total": total, "desc": "ingesting frames", "unit": "frame"},
+    )

@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
 
 from night_pipeline import checks
 from night_pipeline.geometry import rotation_to_quaternion
@@ -185,16 +184,12 @@ def localize_queries(
     (a bar over ``total`` queries) are taken from ``options`` first."""
     workers, chunksize = options.pop("workers", 1), options.pop("chunksize", 4)
     progress = options.pop("progress", True)
-    with tqdm(total=total, desc="map localization", unit="query", disable=not progress) as bar:
-        records = [
-            rec
-            for recs in ordered_map(
-                partial(localize_query, sfm=sfm, **options),
-                queries,
-                workers=workers,
-                chunksize=chunksize,
-                on_result=bar.update,
-            )
-            for rec in recs
-        ]
-    return pd.DataFrame(records)
+    bar = {"total": total, "desc": "map localization", "unit": "query", "disable": not progress}
+    per_query = ordered_map(
+        partial(localize_query, sfm=sfm, **options),
+        queries,
+        workers=workers,
+        chunksize=chunksize,
+        progress=bar,
+    )
+    return pd.DataFrame([rec for recs in per_query for rec in recs])

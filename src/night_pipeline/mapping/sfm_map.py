@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
 
 from night_pipeline import checks
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
@@ -228,25 +227,21 @@ def build_map(
     centres, rotations = poses_of(frames)
     files = [f"{i:06d}.npz" for i in range(len(frames))]
     (out / "features").mkdir(parents=True, exist_ok=True)
-    with tqdm(total=len(frames), desc=f"{name}: features", unit="frame", disable=not progress) as bar:
-        extracted = list(
-            ordered_map(
-                partial(
-                    _extract_map_frame,
-                    work={
-                        "root": root,
-                        "out": out,
-                        "conf": conf,
-                        "intrinsics": intrinsics,
-                        "retrieval": retrieval,
-                    },
-                ),
-                zip(frames["frame_id"], frames["path"], files, strict=True),
-                workers=workers,
-                chunksize=chunksize,
-                on_result=bar.update,
-            )
+    work = {"root": root, "out": out, "conf": conf, "intrinsics": intrinsics, "retrieval": retrieval}
+    extracted = list(
+        ordered_map(
+            partial(_extract_map_frame, work=work),
+            zip(frames["frame_id"], frames["path"], files, strict=True),
+            workers=workers,
+            chunksize=chunksize,
+            progress={
+                "total": len(frames),
+                "desc": f"{name}: features",
+                "unit": "frame",
+                "disable": not progress,
+            },
         )
+    )
     names = frames["frame_id"].astype(str).tolist()
     keypoints = {n: to_colmap(points) for n, (points, _) in zip(names, extracted, strict=True)}
     n_keypoints = np.array([len(points) for points, _ in extracted])
@@ -256,16 +251,20 @@ def build_map(
     K = intrinsics.matrix
     extr = [np.c_[r.T, -r.T @ c] for c, r in zip(centres, rotations, strict=True)]
     jobs = ((files[i], files[j], fundamental_from_poses(K, K, extr[i], extr[j])) for i, j in pair_idx)
-    with tqdm(total=len(pair_idx), desc=f"{name}: matches", unit="pair", disable=not progress) as bar:
-        verified = list(
-            ordered_map(
-                partial(_match_map_pair, out=out, matcher=matcher, max_epipolar_px=float(max_epipolar_px)),
-                jobs,
-                workers=workers,
-                chunksize=chunksize * 4,
-                on_result=bar.update,
-            )
+    verified = list(
+        ordered_map(
+            partial(_match_map_pair, out=out, matcher=matcher, max_epipolar_px=float(max_epipolar_px)),
+            jobs,
+            workers=workers,
+            chunksize=chunksize * 4,
+            progress={
+                "total": len(pair_idx),
+                "desc": f"{name}: matches",
+                "unit": "pair",
+                "disable": not progress,
+            },
         )
+    )
     matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
     reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
     # one thread: multi-threaded triangulation sums in varying order (last-digit differences)

@@ -54,14 +54,11 @@ def build_dynamic_masks(frame_index: pd.DataFrame, instances: pd.DataFrame,
     if len(instances) and "score" in instances:
         instances = instances[instances["score"] >= min_score]
     frames = list(_frames_of(frame_index, instances))
-    bar = tqdm(total=len(frames), desc="dynamic masks", unit="frame")
+    bar = {"total": len(frames), "desc": "dynamic masks", "unit": "frame"}
     work = partial(_mask_row, classes=classes, dilation=dilation)
     jobs = ((f.frame_id, f.traversal, f.condition, int(f.height), int(f.width), inst) for f, inst in frames)
-    try:
-        rows = list(ordered_map(work, jobs, workers=_workers(params),
-                                chunksize=int(params.get("chunksize", 16)), on_result=bar.update))
-    finally:
-        bar.close()
+    rows = list(ordered_map(work, jobs, workers=_workers(params), chunksize=int(params.get("chunksize", 16)),
+                            progress=bar))
     masks = {}
     for frame, inst in frames:
         def save(inst=inst, h=int(frame.height), w=int(frame.width)) -> np.ndarray:

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
 
 from night_pipeline import checks
 from night_pipeline.frames import read_frame
@@ -210,19 +209,15 @@ def extract_patch_pairs(
             continue
         jobs.append((frame_id, group, paths[frame_id], pair["day_frame_id"], paths[pair["day_frame_id"]],
                      np.asarray(pair["homography"], float).reshape(3, 3)))
-    bar = tqdm(total=len(jobs), desc="patch pairs", unit="frame")
+    bar = {"total": len(jobs), "desc": "patch pairs", "unit": "frame"}
     cut = {"root": root, "size": size, "min_area": min_area, "threshold": threshold, "align_on": align_on,
            "margin": int(params.get("margin_px", 8)), "search": int(params.get("search_px", 24))}
     work = partial(_frame_patch_pairs, cut=cut)
-    try:
-        for frame_rows, frame_images, frame_dropped in ordered_map(
-                work, jobs, workers=_workers(params), chunksize=int(params.get("chunksize", 4)),
-                on_result=bar.update):
-            rows += frame_rows
-            dropped.update(frame_dropped)
-            images.update({pid: (lambda img=img: img) for pid, img in frame_images.items()})
-    finally:
-        bar.close()
+    for frame_rows, frame_images, frame_dropped in ordered_map(
+            work, jobs, workers=_workers(params), chunksize=int(params.get("chunksize", 4)), progress=bar):
+        rows += frame_rows
+        dropped.update(frame_dropped)
+        images.update({pid: (lambda img=img: img) for pid, img in frame_images.items()})
     index = pd.DataFrame(rows, columns=PATCH_COLUMNS)
     report = _patch_report(index, objs, dropped, params)
     return images, index, report
