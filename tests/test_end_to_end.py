@@ -194,3 +194,30 @@ def test_the_readme_commands_run_through_the_command_line(test_run):
     for args in filters:
         _kedro(test_run, "run", "--env", "test", *args)
         assert _statuses(test_run) == {"skipped"}, args
+
+
+def test_the_known_map_curve_script_reproduces_the_pipelines_known_map_counts(test_run, tmp_path):
+    """The study script cuts, fits and scores with the pipeline's public functions: at the
+    profile's own recipe it must give the pipeline's known-map numbers for both day targets."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "curve.jsonl"
+    env = {**os.environ, "KEDRO_DISABLE_TELEMETRY": "true"}
+    done = subprocess.run(
+        [sys.executable, str(PROJECT_ROOT / "docs/results/quality/known_map_curve.py"),
+         "--project", str(test_run), "--env", "test", "--out", str(out)],
+        capture_output=True, text=True, timeout=600, check=False, env=env,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    (line,) = out.read_text().splitlines()
+    result = json.loads(line)
+    table = pd.read_csv(test_run / "data" / "test" / "08_reporting" / "matching_table.csv")
+    known = table[table["protocol"] == "known_map"]
+    patches = pd.read_parquet(test_run / "data/test/05_model_input/known_map/patches.parquet")
+    assert result["train_pairs"] == int((patches["split"] == "train").sum()) > 0
+    for target in ("map_day", "control_day"):
+        rows = known[known["target"] == target].set_index("method")
+        assert result[target]["test_pairs"] == int(rows["patches"].iloc[0])
+        for method in ("night_input", "clahe", "patch_pix2pix"):
+            assert result[target][method][0] == round(float(rows.loc[method, "aligned_matches"]), 2), method
