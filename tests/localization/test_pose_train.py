@@ -33,6 +33,10 @@ def test_two_epoch_run_resumes_to_the_same_state(toy, tmp_path):
         model, ds, config, RunOptions(tmp_path / "b", stop_after_epochs=1, progress=False)
     )
     assert len(hist_first) == 1 and (tmp_path / "b" / "last.pt").exists()
+    # a checkpoint of the earlier format (its optimiser state under "optimiser") resumes too
+    state = torch.load(tmp_path / "b" / "last.pt", weights_only=False)
+    state["optimiser"] = state.pop("optimizer")
+    torch.save(state, tmp_path / "b" / "last.pt")
     ds, model = _setup(toy)  # a fresh process: new model, same checkpoint folder
     resumed, loss_b, hist_b = train_regressor(model, ds, config, RunOptions(tmp_path / "b", progress=False))
 

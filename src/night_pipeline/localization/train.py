@@ -113,7 +113,8 @@ def train_regressor(
     if state is not None:
         model.load_state_dict(state["model"])
         loss_fn.load_state_dict(state["loss"])
-        optimiser.load_state_dict(state["optimiser"])
+        # "optimizer", as the other loops name it; checkpoints written before said "optimiser"
+        optimiser.load_state_dict(state["optimizer"] if "optimizer" in state else state["optimiser"])
         set_rng_state(state["rng"])
         start, history = int(state["epoch"]) + 1, list(state["history"])
         log.info("%s: resuming from %s after epoch %d", name, ckpt, start)
@@ -173,7 +174,7 @@ def train_regressor(
                     "epoch": epoch,
                     "model": model.state_dict(),
                     "loss": loss_fn.state_dict(),
-                    "optimiser": optimiser.state_dict(),
+                    "optimizer": optimiser.state_dict(),
                     "rng": rng_state(),
                     "history": history,
                 },
