@@ -31,8 +31,8 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from night_pipeline.frames import read_frame
 from night_pipeline.geometry import quaternion_to_rotation, rotation_angle_deg
-from night_pipeline.ingestion.decode import load_image
 from night_pipeline.mapping import localize as loc
 from night_pipeline.mapping.features import extract
 from night_pipeline.mapping.sfm_map import SfMMap, build_map, map_camera
@@ -119,7 +119,7 @@ def main() -> None:
             queries += [(trav, conf, r) for r in rows.itertuples(index=False)]
         per_query, records = [], []
         for trav, conf, r in queries:
-            image = load_image(raw / r.path)
+            image = read_frame(raw / r.path)
             t0 = time.perf_counter()
             feats = extract(image, conf)
             frames = loc.retrieve(sfm, global_descriptor(image), args.k)

@@ -180,6 +180,3 @@ def inspect_frame(path: Path, max_pixels: int = DEFAULT_MAX_PIXELS,
     return measure(img, digest)
 
 
-def load_image(path: Path) -> np.ndarray:
-    """Decode a frame for later stages (pairing); raises :class:`FrameError` like ingestion."""
-    return decode_bytes(read_bytes(path), max_pixels=np.iinfo(np.int64).max)

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 
 from night_pipeline import checks
+from night_pipeline.frames import read_frame
 from night_pipeline.geometry import rotation_to_quaternion
-from night_pipeline.ingestion.decode import load_image
 from night_pipeline.mapping.features import LocalFeatures, extract, to_colmap
 from night_pipeline.mapping.matching import match_descriptors
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
@@ -151,7 +151,7 @@ def localize_query(query: Query, sfm: SfMMap, **options: Any) -> list[dict]:
     of :data:`QUERY_DEFAULTS` (``k`` map frames retrieved; ``match`` and ``pose`` settings)."""
     o = checks.with_defaults(QUERY_DEFAULTS, options, "map_localization.localize")
     k, retrievals, match, pose = o["k"], o["retrievals"], o["match"], o["pose"]
-    image = query.image if query.image is not None else load_image(query.path)
+    image = query.image if query.image is not None else read_frame(query.path)
     check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
     feats = extract(image, query.features)
     out, cache = [], {}

@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 
 from night_pipeline import checks
+from night_pipeline.frames import read_frame
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
-from night_pipeline.ingestion.decode import load_image
 from night_pipeline.mapping.features import (
     LocalFeatures,
     extract,
@@ -162,7 +162,7 @@ def _extract_map_frame(job: tuple[str, str, str], work: dict) -> tuple[np.ndarra
     root, out, conf, intrinsics, retrieval = (
         work[k] for k in ("root", "out", "conf", "intrinsics", "retrieval")
     )
-    image = load_image(root / rel)
+    image = read_frame(root / rel)
     check_size(image, intrinsics, f"map frame {frame_id} ({root / rel})")
     feats = extract(image, conf)
     save_features(out / "features" / file, feats)

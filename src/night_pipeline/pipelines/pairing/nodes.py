@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from night_pipeline.ingestion.decode import load_image
+from night_pipeline.frames import read_frame
 from night_pipeline.pairing.metrics import correct_share, summarise
 from night_pipeline.pairing.pairing import PairingConfig, gps_baseline, pair_frames
 
@@ -47,7 +47,7 @@ def pair_night_with_day(frame_index: pd.DataFrame, params: dict) -> pd.DataFrame
     """
     _, night, day = _split(frame_index, params)
     root = Path(params["raw_root"])
-    return pair_frames(night, day, lambda p: load_image(root / p), PairingConfig.from_params(params))
+    return pair_frames(night, day, lambda p: read_frame(root / p), PairingConfig.from_params(params))
 
 
 def pair_night_with_control_day(frame_index: pd.DataFrame, params: dict, control_day: dict) -> pd.DataFrame:
