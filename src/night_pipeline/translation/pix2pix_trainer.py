@@ -99,23 +99,17 @@ class Pix2PixTrainer:
     def __init__(self, config: Pix2PixConfig = Pix2PixConfig(), device: torch.device | str = "cpu") -> None:  # noqa: B008
         c = self.config = config
         self.device = torch.device(device)
-        self.lambda_l1, self.n_epochs, self.n_epochs_decay = (
-            float(c.lambda_l1),
-            int(c.n_epochs),
-            int(c.n_epochs_decay),
-        )
-        self.seed = int(c.seed)
         self.memory_format = torch.channels_last if c.channels_last else torch.contiguous_format
         with torch.random.fork_rng(devices=fork_devices(self.device)):
-            torch.manual_seed(self.seed)
+            torch.manual_seed(int(c.seed))
             self.G = init_weights(UnetGenerator(c.in_channels, c.out_channels, c.depth, c.ngf, c.use_dropout))
             self.D = init_weights(PatchGANDiscriminator(c.in_channels + c.out_channels, c.ndf, c.n_layers_d))
         self.G.to(self.device, memory_format=self.memory_format)
         self.D.to(self.device, memory_format=self.memory_format)
         self.opt_G = make_adam(self.G.parameters(), c.lr, c.beta1, c.fused_adam)
         self.opt_D = make_adam(self.D.parameters(), c.lr, c.beta1, c.fused_adam)
-        self.sched_G = make_scheduler(self.opt_G, self.n_epochs, self.n_epochs_decay)
-        self.sched_D = make_scheduler(self.opt_D, self.n_epochs, self.n_epochs_decay)
+        self.sched_G = make_scheduler(self.opt_G, int(c.n_epochs), int(c.n_epochs_decay))
+        self.sched_D = make_scheduler(self.opt_D, int(c.n_epochs), int(c.n_epochs_decay))
         self.epoch = 0
         self.history: list[dict[str, float]] = []
         self._d_requires_grad = True
@@ -150,7 +144,7 @@ class Pix2PixTrainer:
         self.opt_G.zero_grad(set_to_none=True)
         pred_fake = self.D(torch.cat((real_a, fake_b), 1))
         loss_g_gan = F.binary_cross_entropy_with_logits(pred_fake, torch.ones_like(pred_fake))
-        loss_g_l1 = F.l1_loss(fake_b, real_b) * self.lambda_l1
+        loss_g_l1 = F.l1_loss(fake_b, real_b) * float(self.config.lambda_l1)
         loss_g = loss_g_gan + loss_g_l1
         loss_g.backward()
         self.opt_G.step()
@@ -202,7 +196,7 @@ class Pix2PixTrainer:
         step)`` is called after every step (tests use it to simulate a kill).
         Returns the per-epoch loss table.
         """
-        n_total = self.n_epochs + self.n_epochs_decay
+        n_total = int(self.config.n_epochs) + int(self.config.n_epochs_decay)
         ckpt_path = run.checkpoint_path(CHECKPOINT_FILE)
         resumed = load_checkpoint(ckpt_path, fingerprint, self.device) if run.resume else None
         n, batch_size = night.shape[0], int(self.config.batch_size)
@@ -214,8 +208,8 @@ class Pix2PixTrainer:
                 data_gen.set_state(resumed["rng"]["data"])
                 logger.info("Resuming pix2pix from %s after epoch %d of %d", ckpt_path, self.epoch, n_total)
             else:
-                torch.manual_seed(self.seed + 1)
-                data_gen.manual_seed(self.seed + 2)
+                torch.manual_seed(int(self.config.seed) + 1)
+                data_gen.manual_seed(int(self.config.seed) + 2)
             epochs = range(self.epoch, n_total)
             bar = tqdm(
                 epochs,
