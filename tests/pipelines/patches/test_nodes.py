@@ -6,7 +6,6 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
-from tests.support import stage_plan_running_all
 
 from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.geometry import Intrinsics, Pose, camera_rotation, project
@@ -410,11 +409,10 @@ def test_the_protocol_split_and_instance_source(tmp_path):
     truth = _coco([("n3", "traffic_sign", mask, "traffic_sign_001")])
     truth["annotations"][0]["bbox"] = [150, 100, 24, 24]
     predicted = _instances([])
-    plan = stage_plan_running_all()
-    known_split = split_for_protocol(frames, split, plan, KNOWN)
+    known_split = split_for_protocol(frames, split, KNOWN)
     assert known_split.set_index("frame_id").loc[["n0", "n3"], "split"].tolist() == ["train", "test"]
     assert select_protocol_instances(predicted, truth, KNOWN)["frame_id"].tolist() == ["n3"], "the truth"
-    pd.testing.assert_frame_equal(split_for_protocol(frames, split, plan, UNSEEN), split)
+    pd.testing.assert_frame_equal(split_for_protocol(frames, split, UNSEEN), split)
     assert select_protocol_instances(predicted, truth, UNSEEN) is predicted
 
 
@@ -428,7 +426,7 @@ def test_a_protocol_the_drive_cannot_run_is_left_out_with_the_plans_reason():
     assert "night traversal(s) ['night_b'] not in this drive" in plan["protocol:known_map"]["reason"]
     left_out = r"protocol:known_map left out: night traversal\(s\) \['night_b'\]"
     with pytest.raises(StageSkipped, match=left_out):
-        split_for_protocol(frames, _split(), plan, KNOWN)
+        split_for_protocol(frames, _split(), KNOWN)
     no_labels = {"images": [], "annotations": []}
     unseen = plan_stages(frames, no_labels, _split(), protocols={"unseen_places": UNSEEN})
     assert unseen["protocol:unseen_places"]["runs"]

@@ -9,7 +9,6 @@ import pandas as pd
 
 from night_pipeline import protocols
 from night_pipeline.patches import extract
-from night_pipeline.stages import require
 
 
 def check_translation_sizes(params: dict, translation: dict) -> dict:
@@ -17,14 +16,10 @@ def check_translation_sizes(params: dict, translation: dict) -> dict:
     return extract.check_translation_sizes(params, translation)
 
 
-def split_for_protocol(
-    frame_index: pd.DataFrame, data_split: pd.DataFrame, stage_plan: dict, protocol: dict
-) -> pd.DataFrame:
+def split_for_protocol(frame_index: pd.DataFrame, data_split: pd.DataFrame, protocol: dict) -> pd.DataFrame:
     """The frame split as the protocol assigns it (who fits, who is tested); left out, with the
-    plan's reason, where the drive lacks a traversal the protocol names."""
-    conf = protocols.Protocol.from_params(protocol)
-    require(stage_plan, protocols.protocol_gate(conf.name))
-    return protocols.protocol_split(conf, frame_index, data_split)
+    reason the stage plan gives too, where the drive lacks a traversal the protocol names."""
+    return protocols.protocol_split(protocols.Protocol.from_params(protocol), frame_index, data_split)
 
 
 def select_protocol_instances(instances: pd.DataFrame, annotations: dict, protocol: dict) -> pd.DataFrame:

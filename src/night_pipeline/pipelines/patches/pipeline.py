@@ -17,7 +17,6 @@ from night_pipeline.protocols import PROTOCOLS
 
 SHARED_INPUTS = {
     "frame_index",
-    "stage_plan",
     "data_split",
     "instances",
     "annotations",
@@ -33,7 +32,7 @@ def protocol_pipeline() -> Pipeline:
         [
             Node(
                 split_for_protocol,
-                ["frame_index", "data_split", "stage_plan", "params:protocol"],
+                ["frame_index", "data_split", "params:protocol"],
                 "protocol_split",
                 name="split_for_protocol",
             ),
