@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 
 import pytest
+from kedro.pipeline import Node, Pipeline
 
 ALL = ["clean", "featurise", "split", "report", "side"]
 
@@ -140,3 +142,29 @@ def test_a_pipeline_cut_after_in_memory_data_plans_with_its_producer(tiny):
     (tiny.data / "features.json").unlink()
     assert run_cut() == ["clean", "featurise", "split", "report"]
     assert (tiny.data / "features.json").is_file()
+
+
+def test_unchanged_source_reuses_the_last_plans_code_fingerprints(tiny, monkeypatch):
+    from night_pipeline.runners import incremental
+
+    tiny.run()
+    fingerprinted = []
+    real = incremental.function_fingerprint
+    spy = lambda func, package: fingerprinted.append(func) or real(func, package)  # noqa: E731
+    monkeypatch.setattr(incremental, "function_fingerprint", spy)
+    assert tiny.run() == []
+    assert fingerprinted == []  # nothing parsed: the source stamp is the one the manifest holds
+    tiny.write_nodes(tiny.source.replace('return {"total": sum(', 'return {"total": 1 + sum('))
+    assert tiny.run() == ["report"]
+    assert len(fingerprinted) == len(ALL)  # an edit changes the stamp: every node fingerprinted again
+
+
+def test_a_node_bound_to_another_callable_is_fingerprinted_again(tiny, monkeypatch):
+    tiny.run()
+    # same node name, same source files (a pipeline built from configuration): only the callable differs
+    built = tiny.pipeline
+    monkeypatch.setattr(tiny, "pipeline", lambda: built().only_nodes("clean", "featurise", "split", "report")
+                        + Pipeline([Node(functools.partial(tiny.module().side), ["raw", "params:b"], "side",
+                                         name="side")]))
+    assert tiny.run() == ["side"]
+    assert "code changed" in tiny.last_plan.reasons["side"]

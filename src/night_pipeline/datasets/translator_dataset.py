@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kedro.io.core import AbstractDataset, DatasetError
 
-from night_pipeline.translation.base import META_FILE, Translator
-from night_pipeline.translation.registry import load_translator
+if TYPE_CHECKING:  # the translators import torch: only when one is loaded (a no-op run reads none)
+    from night_pipeline.translation.base import Translator
 
 
-class TranslatorsDataset(AbstractDataset[dict[str, Translator], dict[str, Translator]]):
+class TranslatorsDataset(AbstractDataset[dict[str, "Translator"], dict[str, "Translator"]]):
     """A folder of saved translators: ``<path>/<method>/translator.json`` plus method files."""
 
     def __init__(self, path: str, device: str = "auto", metadata: dict[str, Any] | None = None) -> None:
@@ -26,6 +26,9 @@ class TranslatorsDataset(AbstractDataset[dict[str, Translator], dict[str, Transl
         return {"path": str(self._path), "device": self._device}
 
     def load(self) -> dict[str, Translator]:
+        from night_pipeline.translation.base import META_FILE
+        from night_pipeline.translation.registry import load_translator
+
         found = sorted(p.parent for p in self._path.glob(f"*/{META_FILE}"))
         if not found:
             raise DatasetError(f"no saved translator under {self._path}")
@@ -46,4 +49,6 @@ class TranslatorsDataset(AbstractDataset[dict[str, Translator], dict[str, Transl
             shutil.rmtree(old, ignore_errors=True)
 
     def _exists(self) -> bool:
+        from night_pipeline.translation.base import META_FILE
+
         return any(self._path.glob(f"*/{META_FILE}"))

@@ -40,6 +40,20 @@ def _module_ast(path: str) -> ast.Module:
     return _parse(path, os.stat(path).st_mtime_ns)
 
 
+@lru_cache(maxsize=1024)
+def _module_summary(module: str, path: str, mtime_ns: int) -> tuple[str, tuple[str, ...]]:
+    """A module's digest (its AST: comments and layout do not count) and every module its imports
+    name: computed once per file version, since every node's closure walks the same modules."""
+    tree = _parse(path, mtime_ns)
+    is_pkg = os.path.basename(path) == "__init__.py"
+    imported = tuple(dict.fromkeys(c for cands in _imports(tree, module, is_pkg).values() for c in cands))
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest(), imported
+
+
+def _summary(module: str, path: str) -> tuple[str, tuple[str, ...]]:
+    return _module_summary(module, path, os.stat(path).st_mtime_ns)
+
+
 @lru_cache(maxsize=64)
 def _package_root(top: str) -> str | None:
     """The folder holding the top-level package ``top`` (found once; imports only ``top``)."""
@@ -122,13 +136,9 @@ def _module_closure_cached(module: str, package: str, stamp: tuple) -> str:
         path = _module_file(mod)
         if path is None:
             continue
-        tree = _module_ast(path)
-        parts.append(f"{mod}:{hashlib.sha256(ast.dump(tree).encode()).hexdigest()}")
-        is_pkg = os.path.basename(path) == "__init__.py"
-        for candidates in _imports(tree, mod, is_pkg).values():
-            for cand in candidates:
-                if _in_package(cand, package) and _module_file(cand) is not None:
-                    todo.append(cand)
+        digest, imported = _summary(mod, path)
+        parts.append(f"{mod}:{digest}")
+        todo.extend(c for c in imported if _in_package(c, package) and _module_file(c) is not None)
         inits.update(_package_inits(mod, package))
     parts += [f"init {m}:{_file_hash(m)}" for m in sorted(inits - seen)]
     return combine(sorted(parts))
@@ -138,9 +148,7 @@ def _file_hash(module: str) -> str:
     """A package ``__init__`` on its own (not what it imports: a pipeline's ``__init__``
     imports its ``nodes.py`` whole, which would make every node depend on every other)."""
     path = _module_file(module)
-    if path is None:
-        return "-"
-    return hashlib.sha256(ast.dump(_module_ast(path)).encode()).hexdigest()
+    return "-" if path is None else _summary(module, path)[0]
 
 
 def module_closure_fingerprint(module: str, package: str, stamp: tuple | None = None) -> str:
@@ -162,6 +170,33 @@ def _package_stamp(package: str) -> tuple:
                 full = os.path.join(d, f)
                 stamp.append((full, os.stat(full).st_mtime_ns))
     return tuple(sorted(stamp))
+
+
+def source_stamp(packages: tuple[str, ...]) -> str:
+    """One digest of every source file of ``packages`` (path, size, modification time): while it
+    holds, every code fingerprint computed under it holds too, so a rerun can reuse them instead of
+    parsing the package again (the stat-cache trust the data files get)."""
+    parts = []
+    for package in packages:
+        path = _module_file(package)
+        if path is None:
+            parts.append(f"{package}:-")
+            continue
+        for d, _, files in os.walk(os.path.dirname(path)):
+            for f in files:
+                if f.endswith(".py"):
+                    st = os.stat(os.path.join(d, f))
+                    parts.append(f"{os.path.join(d, f)}:{st.st_size}:{st.st_mtime_ns}")
+    return combine(sorted(parts))
+
+
+def callable_identity(func: Callable) -> str:
+    """What names the code a node runs, before fingerprinting it: the function's module and
+    qualified name and a partial's bound arguments."""
+    extra = repr((func.args, sorted(func.keywords.items()))) if isinstance(func, functools.partial) else ""
+    inner = _unwrap(func)
+    qualname = getattr(inner, "__qualname__", getattr(inner, "__name__", repr(inner)))
+    return f"{getattr(inner, '__module__', '')}:{qualname}:{extra}"
 
 
 def _referenced_names(node: ast.AST) -> set[str]:

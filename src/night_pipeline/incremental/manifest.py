@@ -5,7 +5,8 @@ One JSON file (by default ``<data_root>/.incremental/manifest.json``)::
     {"version": 1,
      "nodes": {node_name: {"key": ..., "code": ..., "inputs": {name: fp}, "outputs": {name: fp},
                            "finished": iso-time}},
-     "files": {abs_path: [size, mtime_ns, sha256]}}
+     "files": {abs_path: [size, mtime_ns, sha256]},
+     "code": {"stamp": source stamp, "fingerprints": {node: [callable identity, code fp]}}}
 
 A node's record is removed (and the file rewritten) before the node starts and written again
 only after all of its outputs were saved, each time atomically (temporary file, then rename).
@@ -34,6 +35,7 @@ class Manifest:
         self.path = Path(path)
         self.nodes: dict[str, dict[str, Any]] = {}
         files: dict[str, list] = {}
+        self.code: dict[str, Any] = {}  # the code fingerprints of the last plan, under its source stamp
         if self.path.is_file():
             try:
                 data = json.loads(self.path.read_text())
@@ -42,6 +44,7 @@ class Manifest:
             if data.get("version") == VERSION:
                 self.nodes = data.get("nodes", {})
                 files = data.get("files", {})
+                self.code = data.get("code", {})
         self.cache = FileStatCache(files)
 
     def get(self, node: str) -> dict[str, Any] | None:
@@ -59,7 +62,7 @@ class Manifest:
 
     def save(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries}
+        payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries, "code": self.code}
         fd, tmp = temporary_beside(self.path, prefix=".manifest-")
         try:
             with os.fdopen(fd, "w") as fh:

@@ -46,7 +46,7 @@ from kedro.pipeline import Pipeline
 from kedro.runner import SequentialRunner
 from kedro.runner.task import Task
 
-from night_pipeline.incremental.codehash import function_fingerprint
+from night_pipeline.incremental.codehash import callable_identity, function_fingerprint, source_stamp
 from night_pipeline.incremental.fingerprint import combine
 from night_pipeline.incremental.manifest import Manifest
 from night_pipeline.runners._datasets import FILES, MEMORY, PARAMS, UNKNOWN, fingerprint, get_dataset, kind_of
@@ -132,6 +132,9 @@ class IncrementalRunner(SequentialRunner):
         self._keys: dict[str, str] = {}
         self._producers: dict[str, Node] = {}
         self._code: dict[str, str] = {}
+        self._identities: dict[str, str] = {}
+        self._known_code: dict[str, list] = {}
+        self._stamp = ""
         self._unavailable: dict[str, str] = {}  # dataset -> the left-out node that would make it
 
     # ---------------------------------------------------------------- fingerprints
@@ -144,13 +147,31 @@ class IncrementalRunner(SequentialRunner):
 
     def _code_fp(self, node: Node) -> str:
         if node.name not in self._code:
-            module = getattr(node.func, "__module__", "") or ""
-            package = next(
-                (p for p in self._packages() if module == p or module.startswith(p + ".")),
-                self._packages()[0],
-            )
-            self._code[node.name] = function_fingerprint(node.func, package)
+            identity = callable_identity(node.func)
+            known = self._known_code.get(node.name)
+            if known is not None and known[0] == identity:  # no source file changed since it was computed
+                self._code[node.name] = known[1]
+            else:
+                module = getattr(node.func, "__module__", "") or ""
+                package = next(
+                    (p for p in self._packages() if module == p or module.startswith(p + ".")),
+                    self._packages()[0],
+                )
+                self._code[node.name] = function_fingerprint(node.func, package)
+            self._identities[node.name] = identity
         return self._code[node.name]
+
+    def _load_code_fingerprints(self) -> None:
+        """The last plan's code fingerprints, if the project's source is as it was then (parsing
+        the package for every node is most of a no-op run's planning)."""
+        self._stamp = source_stamp(self._packages())
+        code = self._manifest.code
+        self._known_code = code.get("fingerprints", {}) if code.get("stamp") == self._stamp else {}
+
+    def _save_code_fingerprints(self) -> None:
+        known = self._known_code if self._manifest.code.get("stamp") == self._stamp else {}
+        fingerprints = {**known, **{n: [self._identities[n], fp] for n, fp in self._code.items()}}
+        self._manifest.code = {"stamp": self._stamp, "fingerprints": fingerprints}
 
     def _inputs_fp(self, node: Node, catalog: Any) -> dict[str, str | None]:
         """Fingerprint of each input as it is now (memory: the producer's key)."""
@@ -191,6 +212,7 @@ class IncrementalRunner(SequentialRunner):
         """Decide which nodes of ``pipeline`` must run, without running anything."""
         if self._manifest is None:
             self._manifest = Manifest(self.manifest_path or manifest_path_of(catalog))
+        self._load_code_fingerprints()
         nodes = pipeline.nodes  # topological order
         self._producers = {out: n for n in nodes for out in n.outputs}
         self._keys = {}
@@ -336,7 +358,8 @@ class IncrementalRunner(SequentialRunner):
         for name, reason in plan.left_out.items():
             self._logger.warning("Left out %s: %s", name, reason)
         self._manifest.cache.prune()
-        self._manifest.save()  # keeps the freshly hashed stats
+        self._save_code_fingerprints()
+        self._manifest.save()  # keeps the freshly hashed stats and code fingerprints
         if not plan.run:
             self._logger.info("Nothing to run: every output is up to date (kedro run --full forces a run).")
             return {}
