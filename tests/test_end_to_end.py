@@ -132,6 +132,35 @@ def test_a_second_default_run_skips_every_node(test_run):
     assert len(runner.last_plan.skip) + 2 == len(register_pipelines()["__default__"].nodes)
 
 
+def test_the_localization_stage_in_two_worker_processes_remakes_every_artefact_byte_for_byte(test_run):
+    """Nodes run side by side (``workers=2``) make exactly what the sequential run made: the pose
+    models, their saliency, predictions and tables."""
+    data = test_run / "data" / "test"
+
+    def artefacts() -> dict[str, bytes]:
+        return {str(p.relative_to(data)): p.read_bytes() for p in sorted(data.rglob("*"))
+                if p.is_file() and not {".incremental", "checkpoints"} & set(p.parts)
+                and p.name != "run_timings.csv"}
+
+    sequential = artefacts()
+    # the models train again, in the workers, rather than resume their finished checkpoints
+    shutil.rmtree(data / "06_models" / "localization" / "checkpoints")
+    runner = IncrementalRunner(force=True, workers=2)
+    cwd = os.getcwd()
+    os.chdir(test_run)
+    try:
+        with KedroSession.create(project_path=test_run, env="test") as session:
+            session.run(pipeline_names=["localization"], runner=runner)
+    finally:
+        os.chdir(cwd)
+    in_workers = {"train_pose_models_ut", "train_pose_models_mt", "compute_saliency", "predict_test_poses"}
+    assert in_workers <= set(runner.node_reports)
+    assert os.getpid() not in {r["pid"] for r in runner.node_reports.values()}
+    again = artefacts()
+    assert again.keys() == sequential.keys()
+    assert [name for name in sequential if again[name] != sequential[name]] == []
+
+
 def test_synthetic_drive_is_in_the_raw_layout(test_run):
     root = test_run / "data" / "test" / "01_raw" / "synthetic_drive"
     traversals = pd.read_csv(root / "traversals.csv")

@@ -45,6 +45,16 @@ def test_save_atomic_leaves_the_checkpoint_and_no_temporary(tmp_path):
     assert [p.name for p in path.parent.iterdir()] == ["last.pt"]
 
 
+def test_equal_states_saved_twice_are_equal_bytes(tmp_path):
+    """The same config gives the same artefacts, byte for byte: nothing of the temporary name (nor
+    of the path) ends up inside the checkpoint."""
+    state = {"weight": torch.arange(6.0).reshape(2, 3), "epoch": 2}
+    save_atomic(state, tmp_path / "a" / "model.pt")
+    save_atomic(state, tmp_path / "b" / "other.pt")
+    assert (tmp_path / "a" / "model.pt").read_bytes() == (tmp_path / "b" / "other.pt").read_bytes()
+    assert torch.equal(torch.load(tmp_path / "b" / "other.pt")["weight"], state["weight"])
+
+
 def test_torch_threads_restores_the_count():
     before = torch.get_num_threads()
     with torch_threads(1):

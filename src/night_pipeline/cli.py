@@ -5,7 +5,8 @@ loads a project's ``cli.py`` after its own commands, and the project's win). It 
 option of Kedro's ``run`` and adds one:
 
 - ``kedro run``: the :class:`~night_pipeline.runners.IncrementalRunner` skips every node whose
-  outputs are up to date;
+  outputs are up to date and runs independent nodes side by side, one per CPU core
+  (``--runner-params workers=1``: one after another);
 - ``kedro run --full``: runs every node (and records fresh fingerprints for the next run);
 - ``kedro run --runner <Runner>``: that runner, as in plain Kedro (e.g. ``SequentialRunner``
   for a run that neither reads nor writes the manifest, or
@@ -34,8 +35,10 @@ def _run(full: bool, **kwargs):
     """Kedro's ``run``, with the incremental runner unless another one is named."""
     if kwargs.get("runner") is None:
         kwargs["runner"] = INCREMENTAL
+        # independent nodes side by side, one per core, unless told otherwise (workers=1)
+        kwargs["runner_params"] = {"workers": "auto", **(kwargs.get("runner_params") or {})}
         if full:
-            kwargs["runner_params"] = {**(kwargs.get("runner_params") or {}), "force": True}
+            kwargs["runner_params"]["force"] = True
     elif full:
         raise click.UsageError("--full applies to the default (incremental) runner only; drop --runner.")
     return kedro_run.callback(**kwargs)

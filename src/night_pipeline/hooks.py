@@ -148,7 +148,8 @@ class RunTimingsHooks:
         self.remote: dict[str, dict] = {}  # node -> timings of a node run in another process
 
     def record_remote_node(self, report: dict) -> None:
-        """A node that ran in a worker process (the Dask runner hands its timings over)."""
+        """A node that ran in a worker process (the Dask runner and the incremental runner's pool
+        hand its timings over)."""
         self.remote[report["node"]] = report
 
     # -- session
@@ -252,11 +253,11 @@ class RunTimingsHooks:
             self.sampler.stopped.set()
         for name in list(self.open):  # started, never finished
             self._finish(type("N", (), {"name": name})(), "failed")
-        for name, report in self.remote.items():  # nodes run on Dask workers
+        for name, report in self.remote.items():  # nodes run in worker processes
             self.rows.setdefault(name, {
                 "node": name, "status": "run", "wall_s": round(report["wall_s"], 4),
                 "cpu_s": round(report["cpu_s"], 4), "peak_rss_mb": round(report["peak_rss_mb"], 1),
-                "started": "",
+                "started": report.get("started", ""),
             })
         rows = []
         for name in self.pipeline_nodes:

@@ -22,6 +22,10 @@ from collections.abc import Callable, Iterable, Iterator
 from itertools import islice
 from typing import Any, TypeVar
 
+# the tag of a node that keeps every core busy itself (a process pool of ordered_map, torch's
+# threads): the incremental runner's pool runs it alone rather than beside other nodes
+MULTICORE = "multicore"
+
 T = TypeVar("T")
 R = TypeVar("R")
 

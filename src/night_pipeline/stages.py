@@ -59,6 +59,9 @@ class StageSkipped(Exception):  # noqa: N818  (a decision, not an error: the run
         self.gate = gate
         self.reason = reason
 
+    def __reduce__(self) -> tuple:  # raised in a worker process, re-raised here by its arguments
+        return type(self), (self.gate, self.reason)
+
 
 def _labelled_frames(annotations: dict) -> set[str]:
     by_image = {im["id"]: im.get("frame_id") for im in annotations.get("images", [])}

@@ -6,6 +6,7 @@ modules import it."""
 from __future__ import annotations
 
 import contextlib
+import io
 import logging
 import os
 import random
@@ -17,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from night_pipeline.atomic import temporary_beside
+from night_pipeline.atomic import write_bytes
 
 logger = logging.getLogger(__name__)
 
@@ -100,17 +101,12 @@ def set_rng_state(state: dict[str, Any]) -> None:
 
 
 def save_atomic(obj: Any, path: str | os.PathLike) -> None:
-    """``torch.save`` to a temporary name beside ``path``, then rename: a checkpoint is whole or absent."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = temporary_beside(path)
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """``torch.save`` through :func:`~night_pipeline.atomic.write_bytes`: a checkpoint is whole or
+    absent. Serialised in memory first, since ``torch.save`` to a path names the archive's folder
+    after the file, and the temporary name's random part would make equal states differ by bytes."""
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    write_bytes(path, buffer.getvalue())
 
 
 def epoch_batches(n: int, steps: int, batch_size: int, seed: int, epoch: int) -> list[list[int]]:

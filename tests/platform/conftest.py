@@ -119,12 +119,15 @@ class Tiny:
         catalog["cleaned"] = MemoryDataset()
         return catalog
 
-    def run(self, force: bool = False) -> list[str]:
-        """Run the pipeline incrementally; the names of the nodes that ran, in order."""
+    def run(self, force: bool = False, workers: int = 1) -> list[str]:
+        """Run the pipeline incrementally; the names of the nodes that ran, in order (with
+        ``workers > 1``: those run here, then those run in worker processes)."""
         from night_pipeline.runners import IncrementalRunner
 
-        runner = IncrementalRunner(force=force, manifest_path=self.manifest, packages=(self.package,))
+        runner = IncrementalRunner(force=force, manifest_path=self.manifest, packages=(self.package,),
+                                   workers=workers)
         ran: list[str] = []
+        self.remote_reports: list[dict] = []
 
         class Spy:
             from kedro.framework.hooks import hook_impl
@@ -132,6 +135,12 @@ class Tiny:
             @hook_impl
             def before_node_run(self, node):
                 ran.append(node.name)
+
+            def record_remote_node(self, report):
+                ran.append(report["node"])
+                tiny.remote_reports.append(report)
+
+        tiny = self
 
         from kedro.framework.hooks.manager import _create_hook_manager
 

@@ -7,6 +7,7 @@ import json
 import os
 
 import pytest
+from kedro.io import DatasetError
 from kedro.pipeline import Node, Pipeline
 
 ALL = ["clean", "featurise", "split", "report", "side"]
@@ -168,3 +169,51 @@ def test_a_node_bound_to_another_callable_is_fingerprinted_again(tiny, monkeypat
                                          name="side")]))
     assert tiny.run() == ["side"]
     assert "code changed" in tiny.last_plan.reasons["side"]
+
+
+def _outputs(tiny) -> dict[str, bytes]:
+    return {str(p.relative_to(tiny.data)): p.read_bytes() for p in sorted(tiny.data.rglob("*.json"))
+            if ".incremental" not in p.parts}
+
+
+def test_with_two_workers_the_persisted_nodes_run_in_other_processes_with_the_same_results(tiny):
+    assert _sorted(tiny.run()) == ALL
+    sequential = _outputs(tiny)
+    assert _sorted(tiny.run(force=True, workers=2)) == ALL
+    in_workers = {r["node"]: r["pid"] for r in tiny.remote_reports}
+    # clean makes in-memory data and featurise reads it: both stay here; the rest go to the pool
+    assert set(in_workers) == {"split", "report", "side"}
+    assert os.getpid() not in in_workers.values()
+    assert _outputs(tiny) == sequential
+    assert tiny.run(workers=2) == []  # every node recorded as up to date
+
+
+def test_a_node_failing_in_a_worker_fails_the_run_and_leaves_it_unrecorded(tiny):
+    tiny.run()
+    tiny.params["b"] = {"factor": 3, "explode_at": 1}
+    with pytest.raises(DatasetError, match="crash while saving"):
+        tiny.run(workers=2)
+    tiny.params["b"] = {"factor": 3}
+    # split never finished: it and what reads it run again; side (done beside it) does too,
+    # since its parameter changed twice, but clean and featurise stay recorded
+    assert _sorted(tiny.run(workers=2)) == ["split", "report", "side"]
+
+
+def _nodes(*specs: str) -> list[Node]:
+    """``"a"`` a one-core node, ``"a*"`` a multicore one."""
+    from night_pipeline.parallel import MULTICORE
+
+    return [Node(len, "x", f"out_{s}", name=s.rstrip("*"), tags=[MULTICORE] if s.endswith("*") else [])
+            for s in specs]
+
+
+def test_a_multicore_node_starts_only_on_an_idle_pool_and_then_runs_alone():
+    from night_pipeline.runners.incremental import startable
+
+    a, b, big, c = _nodes("a", "b", "big*", "c")
+    assert [n.name for n in startable([a, b, c], [], workers=2)] == ["a", "b"]
+    assert [n.name for n in startable([big, a], [], workers=2)] == ["big"]  # alone: nothing beside it
+    assert startable([big, a], [a], workers=2) == []  # waits for the pool; a does not overtake it
+    assert startable([a], [big], workers=2) == []
+    assert [n.name for n in startable([a, big], [], workers=2)] == ["a"]
+    assert [n.name for n in startable([a, b], [c], workers=3)] == ["a", "b"]

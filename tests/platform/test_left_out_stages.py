@@ -103,6 +103,20 @@ def test_once_the_data_can_feed_the_stage_it_runs_and_so_do_its_dependants(tmp_p
     assert json.loads((tmp_path / "report.json").read_text()) == {"model": {"model": 1}, "frames": 5}
 
 
+def test_a_cut_pipeline_leaves_out_what_needs_a_stage_left_out_before_it(tmp_path, run):
+    """``kedro run --pipelines <downstream>`` after a run that left a stage out: the file of an
+    earlier run under its output is not what the stage would make now."""
+    run(labels=True)  # model.json and instances.json exist
+    run(labels=False)  # now the stage is left out; a stale model.json stays on disk
+    (tmp_path / "model.json").write_text(json.dumps({"model": "stale, from an earlier drive"}))
+    downstream = PIPELINE.only_nodes("uses_the_model", "report", "frames_only")
+    runner = IncrementalRunner(manifest_path=tmp_path / "manifest.json", packages=("tests",), force=True)
+    runner.run(downstream, _catalog(tmp_path, labels=False))
+    assert runner.last_plan.left_out == {
+        "uses_the_model": "needs 'model', which left-out 'labelled_stage' makes"}
+    assert json.loads((tmp_path / "report.json").read_text())["model"] is None
+
+
 def test_another_runner_stops_at_the_stage_and_says_how_to_go_on(tmp_path):
     (tmp_path / "raw.json").write_text(json.dumps({"n": 4}))
     with pytest.raises(StageSkipped, match=r"segmentation left out: no labels; add labels\. The default "):

@@ -6,7 +6,8 @@ One JSON file (by default ``<data_root>/.incremental/manifest.json``)::
      "nodes": {node_name: {"key": ..., "code": ..., "inputs": {name: fp}, "outputs": {name: fp},
                            "finished": iso-time}},
      "files": {abs_path: [size, mtime_ns, sha256]},
-     "code": {"stamp": source stamp, "fingerprints": {node: [callable identity, code fp]}}}
+     "code": {"stamp": source stamp, "fingerprints": {node: [callable identity, code fp]}},
+     "left_out_outputs": {dataset: the node left out that would make it}}
 
 A node's record is removed (and the file rewritten) before the node starts and written again
 only after all of its outputs were saved, each time atomically (temporary file, then rename).
@@ -36,6 +37,7 @@ class Manifest:
         self.nodes: dict[str, dict[str, Any]] = {}
         files: dict[str, list] = {}
         self.code: dict[str, Any] = {}  # the code fingerprints of the last plan, under its source stamp
+        self.left_out_outputs: dict[str, str] = {}  # what a cut pipeline must read as absent
         if self.path.is_file():
             try:
                 data = json.loads(self.path.read_text())
@@ -45,6 +47,7 @@ class Manifest:
                 self.nodes = data.get("nodes", {})
                 files = data.get("files", {})
                 self.code = data.get("code", {})
+                self.left_out_outputs = data.get("left_out_outputs", {})
         self.cache = FileStatCache(files)
 
     def get(self, node: str) -> dict[str, Any] | None:
@@ -62,7 +65,8 @@ class Manifest:
 
     def save(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries, "code": self.code}
+        payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries, "code": self.code,
+                   "left_out_outputs": self.left_out_outputs}
         fd, tmp = temporary_beside(self.path, prefix=".manifest-")
         try:
             with os.fdopen(fd, "w") as fh:

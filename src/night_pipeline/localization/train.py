@@ -148,10 +148,11 @@ def train_regressor(
                 sums[k] = sums.get(k, 0.0) + v
             bar.set_postfix(lx=f"{parts['lx']:.2f}", lq=f"{parts['lq']:.3f}")
         bar.close()
+        # no wall time in the history: it is saved with the model, and equal configurations must
+        # give equal artefacts (the run's timings are in run_timings.csv)
         entry = {
             "epoch": epoch + 1,
             "steps": steps,
-            "seconds": round(time.perf_counter() - t0, 3),
             **{k: v / steps for k, v in sums.items()},
             "s_x_end": float(loss_fn.s_x.detach()),
             "s_q_end": float(loss_fn.s_q.detach()),
@@ -165,7 +166,7 @@ def train_regressor(
             entry["loss"],
             entry["lx"],
             entry["lq"],
-            entry["seconds"],
+            time.perf_counter() - t0,
         )
         if ckpt is not None:
             save_atomic(

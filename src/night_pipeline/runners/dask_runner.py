@@ -21,14 +21,13 @@ system or an object store, e.g. ``data_root: s3://bucket/night``), see docs/plat
 
 from __future__ import annotations
 
-import os
-import time
 from typing import TYPE_CHECKING, Any
 
 from kedro.pipeline import Pipeline
 from kedro.runner import AbstractRunner
 
 from night_pipeline.runners._datasets import MEMORY, kind_of
+from night_pipeline.runners._worker import hand_to_hooks, run_node_timed
 
 if TYPE_CHECKING:
     from kedro.pipeline.node import Node
@@ -70,41 +69,17 @@ def check_persisted(pipeline: Pipeline, catalog: Any) -> None:
         )
 
 
-def _hand_to_hooks(hook_manager: Any, report: dict) -> None:
-    """A node's timings from its worker, to the session's hooks that take them (the run-timings
-    hook): the hooks run in this process, the node did not."""
-    plugins = hook_manager.get_plugins() if hook_manager is not None else None
-    for plugin in plugins or ():  # Kedro's null manager (no session) returns None
-        take = getattr(plugin, "record_remote_node", None)
-        if callable(take):
-            take(report)
-
-
 def _run_node_on_worker(node: Node, catalog: Any, is_async: bool, run_id: str | None, *deps: Any) -> dict:
-    """Run one node in a worker; report where and how long (the dependencies only order it)."""
+    """Run one node in a worker (the dependencies only order it); its report names the worker."""
     del deps
-    from kedro.framework.hooks.manager import _create_hook_manager
-    from kedro.runner.task import Task
-
-    from night_pipeline.hooks import _cpu_seconds, _Sampler
-
-    sampler = _Sampler()
-    sampler.start()
-    sampler.start_node(node.name)
-    t0, c0 = time.perf_counter(), _cpu_seconds()
-    Task(node=node, catalog=catalog, hook_manager=_create_hook_manager(), is_async=is_async,
-         run_id=run_id).execute()
-    wall, cpu = time.perf_counter() - t0, _cpu_seconds() - c0
-    peak = sampler.stop_node(node.name)
-    sampler.stopped.set()
+    report = run_node_timed(node, catalog, is_async, run_id)
     try:
         from distributed import get_worker
 
-        worker = get_worker().address
+        report["worker"] = get_worker().address
     except (ImportError, ValueError):
-        worker = "local"
-    return {"node": node.name, "worker": worker, "pid": os.getpid(), "wall_s": wall, "cpu_s": cpu,
-            "peak_rss_mb": peak / 2**20}
+        report["worker"] = "local"
+    return report
 
 
 class DaskRunner(AbstractRunner):
@@ -169,7 +144,7 @@ class DaskRunner(AbstractRunner):
             for future in as_completed(list(futures.values())):
                 report = future.result()  # re-raises a node's error here
                 self.node_reports[report["node"]] = report
-                _hand_to_hooks(hook_manager, report)
+                hand_to_hooks(hook_manager, report)
                 done += 1
                 self._logger.info("Completed %s on %s (%d of %d)", report["node"], report["worker"], done,
                                   len(futures))

@@ -49,6 +49,7 @@ from kedro.runner.task import Task
 from night_pipeline.incremental.codehash import callable_identity, function_fingerprint, source_stamp
 from night_pipeline.incremental.fingerprint import combine
 from night_pipeline.incremental.manifest import Manifest
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.runners._datasets import FILES, MEMORY, PARAMS, UNKNOWN, fingerprint, get_dataset, kind_of
 from night_pipeline.stages import READS_ABSENT, StageSkipped
 
@@ -110,17 +111,25 @@ class IncrementalRunner(SequentialRunner):
             project's package).
         source_pipeline: where the producers of a cut pipeline's in-memory inputs are found
             (default: the registered pipeline holding every node of the one run).
+        workers: processes that run nodes at the same time (``--runner-params workers=2``;
+            ``auto``: one per CPU core). Above 1, every node whose inputs and outputs are all
+            persisted runs in one of ``workers`` spawned processes as soon as the nodes it reads
+            from are done; a node that reads or makes in-memory data runs in this process. A node
+            tagged ``multicore`` (it spreads its own work over every core) runs alone.
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0913  (Kedro hands runner parameters over as keywords, one per option)
         self,
         is_async: bool = False,
+        *,
         force: bool = False,
         manifest_path: str | os.PathLike | None = None,
         packages: tuple[str, ...] | list[str] | str | None = None,
         source_pipeline: Pipeline | None = None,
+        workers: int | str = 1,
     ):
         super().__init__(is_async=is_async)
+        self.workers = resolve_workers(workers)
         self.force = bool(force) if not isinstance(force, str) else force.lower() in {"1", "true", "yes"}
         self.manifest_path = Path(manifest_path) if manifest_path else None
         if isinstance(packages, str):
@@ -136,6 +145,7 @@ class IncrementalRunner(SequentialRunner):
         self._known_code: dict[str, list] = {}
         self._stamp = ""
         self._unavailable: dict[str, str] = {}  # dataset -> the left-out node that would make it
+        self.node_reports: dict[str, dict] = {}  # node -> where and how long, for nodes run in a worker
 
     # ---------------------------------------------------------------- fingerprints
     def _packages(self) -> tuple[str, ...]:
@@ -216,7 +226,10 @@ class IncrementalRunner(SequentialRunner):
         nodes = pipeline.nodes  # topological order
         self._producers = {out: n for n in nodes for out in n.outputs}
         self._keys = {}
-        self._unavailable = {}
+        # made outside this (cut) pipeline by a node left out when last planned: absent, whatever
+        # file an earlier run left there (--pipelines or --from-nodes after a full run)
+        made_here = {_dataset_of(d) for n in nodes for d in n.outputs}
+        self._unavailable = {d: n for d, n in self._manifest.left_out_outputs.items() if d not in made_here}
         plan = Plan()
         dirty: set[str] = set()
         for node in nodes:
@@ -271,6 +284,7 @@ class IncrementalRunner(SequentialRunner):
             plan.left_out[node.name] = reason
         for name in node.outputs:
             self._unavailable[_dataset_of(name)] = node.name
+            self._manifest.left_out_outputs[_dataset_of(name)] = node.name
         if log:
             self._logger.warning("Left out %s: %s", node.name, reason)
 
@@ -319,18 +333,22 @@ class IncrementalRunner(SequentialRunner):
         free = {d for d in pipeline.inputs() if kind_of(catalog, d) == MEMORY}
         if not free:
             return pipeline
-        source = self.source_pipeline
-        if source is None:
-            try:
-                from kedro.framework.project import pipelines
-
-                names = {n.name for n in pipeline.nodes}
-                source = next((p for key in ("__default__", *sorted(pipelines)) if (p := pipelines.get(key))
-                               and names <= {n.name for n in p.nodes}), None)
-            except Exception:  # noqa: BLE001  (no project configured: nothing to complete from)
-                source = None
+        source = self._source_of(pipeline)
         made = free & set(source.all_outputs()) if source is not None else set()
         return pipeline + source.to_outputs(*made) if made else pipeline
+
+    def _source_of(self, pipeline: Pipeline) -> Pipeline | None:
+        """The registered pipeline ``pipeline`` was cut from (``source_pipeline`` if given)."""
+        if self.source_pipeline is not None:
+            return self.source_pipeline
+        try:
+            from kedro.framework.project import pipelines
+
+            names = {n.name for n in pipeline.nodes}
+            return next((p for key in ("__default__", *sorted(pipelines)) if (p := pipelines.get(key))
+                         and names <= {n.name for n in p.nodes}), None)
+        except Exception:  # noqa: BLE001  (no project configured: nothing to complete from)
+            return None
 
     # ---------------------------------------------------------------- running
     def run(
@@ -376,6 +394,9 @@ class IncrementalRunner(SequentialRunner):
         }
         if left_out:
             record["left_out"] = left_out
+        else:
+            for name in node.outputs:
+                self._manifest.left_out_outputs.pop(_dataset_of(name), None)
         self._manifest.record(node.name, record)
 
     def _run(
@@ -389,29 +410,172 @@ class IncrementalRunner(SequentialRunner):
             node_logger.removeFilter(_not_a_left_out_stage)
 
     def _run_nodes(self, pipeline: Pipeline, catalog: Any, hook_manager: Any, run_id: str | None) -> None:
+        if self.workers > 1 and sum(self._in_worker(n, catalog) for n in pipeline.nodes) > 1:
+            self._run_nodes_in_pool(pipeline, catalog, hook_manager, run_id)
+            return
         nodes = pipeline.nodes
         load_counts = Counter(chain.from_iterable(n.inputs for n in nodes))
         done: list[Node] = []
         for node in nodes:
-            blocked = self._blocked_by(node, catalog)
-            if blocked:
-                self._leave_out(node, blocked, self.last_plan, log=True)
+            if not self._prepare(node, catalog):
                 continue
-            self._manifest.invalidate(node.name)
-            for name in node.inputs:
-                if _dataset_of(name) in self._unavailable:  # optional (else blocked): read as absent
-                    get_dataset(catalog, name).treat_as_absent()
             try:
                 Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
                      run_id=run_id).execute()
             except StageSkipped as skipped:
-                self._leave_out(node, skipped.reason, self.last_plan, log=True)
-                self._record(node, catalog, left_out=skipped.reason)
+                self._left_out_while_running(node, catalog, skipped)
                 continue
             except Exception:
                 self._suggest_resume_scenario(pipeline, done, catalog)
                 raise
-            self._record(node, catalog)  # only now: every output is saved
-            done.append(node)
-            self._logger.info("Completed %d out of %d tasks", len(done), len(nodes))
-            self._release_datasets(node, catalog, load_counts, pipeline)
+            self._finished(node, catalog, done, pipeline, load_counts)
+
+    def _prepare(self, node: Node, catalog: Any) -> bool:
+        """Before ``node`` starts: ``False`` when it cannot run (left out), else its record is
+        removed and every input a left-out node would make is read as absent."""
+        blocked = self._blocked_by(node, catalog)
+        if blocked:
+            self._leave_out(node, blocked, self.last_plan, log=True)
+            return False
+        self._manifest.invalidate(node.name)
+        for name in node.inputs:
+            if _dataset_of(name) in self._unavailable:  # optional (else blocked): read as absent
+                get_dataset(catalog, name).treat_as_absent()
+        return True
+
+    def _left_out_while_running(self, node: Node, catalog: Any, skipped: StageSkipped) -> None:
+        self._leave_out(node, skipped.reason, self.last_plan, log=True)
+        self._record(node, catalog, left_out=skipped.reason)
+
+    def _finished(self, node: Node, catalog: Any, done: list[Node], pipeline: Pipeline,
+                  load_counts: Counter) -> None:
+        self._record(node, catalog)  # only now: every output is saved
+        done.append(node)
+        self._logger.info("Completed %d out of %d tasks", len(done), len(pipeline.nodes))
+        self._release_datasets(node, catalog, load_counts, pipeline)
+
+    def _in_worker(self, node: Node, catalog: Any) -> bool:
+        """Whether ``node`` can run in another process: nothing it reads or makes lives only in
+        this process's memory."""
+        return all(kind_of(catalog, name) != MEMORY for name in (*node.inputs, *node.outputs))
+
+    def _run_nodes_in_pool(
+        self, pipeline: Pipeline, catalog: Any, hook_manager: Any, run_id: str | None
+    ) -> None:
+        """The nodes in topological order, each started as soon as the nodes it reads from are
+        done: persisted ones in a pool of ``workers`` spawned processes (fresh interpreters, so no
+        thread pool or random state is inherited), in-memory ones here. Results do not depend on
+        the order: each node reads only its inputs and seeds itself."""
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+        from multiprocessing import get_context
+
+        from kedro.framework.project import LOGGING, PACKAGE_NAME
+
+        from night_pipeline.runners._worker import configure_worker, hand_to_hooks
+
+        nodes = pipeline.nodes
+        deps = pipeline.node_dependencies
+        load_counts = Counter(chain.from_iterable(n.inputs for n in nodes))
+        todo = list(nodes)  # topological order: the first ready node is the one a sequential run takes
+        settled: set[Node] = set()  # done or left out
+        done: list[Node] = []
+        running: dict[Any, Node] = {}
+        failure: BaseException | None = None
+        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=get_context("spawn"),
+                                   initializer=configure_worker, initargs=(PACKAGE_NAME, LOGGING))
+        try:
+            while (todo and failure is None) or running:
+                started = False
+                ready = [n for n in todo if deps[n] <= settled] if failure is None else []
+                for node in startable(ready, running.values(), self.workers):
+                    todo.remove(node)
+                    started = True
+                    if not self._prepare(node, catalog):
+                        settled.add(node)
+                        continue
+                    if self._in_worker(node, catalog):
+                        running[self._submit(pool, node, catalog, run_id)] = node
+                        self._logger.info("Started %s in a worker process", node.name)
+                        continue
+                    try:  # here, while the workers go on
+                        Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
+                             run_id=run_id).execute()
+                    except StageSkipped as skipped:
+                        self._left_out_while_running(node, catalog, skipped)
+                    except Exception as exc:  # noqa: BLE001  (raised once the running nodes are in)
+                        failure = exc
+                    else:
+                        self._finished(node, catalog, done, pipeline, load_counts)
+                    settled.add(node)
+                    break  # what it made may have readied others
+                if started:
+                    continue
+                if not running:
+                    if todo and failure is None:
+                        names = [n.name for n in todo]
+                        raise RuntimeError(f"cannot schedule {names}: what they read never finished")
+                    break
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in sorted(finished, key=lambda f: nodes.index(running[f])):
+                    node = running.pop(future)
+                    settled.add(node)
+                    try:
+                        report = future.result()
+                    except StageSkipped as skipped:
+                        self._left_out_while_running(node, catalog, skipped)
+                        continue
+                    except Exception as exc:  # noqa: BLE001  (the other running nodes still finish and are recorded)
+                        self._logger.error("Node %s failed in its worker: %s", node.name, exc)
+                        failure = failure or exc
+                        continue
+                    self.node_reports[node.name] = report
+                    hand_to_hooks(hook_manager, report)
+                    self._finished(node, catalog, done, pipeline, load_counts)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        if failure is not None:
+            self._suggest_resume_scenario(pipeline, done, catalog)
+            raise failure
+
+    def _submit(self, pool: Any, node: Node, catalog: Any, run_id: str | None) -> Any:
+        """``node`` to the pool with a catalog of its own datasets, pickled now: a snapshot of their
+        state (inputs read as absent) as it is when the node starts."""
+        import pickle
+
+        from kedro.io import DataCatalog
+
+        from night_pipeline.runners._worker import run_pickled_node
+
+        datasets = {name: get_dataset(catalog, name) for name in (*node.inputs, *node.outputs)}
+        payload = pickle.dumps((node, DataCatalog(datasets=datasets), self._is_async, run_id))
+        return pool.submit(run_pickled_node, payload)
+
+def startable(ready: list[Node], running: Any, workers: int) -> list[Node]:
+    """The ready nodes (in topological order) to start now beside ``running``: each keeps one core
+    busy, or all ``workers`` when tagged ``multicore`` (then it runs alone). No overtaking: the first
+    node that does not fit stops the list, so a node waiting for its cores is not starved."""
+    def cores(node: Node) -> int:
+        return workers if MULTICORE in node.tags else 1
+
+    busy = sum(cores(n) for n in running)
+    start = []
+    for node in ready:
+        if busy and busy + cores(node) > workers:
+            break
+        start.append(node)
+        busy += cores(node)
+    return start
+
+
+def resolve_workers(workers: int | str) -> int:
+    """``workers`` as a count: ``auto`` is one per CPU core this process may use."""
+    if isinstance(workers, str) and workers.strip().lower() == "auto":
+        cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
+        return max(1, len(cores))
+    try:
+        count = int(workers)
+    except (TypeError, ValueError):
+        raise ValueError(f"runner parameter 'workers' must be a count or 'auto', got {workers!r}") from None
+    if count < 1:
+        raise ValueError(f"runner parameter 'workers' must be at least 1, got {count}")
+    return count

@@ -4,6 +4,7 @@ protocol stacked with a ``protocol`` column."""
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.evaluation.nodes import (
     collect_verdicts,
     join_day_targets,
@@ -30,7 +31,7 @@ def protocol_pipeline() -> Pipeline:
                 score_patches,
                 ["converted_patches", "patch_pairs", "patches", "params:evaluation"],
                 "patch_scores",
-                name="score_patches",
+                name="score_patches", tags=[MULTICORE],
             ),
             Node(
                 summarise_patch_scores,
@@ -42,7 +43,7 @@ def protocol_pipeline() -> Pipeline:
                 score_patches_against_control_day,
                 ["converted_patches", "control_patch_pairs", "control_patches", "params:evaluation"],
                 "control_patch_scores",
-                name="score_patches_against_control_day",
+                name="score_patches_against_control_day", tags=[MULTICORE],
             ),
             Node(
                 summarise_patch_scores,
@@ -61,7 +62,7 @@ def protocol_pipeline() -> Pipeline:
                 score_frames,
                 ["converted_frames", "frame_pairs", "frame_index", "params:evaluation"],
                 "frame_scores",
-                name="score_frames",
+                name="score_frames", tags=[MULTICORE],
             ),
             Node(
                 summarise_frame_scores,

@@ -2,6 +2,7 @@
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.ingestion.nodes import build_frame_index, inspect_listed_frames, list_frames
 
 
@@ -12,7 +13,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                  "ingestion_listing",
                  name="list_frames"),
             Node(inspect_listed_frames, ["ingestion_listing", "params:ingestion"], "ingestion_inspection",
-                 name="inspect_frames"),
+                 name="inspect_frames", tags=[MULTICORE]),
             Node(build_frame_index, ["ingestion_inspection", "raw_cameras", "params:ingestion"],
                  ["frame_index", "ingestion_report"], name="build_frame_index"),
         ],

@@ -4,6 +4,7 @@ them, once per evaluation protocol, and the protocols' tables stacked."""
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.map_localization.nodes import localize_on_map, summarise_map_localization
 from night_pipeline.pipelines.protocol_namespaces import per_protocol, stack_node
 from night_pipeline.protocols import PROTOCOLS
@@ -27,7 +28,7 @@ def protocol_pipeline() -> Pipeline:
                     "params:map_localization.run",
                 ],
                 "map_localization_errors",
-                name="localize_on_map",
+                name="localize_on_map", tags=[MULTICORE],
             ),
             Node(
                 summarise_map_localization,

@@ -3,6 +3,7 @@ known poses, verified matches, points triangulated by pycolmap), saved as a COLM
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.mapping.nodes import build_day_map
 
 
@@ -13,7 +14,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                 build_day_map,
                 ["frame_index", "raw_cameras", "stage_plan", "params:mapping"],
                 ["sfm_map", "map_report"],
-                name="build_day_map",
+                name="build_day_map", tags=[MULTICORE],
             ),
         ],
         tags=["mapping"],

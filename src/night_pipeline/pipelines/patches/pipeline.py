@@ -3,6 +3,7 @@ street-lamp locations."""
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.patches.nodes import (
     check_translation_sizes,
     collect_semantic_objects,
@@ -59,7 +60,7 @@ def protocol_pipeline() -> Pipeline:
                     "translation_size_check",
                 ],
                 ["patch_pairs", "patches", "patches_report"],
-                name="extract_patch_pairs",
+                name="extract_patch_pairs", tags=[MULTICORE],
             ),
             Node(
                 extract_control_patch_pairs,
@@ -72,7 +73,7 @@ def protocol_pipeline() -> Pipeline:
                     "params:protocol",
                 ],
                 ["control_patch_pairs", "control_patches"],
-                name="extract_control_patch_pairs",
+                name="extract_control_patch_pairs", tags=[MULTICORE],
             ),
         ]
     )

@@ -9,6 +9,7 @@ the default is one model, ``detector``, serving the semantic and the dynamic rol
 
 from kedro.pipeline import Node, Pipeline, pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.segmentation.nodes import (
     collect_segmentation_metrics,
     evaluate_segmentation_model,
@@ -37,7 +38,7 @@ def model_pipeline() -> Pipeline:
                     "params:model",
                 ],
                 "segmentation_model",
-                name="train_segmentation_model",
+                name="train_segmentation_model", tags=[MULTICORE],
             ),
             Node(
                 evaluate_segmentation_model,
@@ -51,13 +52,13 @@ def model_pipeline() -> Pipeline:
                     "params:model",
                 ],
                 "segmentation_model_metrics",
-                name="evaluate_segmentation_model",
+                name="evaluate_segmentation_model", tags=[MULTICORE],
             ),
             Node(
                 predict_instances,
                 ["segmentation_model", "frame_index", "params:segmentation", "params:model"],
                 "model_instances",
-                name="predict_instances",
+                name="predict_instances", tags=[MULTICORE],
             ),
         ]
     )

@@ -2,6 +2,7 @@
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.synthetic.nodes import (
     build_synthetic_world,
     compute_nearest_day_truth,
@@ -23,7 +24,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                  name="plan_synthetic_traversals"),
             Node(render_synthetic_frames, ["synthetic_drive_spec", "synthetic_world", "synthetic_plan"],
                  ["raw_traversals", "raw_metadata", "raw_annotations", "synthetic_manifest"],
-                 name="render_synthetic_frames"),
+                 name="render_synthetic_frames", tags=[MULTICORE]),
             Node(compute_nearest_day_truth, ["raw_traversals", "raw_metadata"], "nearest_day_truth",
                  name="compute_nearest_day_truth"),
             Node(describe_cameras, "synthetic_drive_spec", "raw_cameras", name="describe_cameras"),

@@ -3,6 +3,7 @@ evaluation protocol (each in the namespace of its name)."""
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.protocol_namespaces import per_protocol
 from night_pipeline.pipelines.translation.nodes import (
     convert_test_set,
@@ -24,14 +25,14 @@ def protocol_pipeline() -> Pipeline:
                 [*data, "params:translation", "params:protocol"],
                 ["translators", "translation_losses"],
                 name="fit_translators",
-                tags=[READS_ABSENT],  # patches are absent for a drive without labels
+                tags=[READS_ABSENT, MULTICORE],  # patches are absent for a drive without labels
             ),
             Node(
                 convert_test_set,
                 ["translators", *data, "params:translation", "params:protocol"],
                 ["converted_patches", "converted_frames"],
                 name="convert_test_set",
-                tags=[READS_ABSENT],  # patches are absent for a drive without labels
+                tags=[READS_ABSENT, MULTICORE],  # patches are absent for a drive without labels
             ),
             Node(
                 plot_translation_losses,
