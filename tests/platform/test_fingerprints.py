@@ -41,3 +41,25 @@ def test_a_folder_fingerprint_sees_added_and_removed_files(tmp_path):
     (tmp_path / "d" / "2.txt").unlink()
     assert one != two and path_fingerprint(tmp_path / "d", cache) == one
     assert path_fingerprint(tmp_path / "nothing", cache) is None
+
+
+def test_the_fast_partition_listing_is_kedros_own(tmp_path):
+    """The runner lists a local partitioned folder with os.walk instead of fsspec (the cost of a
+    no-op run): the same files as Kedro's listing, whatever the suffix names."""
+    from kedro_datasets.partitions import PartitionedDataset
+
+    from night_pipeline.datasets.optional_dataset import OptionalDataset
+    from night_pipeline.runners._datasets import _local_partitions
+
+    for rel in ("day_1/metadata.csv", "day_1/other.csv", "night_1/metadata.csv", "deep/er/x.json",
+                "y.json", ".hidden/z.json", "night_1/metadata.csv.bak"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("1")
+    for suffix in ("/metadata.csv", ".json", ""):
+        dataset = PartitionedDataset(path=str(tmp_path), dataset="json.JSONDataset", filename_suffix=suffix)
+        assert sorted(_local_partitions(dataset)) == sorted(dataset._list_partitions()), suffix
+    wrapped = OptionalDataset({"type": "partitions.PartitionedDataset", "path": str(tmp_path),
+                               "dataset": "json.JSONDataset", "filename_suffix": ".json"})
+    assert len(_local_partitions(wrapped)) == 3
+    with_args = PartitionedDataset(path=str(tmp_path), dataset="json.JSONDataset", load_args={"maxdepth": 1})
+    assert _local_partitions(with_args) is None  # Kedro's own listing then

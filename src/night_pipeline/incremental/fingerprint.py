@@ -72,11 +72,17 @@ class FileStatCache:
         ``None`` when the set is empty or any file is missing.
         """
         parts = []
+        prefix = os.path.join(os.path.abspath(root), "") if root is not None else ""
         for p in sorted(str(x) for x in paths):
             fp = self.file(p)
             if fp is None:
                 return None
-            name = os.path.relpath(p, root) if root is not None else p
+            if root is None:
+                name = p
+            elif os.path.isabs(p) and p.startswith(prefix):  # the common case, without relpath's cost
+                name = p[len(prefix):]
+            else:
+                name = os.path.relpath(p, root)
             parts.append(f"{name}={fp}")
         return combine(parts) if parts else None
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 from typing import Any
 
 from night_pipeline.incremental.fingerprint import FileStatCache, combine, path_fingerprint, value_fingerprint
@@ -57,7 +58,8 @@ def files_fingerprint(dataset: Any, cache: FileStatCache) -> str | None:  # noqa
             dataset._invalidate_caches()
         protocol = getattr(dataset, "_protocol", None)
         try:
-            partitions = dataset._list_partitions()
+            partitions = _local_partitions(dataset) if protocol in LOCAL_PROTOCOLS else None
+            partitions = dataset._list_partitions() if partitions is None else partitions
         except FileNotFoundError:
             return None
         if not partitions:
@@ -86,6 +88,21 @@ def files_fingerprint(dataset: Any, cache: FileStatCache) -> str | None:  # noqa
         return combine(["remote", str(path), _remote_info(fs, str(path))])
     except FileNotFoundError:
         return None
+
+
+def _local_partitions(dataset: Any) -> list[str] | None:
+    """Kedro's ``PartitionedDataset`` listing of a local folder (every file below it that ends with
+    the suffix), by ``os.walk``: fsspec's walk was most of a no-op run's planning. ``None`` for a
+    dataset that lists its partitions its own way or with load arguments (Kedro's listing then)."""
+    from kedro_datasets.partitions import PartitionedDataset
+
+    inner = getattr(dataset, "wrapped", dataset)
+    if type(inner)._list_partitions is not PartitionedDataset._list_partitions or inner._load_args:
+        return None
+    root = inner._normalized_path
+    suffix = inner._filename_suffix
+    paths = (os.path.join(d, f) for d, _, files in os.walk(root) for f in files)
+    return [p for p in paths if p.endswith(suffix)]  # a suffix may name a folder too: "/metadata.csv"
 
 
 def _remote_info(fs: Any, path: str) -> str:
