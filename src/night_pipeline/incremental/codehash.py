@@ -158,36 +158,26 @@ def module_closure_fingerprint(module: str, package: str, stamp: tuple | None = 
 
 
 def _package_stamp(package: str) -> tuple:
-    """Modification times of the package's source files: invalidates the caches on an edit."""
+    """Size and modification time of each of the package's source files: invalidates the caches
+    on an edit."""
     path = _module_file(package)
     if path is None:
         return ()
-    root = os.path.dirname(path)
     stamp = []
-    for d, _, files in os.walk(root):
+    for d, _, files in os.walk(os.path.dirname(path)):
         for f in files:
             if f.endswith(".py"):
-                full = os.path.join(d, f)
-                stamp.append((full, os.stat(full).st_mtime_ns))
+                st = os.stat(os.path.join(d, f))
+                stamp.append((os.path.join(d, f), st.st_size, st.st_mtime_ns))
     return tuple(sorted(stamp))
 
 
 def source_stamp(packages: tuple[str, ...]) -> str:
-    """One digest of every source file of ``packages`` (path, size, modification time): while it
-    holds, every code fingerprint computed under it holds too, so a rerun can reuse them instead of
-    parsing the package again (the stat-cache trust the data files get)."""
-    parts = []
-    for package in packages:
-        path = _module_file(package)
-        if path is None:
-            parts.append(f"{package}:-")
-            continue
-        for d, _, files in os.walk(os.path.dirname(path)):
-            for f in files:
-                if f.endswith(".py"):
-                    st = os.stat(os.path.join(d, f))
-                    parts.append(f"{os.path.join(d, f)}:{st.st_size}:{st.st_mtime_ns}")
-    return combine(sorted(parts))
+    """One digest of the packages' stamps: while it holds, every code fingerprint computed under it
+    holds too, so a rerun can reuse them instead of parsing the package again (the stat-cache
+    trust the data files get)."""
+    return combine(f"{package}:{entry}" for package in packages
+                   for entry in _package_stamp(package) or ("-",))
 
 
 def callable_identity(func: Callable) -> str:

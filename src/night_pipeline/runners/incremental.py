@@ -46,6 +46,7 @@ from kedro.pipeline import Pipeline
 from kedro.runner import SequentialRunner
 from kedro.runner.task import Task
 
+from night_pipeline import checks
 from night_pipeline.incremental.codehash import callable_identity, function_fingerprint, source_stamp
 from night_pipeline.incremental.fingerprint import combine
 from night_pipeline.incremental.manifest import Manifest
@@ -129,7 +130,9 @@ class IncrementalRunner(SequentialRunner):
         workers: int | str = 1,
     ):
         super().__init__(is_async=is_async)
-        self.workers = resolve_workers(workers)
+        # from the command line a count arrives as text ("2")
+        self.workers = checks.workers("workers (--runner-params)",
+                                      int(workers) if str(workers).isdigit() else workers)
         self.force = bool(force) if not isinstance(force, str) else force.lower() in {"1", "true", "yes"}
         self.manifest_path = Path(manifest_path) if manifest_path else None
         if isinstance(packages, str):
@@ -333,22 +336,18 @@ class IncrementalRunner(SequentialRunner):
         free = {d for d in pipeline.inputs() if kind_of(catalog, d) == MEMORY}
         if not free:
             return pipeline
-        source = self._source_of(pipeline)
+        source = self.source_pipeline
+        if source is None:
+            try:
+                from kedro.framework.project import pipelines
+
+                names = {n.name for n in pipeline.nodes}
+                source = next((p for key in ("__default__", *sorted(pipelines)) if (p := pipelines.get(key))
+                               and names <= {n.name for n in p.nodes}), None)
+            except Exception:  # noqa: BLE001  (no project configured: nothing to complete from)
+                source = None
         made = free & set(source.all_outputs()) if source is not None else set()
         return pipeline + source.to_outputs(*made) if made else pipeline
-
-    def _source_of(self, pipeline: Pipeline) -> Pipeline | None:
-        """The registered pipeline ``pipeline`` was cut from (``source_pipeline`` if given)."""
-        if self.source_pipeline is not None:
-            return self.source_pipeline
-        try:
-            from kedro.framework.project import pipelines
-
-            names = {n.name for n in pipeline.nodes}
-            return next((p for key in ("__default__", *sorted(pipelines)) if (p := pipelines.get(key))
-                         and names <= {n.name for n in p.nodes}), None)
-        except Exception:  # noqa: BLE001  (no project configured: nothing to complete from)
-            return None
 
     # ---------------------------------------------------------------- running
     def run(
@@ -565,17 +564,3 @@ def startable(ready: list[Node], running: Any, workers: int) -> list[Node]:
         start.append(node)
         busy += cores(node)
     return start
-
-
-def resolve_workers(workers: int | str) -> int:
-    """``workers`` as a count: ``auto`` is one per CPU core this process may use."""
-    if isinstance(workers, str) and workers.strip().lower() == "auto":
-        cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
-        return max(1, len(cores))
-    try:
-        count = int(workers)
-    except (TypeError, ValueError):
-        raise ValueError(f"runner parameter 'workers' must be a count or 'auto', got {workers!r}") from None
-    if count < 1:
-        raise ValueError(f"runner parameter 'workers' must be at least 1, got {count}")
-    return count
