@@ -17,7 +17,12 @@ segmentation:
       score_threshold: 0.6      # instances table keeps detections above it (the thesis's minimum confidence)
       eval_split: test
       eval_every: {day: 4, night: 2}   # every n-th test frame per condition (neighbours are near-copies)
-      eval_batch_size: 2
+      eval_batch_size: 2        # frames per forward pass in evaluation and inference
+      inference:                # test-time settings over the trained model (null: its own, in model
+                                # below); they change no weight, so a change here retrains nothing
+        rpn_pre_nms_top_n: null   # proposals per FPN level before the RPN's NMS
+        rpn_post_nms_top_n: null  # proposals kept after it: the box head's work per frame
+        detections_per_img: null  # detections kept after the box head: the mask head's work
       model:
         backbone: resnet18
         norm: group             # group | batch (trainable) | frozen_batch (only with pretrained weights)

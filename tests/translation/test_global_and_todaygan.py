@@ -93,8 +93,7 @@ def test_todaygan_resume_after_a_kill_equals_the_uninterrupted_run(tmp_path):
     assert torch.load(tmp_path / "k" / CHECKPOINT_FILE, weights_only=False)["epoch"] == 1
     resumed = ToDayGAN(TINY_TODAYGAN, device="cpu", seed=2)
     table = resumed.fit(night, day, checkpoint_dir=tmp_path / "k")
-    cols = [c for c in table.columns if c != "seconds"]
-    assert table[cols].equals(full_table[cols])
+    assert table.equals(full_table)  # no wall time in the table: a resumed fit gives the same bytes
     a, b = full.G.state_dict(), resumed.G.state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
     a, b = full.D.state_dict(), resumed.D.state_dict()

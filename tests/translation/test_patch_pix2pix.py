@@ -92,8 +92,7 @@ def test_resume_after_a_kill_equals_the_uninterrupted_run(tiny_pix2pix_params, t
 
     resumed = PatchPix2Pix(params, device="cpu", seed=5)
     table = resumed.fit(night, day, checkpoint_dir=tmp_path / "killed")
-    cols = [c for c in table.columns if c != "seconds"]
-    assert table[cols].equals(full_table[cols])
+    assert table.equals(full_table)  # no wall time in the table: a resumed fit gives the same bytes
     for name in ("G", "D"):
         a = getattr(full.trainer, name).state_dict()
         b = getattr(resumed.trainer, name).state_dict()
@@ -106,7 +105,7 @@ def test_resume_after_a_kill_equals_the_uninterrupted_run(tiny_pix2pix_params, t
 
     # a finished run found again is not retrained
     again = PatchPix2Pix(params, device="cpu", seed=5)
-    assert again.fit(night, day, checkpoint_dir=tmp_path / "killed")[cols].equals(full_table[cols])
+    assert again.fit(night, day, checkpoint_dir=tmp_path / "killed").equals(full_table)
 
 
 def test_size_checks_before_training(tiny_pix2pix_params, toy_pairs):

@@ -3,7 +3,8 @@ known_map protocol's training patches and scored on its test patches exactly as 
 (the same public functions: ``translation.fitting`` and ``evaluation.scoring``), beside CLAHE and
 the night input; one JSON line per recipe, appended to ``--out``.
 
-Usage (from the repository root, after a conf/quality run up to the control-day pairing; the
+Usage (from the repository root, after a conf/quality run up to the control-day pairing — with
+ground-truth instances, as conf/quality's known map has, the detector need not have run; the
 known map's patches are cut here by the domain functions the patches pipeline calls)::
 
     python docs/results/quality/known_map_curve.py --set ngf=32 n_epochs=12 n_epochs_decay=12 \\
@@ -37,7 +38,7 @@ def _recipe(items: list[str]) -> dict:
     return {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in items)}
 
 
-FRAME_DATA = ("frame_index", "data_split", "annotations", "instances", "frame_pairs", "control_frame_pairs")
+FRAME_DATA = ("frame_index", "data_split", "annotations", "frame_pairs", "control_frame_pairs")
 
 
 def known_map_patches(protocol: protocols.Protocol, frames: dict, params: dict) -> tuple:
@@ -103,6 +104,8 @@ def main() -> None:
         translation = protocols.translation_settings(catalog.load("params:translation"), protocol)
         evaluation = catalog.load("params:evaluation")
         frames = {name: catalog.load(name) for name in FRAME_DATA}
+        if protocol.instances != "ground_truth":  # the detector's instances only where they are cut around
+            frames["instances"] = catalog.load("instances")
         params = catalog.load("params:patches")
     patches, pairs, control = known_map_patches(protocol, frames, params)
     data = fitting.TranslationData(

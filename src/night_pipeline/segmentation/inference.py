@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import torch
@@ -14,9 +15,46 @@ from night_pipeline.segmentation.data import image_tensor
 from night_pipeline.segmentation.records import FrameRecord
 
 MASK_THRESHOLD = 0.5  # the mask head gives per-pixel probabilities; Mask R-CNN's own cut
+# Test-time settings of a trained Mask R-CNN (``segmentation.models.<name>.inference``; None: the
+# model's own, as built): they decide no weight, so changing one needs no retraining.
+TEST_TIME_DEFAULTS = {
+    "rpn_pre_nms_top_n": None,  # proposals per FPN level scored before the RPN's NMS
+    "rpn_post_nms_top_n": None,  # proposals kept after it: the box head's work per image
+    "detections_per_img": None,  # detections kept after the box head's NMS: the mask head's work
+}
 
 
-@torch.no_grad()
+@contextmanager
+def test_time_settings(
+    model: nn.Module,
+    rpn_pre_nms_top_n: int | None = None,
+    rpn_post_nms_top_n: int | None = None,
+    detections_per_img: int | None = None,
+    score_thresh: float | None = None,
+) -> Iterator[nn.Module]:
+    """``model`` with these test-time settings for the duration of the block (None: left as it
+    is), restored after; ``score_thresh`` is raised to, never lowered below, the model's own."""
+    rpn, heads = model.rpn, model.roi_heads
+    before = (rpn._pre_nms_top_n, rpn._post_nms_top_n, heads.detections_per_img, heads.score_thresh)
+    for name, value in (("rpn_pre_nms_top_n", rpn_pre_nms_top_n), ("rpn_post_nms_top_n", rpn_post_nms_top_n),
+                        ("detections_per_img", detections_per_img)):
+        if value is not None and (not isinstance(value, int) or value < 1):
+            raise ValueError(f"segmentation inference: {name} must be an integer >= 1 or null, got {value!r}")
+    try:
+        if rpn_pre_nms_top_n is not None:
+            rpn._pre_nms_top_n = {**rpn._pre_nms_top_n, "testing": rpn_pre_nms_top_n}
+        if rpn_post_nms_top_n is not None:
+            rpn._post_nms_top_n = {**rpn._post_nms_top_n, "testing": rpn_post_nms_top_n}
+        if detections_per_img is not None:
+            heads.detections_per_img = detections_per_img
+        if score_thresh is not None:
+            heads.score_thresh = max(heads.score_thresh, float(score_thresh))
+        yield model
+    finally:
+        rpn._pre_nms_top_n, rpn._post_nms_top_n, heads.detections_per_img, heads.score_thresh = before
+
+
+@torch.inference_mode()
 def predict(
     model: nn.Module,
     records: Iterable[FrameRecord],

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
+from night_pipeline import checks
 from night_pipeline.annotation.masks import encode_rle
 from night_pipeline.segmentation.records import INSTANCE_COLUMNS, FrameRecord
 
@@ -81,6 +82,14 @@ def _every_nth(frame_index: pd.DataFrame, frame_ids: set[str], every: dict | Non
     for cond, group in rows.groupby(rows["condition"].fillna("")):
         keep |= set(group["frame_id"].astype(str).iloc[:: int(every.get(cond, 1))])
     return keep
+
+
+def _test_time(params: dict) -> dict:
+    """The model block's ``inference`` settings over their defaults (an unknown key names the block)."""
+    from night_pipeline.segmentation.inference import TEST_TIME_DEFAULTS
+
+    where = f"segmentation.models.{params.get('name')}.inference"
+    return checks.with_defaults(TEST_TIME_DEFAULTS, params.get("inference") or {}, where)
 
 
 def _input_scale(frame_index: pd.DataFrame, model_params: dict) -> float:
@@ -157,24 +166,25 @@ def evaluate_segmentation_model(model: nn.Module, frames: LabelledFrames, shared
     ``eval_every[condition]``-th frame of it)."""
     frame_index, annotations, data_split = frames.frame_index, frames.annotations, frames.data_split
     from night_pipeline.segmentation.evaluate import evaluate_stream
-    from night_pipeline.segmentation.inference import class_labels, predict
+    from night_pipeline.segmentation.inference import class_labels, predict, test_time_settings
 
     classes = list(params["classes"])
     split = params.get("eval_split", "test")
     every = params.get("eval_every")
     frame_ids = _every_nth(frame_index, _split_ids(data_split, split), every)
     records = _records(frame_index, annotations, classes, shared["raw_root"], frame_ids)
-    predictions = predict(
-        model,
-        records,
-        batch_size=int(params.get("eval_batch_size", 2)),
-        device=_device(shared),
-        progress=bool(shared.get("progress", True)),
-    )
-    names = getattr(model, "night_pipeline_label_names", None)
-    if names:  # a COCO checkpoint's labels, renumbered as the configured classes
-        predictions = (class_labels(r, p, names, classes) for r, p in predictions)
-    metrics = evaluate_stream(predictions, classes) if records else {"overall": {"frames": 0}}
+    with test_time_settings(model, **_test_time(params)):
+        predictions = predict(
+            model,
+            records,
+            batch_size=int(params.get("eval_batch_size", 2)),
+            device=_device(shared),
+            progress=bool(shared.get("progress", True)),
+        )
+        names = getattr(model, "night_pipeline_label_names", None)
+        if names:  # a COCO checkpoint's labels, renumbered as the configured classes
+            predictions = (class_labels(r, p, names, classes) for r, p in predictions)
+        metrics = evaluate_stream(predictions, classes) if records else {"overall": {"frames": 0}}
     meta = getattr(model, "night_pipeline_metadata", {})
     history = meta.get("history", [])
     return {
@@ -183,7 +193,6 @@ def evaluate_segmentation_model(model: nn.Module, frames: LabelledFrames, shared
         "eval_every": dict(every or {}),
         "classes": classes,
         "train_iterations": int(sum(h["steps"] for h in history)),
-        "train_seconds": round(sum(h["seconds"] for h in history), 1),
         "final_loss": round(history[-1]["loss"], 4) if history else None,
         **metrics,
     }
@@ -195,7 +204,7 @@ def predict_instances(
     """The ``instances`` rows of this model over every frame (empty when the source is ``ground_truth``)."""
     if shared.get("source", "predicted") == "ground_truth":
         return pd.DataFrame(columns=INSTANCE_COLUMNS)
-    from night_pipeline.segmentation.inference import predict, prediction_rows
+    from night_pipeline.segmentation.inference import predict, prediction_rows, test_time_settings
 
     names = getattr(model, "night_pipeline_label_names", None) or list(params["classes"])
     threshold = float(params.get("score_threshold", 0.6))
@@ -205,9 +214,7 @@ def predict_instances(
     ]
     rows = []
     # detections below the table's threshold are dropped before the mask head (the slow part)
-    model_threshold = model.roi_heads.score_thresh
-    model.roi_heads.score_thresh = max(model_threshold, threshold)
-    try:
+    with test_time_settings(model, **_test_time(params), score_thresh=threshold):
         for record, pred in predict(
             model,
             records,
@@ -216,8 +223,6 @@ def predict_instances(
             progress=bool(shared.get("progress", True)),
         ):
             rows.extend(prediction_rows(record, pred, names, params["name"], threshold))
-    finally:
-        model.roi_heads.score_thresh = model_threshold
     return pd.DataFrame(rows, columns=INSTANCE_COLUMNS)
 
 

@@ -173,7 +173,6 @@ def train_detector(
             {
                 "epoch": epoch + 1,
                 "steps": steps,
-                "seconds": time.perf_counter() - t0,
                 "loss": sum(sums.values()) / steps,
                 **{k: v / steps for k, v in sums.items()},
             }
@@ -183,7 +182,7 @@ def train_detector(
             epoch + 1,
             config.epochs,
             history[-1]["loss"],
-            history[-1]["seconds"],
+            time.perf_counter() - t0,  # logged, not kept: the same configuration gives the same model file
         )
         if ckpt_path is not None:
             save_atomic(

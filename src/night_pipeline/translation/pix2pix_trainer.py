@@ -19,7 +19,6 @@ from it after a kill.
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -47,8 +46,7 @@ LOSS_COLUMNS = [
     "loss_G_GAN",
     "loss_G_L1",
     "steps",
-    "seconds",
-]
+]  # no wall time: the same configuration gives the same table (run_timings.csv has the node's time)
 
 
 def fork_devices(device: torch.device) -> list[int]:
@@ -220,7 +218,6 @@ class Pix2PixTrainer:
                 total=n_total,
             )
             for epoch in bar:
-                t0 = time.perf_counter()
                 lr = self.opt_G.param_groups[0]["lr"]
                 order = torch.randperm(n, generator=data_gen)
                 sums: dict[str, torch.Tensor] = {}
@@ -243,7 +240,6 @@ class Pix2PixTrainer:
                     "lr": lr,
                     **{k: float(v) / steps for k, v in sums.items()},
                     "steps": steps,
-                    "seconds": time.perf_counter() - t0,
                 }
                 self.history.append(row)
                 self.epoch = epoch + 1

@@ -14,7 +14,6 @@ conversion, and converted frames are resized back. Same schedule, checkpoints an
 from __future__ import annotations
 
 import logging
-import time
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -54,8 +53,7 @@ LOSS_COLUMNS = [
     "loss_G_night",
     "loss_cycle",
     "steps",
-    "seconds",
-]
+]  # no wall time: the same configuration gives the same table (run_timings.csv has the node's time)
 
 
 def sample_order(n_items: int, n_needed: int, generator: torch.Generator) -> torch.Tensor:
@@ -226,7 +224,7 @@ class ToDayGAN(Translator):
                 total=n_total,
             )
             for epoch in bar:
-                t0, lr = time.perf_counter(), opt_g.param_groups[0]["lr"]
+                lr = opt_g.param_groups[0]["lr"]
                 order_n = sample_order(len(night_m), n_steps * p["batch_size"], data_gen)
                 order_d = sample_order(len(day_m), n_steps * p["batch_size"], data_gen)
                 sums: dict[str, torch.Tensor] = {}
@@ -250,7 +248,6 @@ class ToDayGAN(Translator):
                     "lr": lr,
                     **{k: float(v) / n_steps for k, v in sums.items()},
                     "steps": n_steps,
-                    "seconds": time.perf_counter() - t0,
                 }
                 self.history.append(row)
                 bar.set_postfix(loss_cycle=f"{row['loss_cycle']:.3f}")

@@ -144,6 +144,25 @@ def test_train_evaluate_predict(drive):
     )
     cut = predict_instances(model, frames, shared, {**params, "score_threshold": 0.5})
     assert (cut["score"] >= 0.5).all() and model.roi_heads.score_thresh == 0.0
+    # test-time settings act on the trained model for the step only: the kept detections per frame are
+    # the best of the model's own, and one proposal after the RPN's NMS leaves at most one detection
+    full = predict_instances(model, frames, shared, params)
+    assert full.groupby("frame_id").size().max() == 5
+    top = predict_instances(model, frames, shared, {**params, "inference": {"detections_per_img": 2}})
+    assert (top.groupby("frame_id").size() <= 2).all() and set(top["frame_id"]) == set(full["frame_id"])
+    best = full.sort_values("score", ascending=False).groupby("frame_id").head(2)
+    assert np.allclose(sorted(top["score"]), sorted(best["score"]), atol=1e-5)
+    one = predict_instances(model, frames, shared, {**params, "inference": {"rpn_post_nms_top_n": 1}})
+    assert (one.groupby("frame_id").size() <= 1).all()
+    assert model.roi_heads.detections_per_img == 5 and model.rpn._post_nms_top_n["testing"] == 20
+    fewer = evaluate_segmentation_model(
+        model, frames, annotations, split, PLAN, shared, {**params, "inference": {"detections_per_img": 1}}
+    )
+    assert fewer["overall"]["predictions"] <= 3 < metrics["overall"]["predictions"]
+    with pytest.raises(ValueError, match=r"segmentation\.models\.detector\.inference.*rpn_post_nms"):
+        predict_instances(model, frames, shared, {**params, "inference": {"rpn_post_nms": 100}})
+    with pytest.raises(ValueError, match="detections_per_img must be an integer >= 1"):
+        predict_instances(model, frames, shared, {**params, "inference": {"detections_per_img": 0}})
     selected = select_instances(annotations, shared, table)
     assert selected.equals(table[INSTANCE_COLUMNS])
 
