@@ -30,6 +30,7 @@ SETTINGS = {
     "model's own": ({}, None),
     "post-NMS proposals 300": ({"rpn_post_nms_top_n": 300}, None),
     "post-NMS proposals 200": ({"rpn_post_nms_top_n": 200}, None),
+    "post-NMS proposals 150": ({"rpn_post_nms_top_n": 150}, None),
     "post-NMS proposals 100": ({"rpn_post_nms_top_n": 100}, None),
     "pre 500 / post 200": ({"rpn_pre_nms_top_n": 500, "rpn_post_nms_top_n": 200}, None),
     "detections 50": ({"detections_per_img": 50}, None),
