@@ -32,14 +32,11 @@ def test_time_settings(
     detections_per_img: int | None = None,
     score_thresh: float | None = None,
 ) -> Iterator[nn.Module]:
-    """``model`` with these test-time settings for the duration of the block (None: left as it
-    is), restored after; ``score_thresh`` is raised to, never lowered below, the model's own."""
+    """``model`` with these test-time settings (counts >= 1, checked by the caller) for the
+    duration of the block (None: left as it is), restored after; ``score_thresh`` is raised to,
+    never lowered below, the model's own."""
     rpn, heads = model.rpn, model.roi_heads
     before = (rpn._pre_nms_top_n, rpn._post_nms_top_n, heads.detections_per_img, heads.score_thresh)
-    for name, value in (("rpn_pre_nms_top_n", rpn_pre_nms_top_n), ("rpn_post_nms_top_n", rpn_post_nms_top_n),
-                        ("detections_per_img", detections_per_img)):
-        if value is not None and (not isinstance(value, int) or value < 1):
-            raise ValueError(f"segmentation inference: {name} must be an integer >= 1 or null, got {value!r}")
     try:
         if rpn_pre_nms_top_n is not None:
             rpn._pre_nms_top_n = {**rpn._pre_nms_top_n, "testing": rpn_pre_nms_top_n}

@@ -89,7 +89,8 @@ def _test_time(params: dict) -> dict:
     from night_pipeline.segmentation.inference import TEST_TIME_DEFAULTS
 
     where = f"segmentation.models.{params.get('name')}.inference"
-    return checks.with_defaults(TEST_TIME_DEFAULTS, params.get("inference") or {}, where)
+    given = checks.with_defaults(TEST_TIME_DEFAULTS, params.get("inference") or {}, where)
+    return {k: None if v is None else checks.integer(f"{where}.{k}", v, 1) for k, v in given.items()}
 
 
 def _input_scale(frame_index: pd.DataFrame, model_params: dict) -> float:

@@ -161,7 +161,7 @@ def test_train_evaluate_predict(drive):
     assert fewer["overall"]["predictions"] <= 3 < metrics["overall"]["predictions"]
     with pytest.raises(ValueError, match=r"segmentation\.models\.detector\.inference.*rpn_post_nms"):
         predict_instances(model, frames, shared, {**params, "inference": {"rpn_post_nms": 100}})
-    with pytest.raises(ValueError, match="detections_per_img must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"inference\.detections_per_img must be an integer >= 1"):
         predict_instances(model, frames, shared, {**params, "inference": {"detections_per_img": 0}})
     selected = select_instances(annotations, shared, table)
     assert selected.equals(table[INSTANCE_COLUMNS])
