@@ -23,6 +23,7 @@ from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
 from torchvision.ops import misc as misc_nn_ops
 
 from night_pipeline import checks
+from night_pipeline.segmentation.roi_pooling import thread_roi_pooling
 
 log = logging.getLogger(__name__)
 
@@ -117,6 +118,7 @@ def build_maskrcnn(class_names: list[str], pretrained_weights: str | None = None
         mask_predictor=MaskRCNNPredictor(width, width, num_classes),
         **{k: (v if isinstance(v, list) else type(MASKRCNN_DEFAULTS[k])(v)) for k, v in options.items()},
     )
+    thread_roi_pooling(model)
     if pretrained_weights:
         load_pretrained(model, pretrained_weights)
     model.night_pipeline_config = {
@@ -241,7 +243,7 @@ def build_coco_maskrcnn(
     merged = checks.with_defaults(COCO_OPTIONS, given, "segmentation model (COCO)")
     options = {k: type(COCO_OPTIONS[k])(v) for k, v in merged.items()}
     builder = maskrcnn_resnet50_fpn if version == "v1" else maskrcnn_resnet50_fpn_v2
-    model = builder(weights=None, weights_backbone=None, num_classes=91, **options)
+    model = thread_roi_pooling(builder(weights=None, weights_backbone=None, num_classes=91, **options))
     if pretrained_weights:
         path = Path(pretrained_weights)
         state = read_state_dict(path)
