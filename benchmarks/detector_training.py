@@ -34,11 +34,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULT = ROOT / "benchmarks" / "results" / "detector_training.json"
 WARMUP = 2  # iterations before timing: the first allocate the model's buffers
-# operator groups of the profile, matched on the operator's name in this order
+# operator groups of the profile (the operators' own time, summed over threads), matched on the
+# operator's name in this order
 GROUPS = {
     "convolution backward": ("convolution_backward",),
     "convolution forward": ("convolution", "conv2d", "conv_transpose"),
-    "roi_align backward (one thread)": ("roi_align_backward", "GeneratedBackwardFor_torchvision_roi_align"),
+    # torchvision's kernel runs on one thread; the pipeline's autograd node waits for its slices
+    "roi_align backward": (
+        "roi_align_backward", "GeneratedBackwardFor_torchvision_roi_align", "RoIAlignByChannelsBackward"
+    ),
     "roi_align forward": ("roi_align",),
     "nms (one thread)": ("nms",),
     "group norm": ("group_norm",),
