@@ -129,7 +129,7 @@ def main() -> None:
         torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
         optimizer.step()
 
-    final: dict[str, dict] = {}
+    finals: list[tuple[str, dict]] = []  # (pooler, weights after the timed iterations) of every run
 
     def in_the_loop(channels_last: bool = False, torchvision_pools: bool = False):
         model, optimizer = fresh(channels_last, torchvision_pools)
@@ -142,7 +142,8 @@ def main() -> None:
             if i >= WARMUP:
                 data_s.append(time.perf_counter() - d0)
             step(model, optimizer, images, targets, channels_last)
-        final["torchvision" if torchvision_pools else "pipeline"] = model.state_dict()
+        if not channels_last:
+            finals.append(("torchvision" if torchvision_pools else "pipeline", model.state_dict()))
         return (time.perf_counter() - t0) / args.iterations, statistics.median(data_s)
 
     def worker_process():
@@ -171,7 +172,11 @@ def main() -> None:
                 data_s.append(data)
             print(f"{name}: {per_iteration:.3f} s an iteration", flush=True)
 
-    identical = all(torch.equal(final["pipeline"][k], v) for k, v in final["torchvision"].items())
+    first = finals[0][1]
+    equal_to_first = [
+        {"poolers": name, "equal": all(torch.equal(state[k], v) for k, v in first.items())}
+        for name, state in finals
+    ]
 
     # the profile of the model step (data preparation excluded, timed above), with either pooler
     prepared = [collate([dataset[j] for j in batch]) for batch in batches]
@@ -205,7 +210,8 @@ def main() -> None:
         "speedup": {k: round(base / statistics.median(vs), 3) for k, vs in seconds.items()},
         "batch_preparation_s": round(statistics.median(data_s), 3),
         "batch_preparation_share": round(statistics.median(data_s) / base, 3),
-        "weights_identical_to_torchvision_poolers": identical,
+        # every run of either pooler against the first run, in the order they ran
+        "weights_equal_to_the_first_run": equal_to_first,
         "model_step_time_share": {
             "the pipeline's loop": profiled(torchvision_pools=False),
             "torchvision's RoI poolers": profiled(torchvision_pools=True),
