@@ -17,6 +17,8 @@ Run it in a project folder whose annotation stage has run::
 
     python benchmarks/detector_training.py --project /path/to/run [--env base] [--iterations 10] \\
         [--rounds 2] [--out benchmarks/results/detector_training.json]
+
+(``detector_training_quality.json``: the same with ``--env quality`` on conf/quality's frames.)
 """
 
 from __future__ import annotations
