@@ -1,8 +1,8 @@
 """RoI Align for torchvision's Mask R-CNN with its CPU work spread over torch's threads.
 
 torchvision's CPU kernel of ``roi_align``'s backward runs on one thread whatever
-``torch.get_num_threads()`` says; training the detector from scratch on two cores, it took 22 % of
-an iteration while the second core waited (``benchmarks/detector_training.py``). Channels are
+``torch.get_num_threads()`` says; training the detector from scratch on two cores, it took a quarter
+of a step's operator time while the second core waited (``benchmarks/detector_training.py``). Channels are
 independent in the kernel, so here each thread runs torchvision's own backward kernel on a slice of
 the channels: every value is summed in the order of a single call, and outputs and gradients are
 bit-identical to ``torchvision.ops.MultiScaleRoIAlign``'s. The forward (cheap: it reads only the
