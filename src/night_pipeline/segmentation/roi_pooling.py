@@ -82,10 +82,7 @@ class ThreadedMultiScaleRoIAlign(MultiScaleRoIAlign):
                 features, image_shapes, self.canonical_scale, self.canonical_level
             )
         rois = _convert_to_roi_format(boxes)
-        if len(features) == 1:
-            scale = self.scales[0]
-            return roi_align_by_channels(features[0], rois, scale, self.output_size, self.sampling_ratio)
-        levels = self.map_levels(boxes)
+        levels = self.map_levels(boxes)  # all 0 for a single level
         result = features[0].new_zeros((len(rois), features[0].shape[1], *self.output_size))
         for level, (feature, scale) in enumerate(zip(features, self.scales, strict=True)):
             index = torch.where(levels == level)[0]
