@@ -78,9 +78,8 @@ def main() -> None:
     from torchvision.ops import MultiScaleRoIAlign
 
     from night_pipeline.segmentation import steps
-    from night_pipeline.segmentation.data import FrameDataset, Sampling, collate
-    from night_pipeline.segmentation.model import build_maskrcnn
-    from night_pipeline.segmentation.train import TrainConfig, make_optimizer
+    from night_pipeline.segmentation.data import collate
+    from night_pipeline.segmentation.train import make_optimizer
     from night_pipeline.training import epoch_batches
 
     project = args.project.resolve()
@@ -94,19 +93,10 @@ def main() -> None:
             catalog.load(name) for name in ("frame_index", "annotations", "data_split")
         )
 
-    # the model, frames and batches of train_segmentation_model
-    classes = list(params["classes"])
-    model_params = {k: v for k, v in params["model"].items()
-                    if k not in ("pretrained_label_set", "coco_version")}
-    train = dict(params["train"])
-    crop, object_bias = train.pop("crop", None), float(train.pop("object_bias", 0.75))
-    config = TrainConfig(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in train.items()})
-    torch.manual_seed(config.seed)
-    initial = build_maskrcnn(classes, **model_params)
-    records = steps._records(frame_index, annotations, classes, shared["raw_root"],
-                             steps._split_ids(data_split, "train"))
-    scale = steps._input_scale(frame_index, params["model"])
-    dataset = FrameDataset(records, Sampling(config.hflip, crop, scale, object_bias), seed=config.seed)
+    # the model, frames and configuration train_segmentation_model trains
+    initial, dataset, config = steps.detector_training_setup(
+        steps.LabelledFrames(frame_index, annotations, data_split), shared, params
+    )
     batches = epoch_batches(len(dataset), WARMUP + args.iterations, config.batch_size, config.seed, 0)
 
     def fresh(channels_last: bool = False, torchvision_pools: bool = False):
@@ -202,7 +192,7 @@ def main() -> None:
     report = {
         "config": {
             "project_env": args.env, "model": args.model, "iterations": args.iterations,
-            "rounds": args.rounds, "batch": f"{config.batch_size} crops of {crop}",
+            "rounds": args.rounds, "batch": f"{config.batch_size} crops of {list(dataset.crop or ())}",
             "threads": torch.get_num_threads(), "torch": torch.__version__,
             "machine": platform.machine(), "cpus": os.cpu_count(), "commit": commit,
             "note": "medians over the rounds; speedups against the pipeline's loop in the same run "

@@ -20,6 +20,9 @@ from night_pipeline.segmentation.records import INSTANCE_COLUMNS, FrameRecord
 if TYPE_CHECKING:
     from torch import nn
 
+    from night_pipeline.segmentation.data import FrameDataset
+    from night_pipeline.segmentation.train import TrainConfig
+
 SOURCES = ("predicted", "ground_truth")
 
 
@@ -109,20 +112,46 @@ class LabelledFrames:
     data_split: pd.DataFrame
 
 
+def detector_training_setup(
+    frames: LabelledFrames, shared: dict, params: dict
+) -> tuple[nn.Module, FrameDataset, TrainConfig]:
+    """What :func:`train_segmentation_model` trains: the untrained Mask R-CNN of ``params['model']``
+    (initial weights seeded by ``train.seed``), the labelled train frames as its dataset (crops,
+    object bias, flips) and the training configuration."""
+    import torch
+
+    from night_pipeline.segmentation.data import FrameDataset, Sampling
+    from night_pipeline.segmentation.model import build_maskrcnn
+    from night_pipeline.segmentation.train import TrainConfig
+
+    classes = list(params["classes"])
+    coco_only = ("pretrained_label_set", "coco_version")
+    model_params = {k: v for k, v in params["model"].items() if k not in coco_only}
+    torch.manual_seed(int(params["train"].get("seed", 0)))  # the initial weights are part of the config
+    model = build_maskrcnn(classes, **model_params)
+    train_cfg = dict(params["train"])
+    crop = train_cfg.pop("crop", None)
+    object_bias = float(train_cfg.pop("object_bias", 0.75))
+    config = TrainConfig(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in train_cfg.items()})
+    split = _split_ids(frames.data_split, "train")
+    records = _records(frames.frame_index, frames.annotations, classes, shared["raw_root"], split)
+    if not records:
+        raise ValueError(f"segmentation[{params['name']}]: no labelled frame in the train split")
+    scale = _input_scale(frames.frame_index, params["model"])
+    sampling = Sampling(hflip=config.hflip, crop=crop, scale=scale, object_bias=object_bias)
+    return model, FrameDataset(records, sampling, seed=config.seed), config
+
+
 def train_segmentation_model(frames: LabelledFrames, shared: dict, params: dict) -> nn.Module:
     """Build the Mask R-CNN of ``params['model']`` and train it on the labelled train frames.
 
     Checkpoints go to ``<shared.checkpoint_dir>/<params.name>/last.pt`` after every epoch; a rerun
     with the same configuration resumes there.
     """
-    import torch
-
-    from night_pipeline.segmentation.data import FrameDataset, Sampling
-    from night_pipeline.segmentation.model import build_coco_maskrcnn, build_maskrcnn
-    from night_pipeline.segmentation.train import TrainConfig, train_detector
+    from night_pipeline.segmentation.model import build_coco_maskrcnn
+    from night_pipeline.segmentation.train import train_detector
     from night_pipeline.training import RunOptions
 
-    frame_index, annotations, data_split = frames.frame_index, frames.annotations, frames.data_split
     classes = list(params["classes"])
     model_params = dict(params["model"])
     label_set = model_params.pop("pretrained_label_set", None)
@@ -137,18 +166,7 @@ def train_segmentation_model(frames: LabelledFrames, shared: dict, params: dict)
             f"segmentation.models.{params['name']}.model.pretrained_label_set must be null or "
             f"'coco', got {label_set!r}"
         )
-    torch.manual_seed(int(params["train"].get("seed", 0)))  # the initial weights are part of the config
-    model = build_maskrcnn(classes, **model_params)
-    train_cfg = dict(params["train"])
-    crop = train_cfg.pop("crop", None)
-    object_bias = float(train_cfg.pop("object_bias", 0.75))
-    config = TrainConfig(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in train_cfg.items()})
-    records = _records(frame_index, annotations, classes, shared["raw_root"], _split_ids(data_split, "train"))
-    if not records:
-        raise ValueError(f"segmentation[{params['name']}]: no labelled frame in the train split")
-    scale = _input_scale(frame_index, params["model"])
-    sampling = Sampling(hflip=config.hflip, crop=crop, scale=scale, object_bias=object_bias)
-    dataset = FrameDataset(records, sampling, seed=config.seed)
+    model, dataset, config = detector_training_setup(frames, shared, params)
     if int(config.epochs) == 0:
         return model.eval()
     run = RunOptions(
@@ -158,7 +176,7 @@ def train_segmentation_model(frames: LabelledFrames, shared: dict, params: dict)
         progress=bool(shared.get("progress", True)),
     )
     model, history = train_detector(model, dataset, config, run)
-    model.night_pipeline_metadata = {"name": params["name"], "history": history, "train_frames": len(records)}
+    model.night_pipeline_metadata = {"name": params["name"], "history": history, "train_frames": len(dataset)}
     return model
 
 
