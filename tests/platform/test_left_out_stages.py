@@ -130,3 +130,23 @@ def test_a_parameter_the_configuration_lacks_is_named(tmp_path):
     runner = IncrementalRunner(manifest_path=tmp_path / "manifest.json", packages=("tests",))
     with pytest.raises(ValueError, match=r"parameter 'frames.block', an input of the pipeline, is not"):
         runner.run(pipeline, catalog)
+
+
+def test_each_left_out_stage_logs_one_info_line_and_no_error_even_in_a_worker(tmp_path, caplog, capfd):
+    """With ``workers=2`` the stage runs in a spawned worker, where Kedro's node would log its
+    ``StageSkipped`` as ``ERROR Node ... failed`` (an own-data run printed five such lines)."""
+    caplog.set_level(logging.INFO)
+    (tmp_path / "raw.json").write_text(json.dumps({"n": 4}))
+    runner = IncrementalRunner(manifest_path=tmp_path / "manifest.json", packages=("tests",), workers=2)
+    runner.run(PIPELINE, _catalog(tmp_path, labels=False))
+    assert runner.last_plan.left_out.keys() == {"labelled_stage", "uses_the_model"}
+    assert [r for r in caplog.records if r.levelno >= logging.WARNING] == []
+    said = [(r.levelname, r.getMessage()) for r in caplog.records]
+    left_out = [(level, m) for level, m in said if m.startswith("Left out")]
+    assert left_out == [
+        ("INFO", "Left out labelled_stage: no labels; add labels"),
+        ("INFO", "Left out uses_the_model: needs 'model', which left-out 'labelled_stage' makes"),
+    ]
+    worker_log = "".join(capfd.readouterr())  # the workers' console (rich writes to stdout)
+    assert "Running node: labelled_stage" in worker_log
+    assert "failed with error" not in worker_log and "ERROR" not in worker_log

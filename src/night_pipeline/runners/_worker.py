@@ -3,13 +3,36 @@ timed there: the session's hooks run in the main process and never see the node.
 
 from __future__ import annotations
 
+import logging
 import os
+import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from kedro.pipeline.node import Node
+
+
+def _not_a_left_out_stage(record: logging.LogRecord) -> bool:
+    from night_pipeline.stages import StageSkipped
+
+    return not isinstance(sys.exc_info()[1], StageSkipped)
+
+
+@contextmanager
+def left_out_stages_unlogged() -> Iterator[None]:
+    """Kedro's node logs every exception it raises as ``ERROR Node ... failed``; a stage the data
+    cannot feed (:class:`~night_pipeline.stages.StageSkipped`) is a decision, which the runner
+    logs once, at INFO. In every process that runs nodes: the main one and each worker."""
+    node_logger = logging.getLogger("kedro.pipeline.node")
+    node_logger.addFilter(_not_a_left_out_stage)
+    try:
+        yield
+    finally:
+        node_logger.removeFilter(_not_a_left_out_stage)
 
 
 def run_node_timed(node: Node, catalog: Any, is_async: bool, run_id: str | None) -> dict:
@@ -26,8 +49,9 @@ def run_node_timed(node: Node, catalog: Any, is_async: bool, run_id: str | None)
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0, c0 = time.perf_counter(), _cpu_seconds()
     try:
-        Task(node=node, catalog=catalog, hook_manager=_create_hook_manager(), is_async=is_async,
-             run_id=run_id).execute()
+        with left_out_stages_unlogged():
+            Task(node=node, catalog=catalog, hook_manager=_create_hook_manager(), is_async=is_async,
+                 run_id=run_id).execute()
     finally:
         sampler.stopped.set()
     wall, cpu = time.perf_counter() - t0, _cpu_seconds() - c0

@@ -24,7 +24,7 @@ new fingerprints, only after every output is saved. ``force=True`` (``kedro run 
 runs everything and records fresh fingerprints.
 
 A node that raises :class:`~night_pipeline.stages.StageSkipped` (its stage needs labels or poses
-the data lacks) is *left out*, not failed: the runner logs one line with the reason, records the
+the data lacks) is *left out*, not failed: the runner logs one INFO line with the reason, records the
 decision (a rerun with the same inputs leaves it out again without running it), and leaves out
 every node that needs one of its outputs. A node tagged ``reads_absent_inputs`` whose input is an
 ``OptionalDataset`` made by a left-out node runs and reads that input as absent (never a stale
@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import logging
 import os
-import sys
 from collections import Counter
 from dataclasses import dataclass, field
 from itertools import chain
@@ -65,11 +64,6 @@ logger = logging.getLogger(__name__)
 def _dataset_of(name: str) -> str:
     """``x`` for a transcoded ``x@plot`` / ``x@png``: one dataset saved and read two ways."""
     return name.split("@", 1)[0]
-
-
-def _not_a_left_out_stage(record: logging.LogRecord) -> bool:
-    """Kedro's node logs every exception as a failure; a left-out stage is logged by the runner."""
-    return not isinstance(sys.exc_info()[1], StageSkipped)
 
 
 MANIFEST_DATASET = "incremental_manifest"
@@ -289,7 +283,7 @@ class IncrementalRunner(SequentialRunner):
             self._unavailable[_dataset_of(name)] = node.name
             self._manifest.left_out_outputs[_dataset_of(name)] = node.name
         if log:
-            self._logger.warning("Left out %s: %s", node.name, reason)
+            self._logger.info("Left out %s: %s", node.name, reason)
 
     def _reason(  # noqa: PLR0911  (one return per reason)
         self, node: Node, inputs: dict[str, str | None], catalog: Any, dirty: set[str],
@@ -373,7 +367,7 @@ class IncrementalRunner(SequentialRunner):
         for node in plan.run:
             self._logger.info("Will run %s: %s", node.name, plan.reasons[node.name])
         for name, reason in plan.left_out.items():
-            self._logger.warning("Left out %s: %s", name, reason)
+            self._logger.info("Left out %s: %s", name, reason)
         self._manifest.cache.prune()
         self._save_code_fingerprints()
         self._manifest.save()  # keeps the freshly hashed stats and code fingerprints
@@ -401,12 +395,10 @@ class IncrementalRunner(SequentialRunner):
     def _run(
         self, pipeline: Pipeline, catalog: Any, hook_manager: Any = None, run_id: str | None = None
     ) -> None:
-        node_logger = logging.getLogger("kedro.pipeline.node")
-        node_logger.addFilter(_not_a_left_out_stage)
-        try:
+        from night_pipeline.runners._worker import left_out_stages_unlogged
+
+        with left_out_stages_unlogged():
             self._run_nodes(pipeline, catalog, hook_manager, run_id)
-        finally:
-            node_logger.removeFilter(_not_a_left_out_stage)
 
     def _run_nodes(self, pipeline: Pipeline, catalog: Any, hook_manager: Any, run_id: str | None) -> None:
         if self.workers > 1 and sum(self._in_worker(n, catalog) for n in pipeline.nodes) > 1:
