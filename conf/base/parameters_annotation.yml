@@ -5,6 +5,7 @@ annotation:
   use_raw_annotations: true      # the per-traversal COCO files in raw_root (the synthetic drive's)
   sources: []                    # user files: [{format: coco|labelme|cvat, path: glob relative to raw_root}]
   min_area_px: 1                 # smaller masks are dropped and counted
+  max_unmatched_fraction: 0.5    # share of a label file's images that may fit no frame (logged); more: an error
   class_map:
     classes: [traffic_sign, street_lamp, car, person, bicycle]
     aliases: {sign: traffic_sign, traffic-sign: traffic_sign, "traffic sign": traffic_sign,

@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 
 from night_pipeline import stages
-from night_pipeline.annotation.canonical import build_canonical
+from night_pipeline.annotation.canonical import DEFAULT_MAX_UNMATCHED_FRACTION, build_canonical
 from night_pipeline.annotation.classmap import ClassMap
 from night_pipeline.annotation.importers import ParsedFile, load_partition, read_coco, read_labels
 from night_pipeline.annotation.split import split_by_place
@@ -44,7 +44,8 @@ def import_annotations(raw_annotations: dict, frame_index: pd.DataFrame, params:
     parsed.extend(read_labels(fmt, path) for fmt, path in _source_files(params))
     # no label file at all is a drive without labels (stage_plan leaves out what needs them)
     class_map = ClassMap.from_params(params["class_map"])
-    return build_canonical(parsed, frame_index, class_map, int(params.get("min_area_px", 1)))
+    return build_canonical(parsed, frame_index, class_map, int(params.get("min_area_px", 1)),
+                           params.get("max_unmatched_fraction", DEFAULT_MAX_UNMATCHED_FRACTION))
 
 
 def split_frames(frame_index: pd.DataFrame, params: dict) -> tuple[pd.DataFrame, dict]:
