@@ -1,9 +1,14 @@
-"""Descriptor matching (mutual nearest neighbours with Lowe's ratio test) and the epipolar check
-of matches between two images of known pose (hloc's ``triangulation.geometric_verification``)."""
+"""Descriptor matching (mutual nearest neighbours with Lowe's ratio test, or the learned matcher a
+feature configuration names) and the epipolar check of matches between two images of known pose
+(hloc's ``triangulation.geometric_verification``)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+from night_pipeline.mapping.features import LocalFeatures, matcher_of
 
 
 def distance_matrix(desc0: np.ndarray, desc1: np.ndarray) -> np.ndarray:
@@ -40,6 +45,20 @@ def match_descriptors(
         r = ratio if desc0.dtype == np.uint8 else ratio * ratio
         keep &= best_d < r * second
     return np.stack([rows[keep], best[keep]], axis=1).astype(np.int64)
+
+
+def match_features(
+    features0: LocalFeatures, features1: LocalFeatures, conf: str | dict, **nn: Any
+) -> np.ndarray:
+    """``(M, 2)`` indices of matches between two images' features of configuration ``conf``: with
+    the matcher it names (LightGlue), else :func:`match_descriptors` with ``nn`` (``ratio``,
+    ``mutual``)."""
+    matcher = matcher_of(conf)
+    if matcher["name"] == "lightglue":
+        from night_pipeline.mapping.learned import match_lightglue
+
+        return match_lightglue(features0, features1, matcher)
+    return match_descriptors(features0.descriptors, features1.descriptors, **nn)
 
 
 def fundamental_from_poses(

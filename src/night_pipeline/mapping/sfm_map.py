@@ -1,6 +1,7 @@
 """The day map on disk, and its building from frames of known pose (hloc's map steps in one call).
 
-A map is a folder::
+The maps of a traversal, one per feature configuration, are a folder of such folders named by
+configuration, with an index (:class:`SfMMaps`). A map is a folder::
 
     model/            the COLMAP reconstruction (binary), images named by frame_id
     features/         one .npz of local features per map frame (keypoints in OpenCV coordinates)
@@ -15,7 +16,9 @@ and the features stay on disk until a query needs them.
 from __future__ import annotations
 
 import json
+import re
 import time
+from collections.abc import Mapping
 from functools import cached_property, lru_cache, partial
 from pathlib import Path
 from typing import Any
@@ -28,13 +31,14 @@ from night_pipeline.frames import read_frame
 from night_pipeline.geometry import Intrinsics, quaternion_to_rotation
 from night_pipeline.mapping.features import (
     LocalFeatures,
+    conf_name,
     extract,
     load_features,
     resolve_conf,
     save_features,
     to_colmap,
 )
-from night_pipeline.mapping.matching import epipolar_errors, fundamental_from_poses, match_descriptors
+from night_pipeline.mapping.matching import epipolar_errors, fundamental_from_poses, match_features
 from night_pipeline.mapping.pairs import pairs_from_poses
 from night_pipeline.mapping.triangulation import map_statistics, reference_reconstruction, triangulate
 from night_pipeline.pairing.retrieval import global_descriptor
@@ -170,11 +174,13 @@ def _extract_map_frame(job: tuple[str, str, str], work: dict) -> tuple[np.ndarra
 
 
 def _match_map_pair(
-    job: tuple[str, str, np.ndarray], *, out: Path, matcher: dict, max_epipolar_px: float
+    job: tuple[str, str, np.ndarray], *, out: Path, conf: dict, matcher: dict, max_epipolar_px: float
 ) -> np.ndarray:
+    """The matches of one map pair (``conf``'s own matcher, else nearest neighbours with
+    ``matcher``'s settings) that lie within ``max_epipolar_px`` of their known epipolar lines."""
     file0, file1, F = job
     f0, f1 = load_features(out / "features" / file0), load_features(out / "features" / file1)
-    m = match_descriptors(f0.descriptors, f1.descriptors, **matcher)
+    m = match_features(f0, f1, conf, **matcher)
     if not len(m):
         return m
     err = epipolar_errors(F, to_colmap(f0.points[m[:, 0]]), to_colmap(f1.points[m[:, 1]]))
@@ -184,7 +190,7 @@ def _match_map_pair(
 # every setting of a map build and its default (``mapping.build`` in parameters_mapping.yml)
 BUILD_DEFAULTS: dict[str, Any] = {
     "features": "sift",  # a name of CONFS, or a dict with "base" and overrides
-    "matcher": {"ratio": 0.8, "mutual": True},
+    "matcher": {"ratio": 0.8, "mutual": True},  # nearest neighbours, for confs naming no matcher
     "pairs": {"max_pairs_per_frame": 4},  # updates mapping.pairs.PAIR_DEFAULTS
     "max_epipolar_px": 4.0,  # matches farther from their epipolar line (known poses) are dropped
     "triangulation": {},  # see mapping.triangulation.TRIANGULATION_DEFAULTS
@@ -253,7 +259,9 @@ def build_map(
     jobs = ((files[i], files[j], fundamental_from_poses(K, K, extr[i], extr[j])) for i, j in pair_idx)
     verified = list(
         ordered_map(
-            partial(_match_map_pair, out=out, matcher=matcher, max_epipolar_px=float(max_epipolar_px)),
+            partial(
+                _match_map_pair, out=out, conf=conf, matcher=matcher, max_epipolar_px=float(max_epipolar_px)
+            ),
             jobs,
             workers=workers,
             chunksize=chunksize * 4,
@@ -285,6 +293,7 @@ def build_map(
     stats.update(
         {
             "name": name,
+            "features": conf_name(c["features"]),
             "frames": int(len(frames)),
             "pairs": int(len(pair_idx)),
             "pairs_with_verified_matches": int(len(matches)),
@@ -295,6 +304,7 @@ def build_map(
     info = {
         "camera": intrinsics.to_dict(),
         "features": conf,
+        "features_name": conf_name(c["features"]),
         "matcher": matcher,
         "pairs": pairs,
         "retrieval": retrieval,
@@ -303,3 +313,78 @@ def build_map(
     # the folder holds no timing, so the same inputs give the same map files
     (out / "map.json").write_text(json.dumps(info, indent=1, sort_keys=True))
     return {**stats, "seconds": round(time.perf_counter() - started, 2)}
+
+
+# what the maps folder's index is called; written last, so it marks a finished set of maps
+MAPS_INDEX = "map.json"
+_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
+
+
+def feature_confs(features: str | list | dict) -> dict[str, str | dict]:
+    """``{name: configuration}`` of ``mapping.features``: a ``CONFS`` name, a list of names, or a
+    dict from a name of one's own (a folder name) to a configuration."""
+    if isinstance(features, str):
+        features = [features]
+    if isinstance(features, dict):
+        confs = dict(features)
+    else:
+        names = list(features or [])
+        if len(set(names)) != len(names) or not all(isinstance(n, str) for n in names):
+            raise ValueError(f"mapping.features: a list of distinct configuration names, got {names}")
+        confs = {n: n for n in names}
+    if not confs:
+        raise ValueError("mapping.features names no feature configuration")
+    for name, conf in confs.items():
+        if not _NAME.match(str(name)):
+            raise ValueError(f"mapping.features: {name!r} is no folder name (letters, digits, _ . + -)")
+        resolve_conf(conf)  # an unknown name or detector stops here, before any map is built
+    return confs
+
+
+class SfMMaps(Mapping):
+    """The maps of one traversal, one per feature configuration (``{name: SfMMap}``, in
+    ``mapping.features``' order): a folder of map folders named by configuration and the index
+    ``map.json`` (their names), written last."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+    def __reduce__(self):
+        return (SfMMaps, (str(self.path),))
+
+    @cached_property
+    def names(self) -> list[str]:
+        return list(json.loads((self.path / MAPS_INDEX).read_text())["maps"])
+
+    def __getitem__(self, name: str) -> SfMMap:
+        if name not in self.names:
+            raise KeyError(f"no map of feature configuration {name!r} (the maps are {self.names})")
+        return open_map(str(self.path / name), _version(self.path / name))
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def build_maps(
+    frames: pd.DataFrame,
+    root: str | Path,
+    intrinsics: Intrinsics,
+    out: str | Path,
+    features: str | list | dict,
+    **build: Any,
+) -> dict[str, dict]:
+    """One map of ``frames`` per feature configuration (:func:`feature_confs`), each built by
+    :func:`build_map` with ``build`` into ``out/<name>``, then the index; returns each map's
+    statistics by name."""
+    out = Path(out)
+    confs = feature_confs(features)
+    reports = {}
+    for name, conf in confs.items():
+        label = f"{build.get('name', 'map')} ({name})"  # what messages and bars call this map
+        options = {**build, "features": conf, "name": label}
+        reports[name] = build_map(frames, root, intrinsics, out / name, **options)
+    (out / MAPS_INDEX).write_text(json.dumps({"maps": list(confs)}, indent=1))
+    return reports
