@@ -72,6 +72,7 @@ def test_query_list_round_trip(tmp_path):
     [
         ("a.jpg SIMPLE_RADIAL 10 10", r"q.txt:2: SIMPLE_RADIAL takes 4 parameters \(f, cx, cy, k\), got 0"),
         ("a.jpg PINHOLE 10 10 1 1 5", r"q.txt:2: PINHOLE takes 4 parameters"),
+        ("a.jpg PINHOLE 10 10 1 1 5 5 0.1", r"q.txt:2: PINHOLE takes 4 parameters \(fx, fy, cx, cy\), got 5"),
         ("a.jpg FANCY 10 10 1 1 5 5", r"q.txt:2: unknown COLMAP camera model 'FANCY'"),
         ("a.jpg PINHOLE 10.5 10 1 1 5 5", r"q.txt:2: width and height must be positive integers"),
         ("a.jpg PINHOLE 0 10 1 1 5 5", r"q.txt:2: width and height must be positive integers"),
