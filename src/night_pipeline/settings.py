@@ -5,9 +5,12 @@ import warnings
 from kedro.config import OmegaConfigLoader
 
 from night_pipeline.hooks import RunTimingsHooks
+from night_pipeline.parameter_keys import ParameterKeysHook
 
 # run_timings.csv per run; tells the incremental runner where data_root is (docs/platform.md)
 HOOKS = (RunTimingsHooks(),)
+# a parameter key that is not in conf/base's parameters fails the run before any node runs
+HOOKS = (*HOOKS, ParameterKeysHook())
 
 # Kedro's own config loader registers its resolvers through an OmegaConf call OmegaConf now
 # deprecates: a warning box at every `kedro run` that no user of this project can act on
