@@ -116,3 +116,52 @@ def test_bad_files_and_tables_are_named(tmp_path):
         evaluate_poses(poses, pd.concat([poses, poses.iloc[1:]]))
     with pytest.raises(ValueError, match=r"1 true quer\(ies\) without a pose"):
         evaluate_poses(poses, poses.assign(x=[0.0, np.nan]))
+
+
+def test_submission_files_score_as_the_pipeline_scores(tmp_path):
+    """The per-frame table map_localization writes (per_frame_errors), cut into one pose file per
+    input and retrieval: each file, scored against the frame table, gives the shares of the
+    table's own errors; failures have no line."""
+    from night_pipeline.formats.poses_file import submission_files
+    from night_pipeline.localization.errors import share_within
+    from night_pipeline.mapping.evaluate import per_frame_errors
+
+    truth = table(4, seed=1)
+    frames = truth.rename(columns={"name": "frame_id"}).assign(
+        traversal="night_1", condition="night", place_id=[0, 0, 1, 1]
+    )
+    records = []
+    for name, shift in (("night as is", 0.3), ("night → clahe", 0.1)):
+        for retrieval in ("global", "oracle"):
+            for i, row in truth.iterrows():
+                pose = row[POSE].to_numpy(float) + [shift * i, 0, 0, 0, 0, 0, 0]
+                failed = name == "night as is" and i == 3
+                records.append(
+                    {
+                        "frame_id": row["name"],
+                        "input": name,
+                        "retrieval": retrieval,
+                        "status": "failed" if failed else "localized",
+                        "reason": "",
+                        **dict(zip(POSE, np.full(7, np.nan) if failed else pose, strict=True)),
+                    }
+                )
+    per_frame = per_frame_errors(pd.DataFrame(records), frames)
+    files = submission_files(per_frame)
+    assert sorted(files) == [
+        "night_as_is/global/poses",
+        "night_as_is/oracle/poses",
+        "night_clahe/global/poses",
+        "night_clahe/oracle/poses",
+    ]
+    assert files["night_as_is/global/poses"].count("\n") == 3
+    for key, text in files.items():
+        (tmp_path / "poses.txt").write_text(text)
+        _, summary = evaluate_poses(tmp_path / "poses.txt", frames, name_column="frame_id")
+        name = {"night_as_is": "night as is", "night_clahe": "night → clahe"}[key.split("/")[0]]
+        g = per_frame[(per_frame["input"] == name) & (per_frame["retrieval"] == key.split("/")[1])]
+        expected = share_within(g["translation_error_m"], g["rotation_error_deg"])
+        assert {k: summary[k] for k in expected} == expected
+        assert summary["missing"] == int((g["status"] != "localized").sum())
+    with pytest.raises(ValueError, match="inputs 'a b' and 'a-b' share the folder 'a_b'"):
+        submission_files(per_frame.replace({"input": {"night as is": "a b", "night → clahe": "a-b"}}))

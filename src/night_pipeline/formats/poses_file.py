@@ -11,6 +11,7 @@ so does :func:`evaluate_poses`.
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -47,26 +48,53 @@ def camera_to_world(qt: np.ndarray) -> np.ndarray:
     return np.hstack([c.reshape(-1, 3), _conjugate(q_cw)])
 
 
-def write_poses(path: str | os.PathLike, poses: pd.DataFrame, name_column: str = "name") -> int:
-    """Write the localized rows of a camera → world pose table (``name_column`` and
-    ``x, y, z, qw, qx, qy, qz``; rows with a NaN pose are left out, as failures) as a pose file,
-    in the table's order; returns the number of lines. Duplicate names stop it."""
+def poses_text(poses: pd.DataFrame, name_column: str = "name", where: str = "poses file") -> str:
+    """The pose file of the localized rows of a camera → world pose table (``name_column`` and
+    ``x, y, z, qw, qx, qy, qz``; rows with a NaN pose are left out, as failures), in the table's
+    order. Duplicate names, or names with whitespace, stop it (``where`` names the file)."""
     names = poses[name_column].astype(str)
     dup = names[names.duplicated()]
     if len(dup):
-        raise ValueError(f"poses file {path}: name(s) {sorted(set(dup))[:5]} appear more than once")
+        raise ValueError(f"{where}: name(s) {sorted(set(dup))[:5]} appear more than once")
     values = poses[POSE].to_numpy(float)
     ok = np.isfinite(values).all(1)
-    bad = [n for n in names[ok] if any(c.isspace() for c in n)]
+    bad = [n for n in names[ok] if not n or any(c.isspace() for c in n)]
     if bad:
-        raise ValueError(f"poses file {path}: names with whitespace cannot be written, e.g. {bad[:3]}")
-    lines = []
-    if ok.any():
-        for name, row in zip(names[ok], world_to_camera(values[ok]), strict=True):
-            # repr of a float is the shortest string that reads back to the same double
-            lines.append(" ".join([name, *(repr(float(v)) for v in row)]))
-    write_bytes(Path(path), ("\n".join(lines) + "\n" if lines else "").encode())
-    return len(lines)
+        raise ValueError(f"{where}: empty names or names with whitespace cannot be written, e.g. {bad[:3]}")
+    if not ok.any():
+        return ""
+    # repr of a float is the shortest string that reads back to the same double
+    return "".join(
+        " ".join([name, *(repr(float(v)) for v in row)]) + "\n"
+        for name, row in zip(names[ok], world_to_camera(values[ok]), strict=True)
+    )
+
+
+def write_poses(path: str | os.PathLike, poses: pd.DataFrame, name_column: str = "name") -> int:
+    """Write :func:`poses_text` of ``poses`` to ``path`` (whole, or not at all); returns the
+    number of lines."""
+    text = poses_text(poses, name_column, where=f"poses file {path}")
+    write_bytes(Path(path), text.encode())
+    return text.count("\n")
+
+
+def submission_files(per_frame: pd.DataFrame, name_column: str = "frame_id") -> dict[str, str]:
+    """The pose file of every input and retrieval of a per-frame localization table
+    (``input``, ``retrieval``, ``name_column``, predicted ``pred_x ... pred_qz``, NaN when not
+    localized), keyed ``<input>/<retrieval>/poses`` with the input's name in lower-case letters,
+    digits and ``_`` (``night → clahe``: ``night_clahe``)."""
+    files: dict[str, str] = {}
+    named: dict[str, str] = {}
+    predicted = per_frame.rename(columns={f"pred_{c}": c for c in POSE})
+    for (name, retrieval), group in predicted.groupby(["input", "retrieval"], sort=True):
+        folder = re.sub(r"[^0-9a-z]+", "_", str(name).lower()).strip("_")
+        if named.setdefault(folder, name) != name:
+            raise ValueError(
+                f"submission files: inputs {named[folder]!r} and {name!r} share the folder {folder!r}"
+            )
+        key = f"{folder}/{retrieval}/poses"
+        files[key] = poses_text(group, name_column, where=f"submission file {key}.txt")
+    return files
 
 
 def read_poses(path: str | os.PathLike) -> pd.DataFrame:
