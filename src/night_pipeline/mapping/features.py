@@ -224,3 +224,14 @@ def load_features(path: str | os.PathLike) -> LocalFeatures:
     with np.load(path) as z:
         size = tuple(int(v) for v in z["image_size"]) if "image_size" in z else (0, 0)
         return LocalFeatures(z["points"], z["descriptors"], size)
+
+
+def check_matchable(conf: str | dict, map_conf: str | dict, what: str) -> None:
+    """Stop when features of ``conf`` cannot be matched with a map of ``map_conf`` (another
+    descriptor family: SIFT with ORB, or ALIKED with DISK, whose LightGlue weights differ)."""
+    family, map_family = (DESCRIPTOR[resolve_conf(c)["detector"]] for c in (conf, map_conf))
+    if family != map_family:
+        raise ValueError(
+            f"mapping: {what} has {conf_name(conf)} features ({family} descriptors); the map's are "
+            f"{conf_name(map_conf)} ({map_family}): query a map built with matching features"
+        )
