@@ -45,3 +45,11 @@ map_localization:   # every protocol's rows, with a protocol column
     type: night_pipeline.datasets.image_dataset.OpenCVImageDataset
     filepath: ${globals:data_root}/08_reporting/{protocol}/map_localization_cdf.png
   metadata: {kedro-viz: {layer: 08_reporting}}
+
+"{protocol}.map_localization_poses":   # the benchmark's submission file (world → camera), per input and retrieval
+  type: partitions.PartitionedDataset
+  path: ${globals:data_root}/08_reporting/{protocol}/poses
+  dataset: text.TextDataset
+  filename_suffix: .txt
+  overwrite: true                      # a rerun leaves no file of an input that is gone
+  metadata: {kedro-viz: {layer: 08_reporting}}

@@ -12,8 +12,10 @@ map_localization:
       composites:                  # CLAHE frame with the proposed method's converted sign patches pasted in
         night → clahe + patch_pix2pix signs: {frame: clahe, patches: patch_pix2pix}
     localize:
-      k: 5                         # map frames retrieved per query
-      retrievals: [global, oracle] # global descriptor over the whole map (no GPS); oracle: nearest by true position
+      k: 10                        # map frames retrieved per query (hloc: 20-50; conf/quality 20; 10 keeps the demo's budget)
+      retrievals: [gps_prior, global, oracle]  # gps_prior: map frames nearest the query's own GPS fix (a vehicle's
+                                   # prior; a frame without a fix fails it: no_gps_fix); global: HOG over the whole
+                                   # map (no GPS); oracle: nearest by true position (retrieval's share of failures)
       match: {ratio: 0.8, mutual: true}
       pose: {max_error_px: 12.0, min_matches: 12, min_inliers: 12}
       workers: 2

@@ -4,5 +4,7 @@ map_localization:
   run:
     queries:
       stride: 4
+    localize:
+      k: 20                        # hloc's retrieval depth (Aachen / RobotCar: 20-50)
   evaluation:
     n_boot: 2000

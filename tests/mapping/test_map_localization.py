@@ -62,13 +62,78 @@ def test_localize_query_reports_one_row_per_retrieval_and_checks_the_size(wall_m
         image=image,
     )
     rows = loc.localize_query(q, sfm=sfm, k=3)
-    assert [r["retrieval"] for r in rows] == ["global", "oracle"]
-    assert all(r["status"] == "localized" and abs(r["x"] - 2.0) < 0.05 for r in rows)
+    assert [r["retrieval"] for r in rows] == ["gps_prior", "global", "oracle"]
+    assert rows[0]["reason"] == loc.NO_GPS_FIX  # neither the query nor the map has a fix here
+    assert all(r["status"] == "localized" and abs(r["x"] - 2.0) < 0.05 for r in rows[1:])
     small = loc.Query("q2", "night → x", q.features, tuple(centre), image=image[:120, :160])
     with pytest.raises(
         ValueError, match=r"query 'night → x' of q2 is 160x120 px, the map's camera is 320x240"
     ):
         loc.localize_query(small, sfm=sfm)
+
+
+def test_each_retrieval_retrieves_what_its_name_says(wall_map, wall):
+    """The image shows x = 2, the query's GPS fix says x = 6, its true pose is x = 4: global
+    retrieval follows the image, GPS-prior the fix, oracle the truth."""
+    sfm, _ = wall_map
+    centre, rotation = wall.pose_at(4.0)
+    image_centre, _ = wall.pose_at(2.0)
+    offset = np.array([250.0, -40.0])  # fixes live in their own metres (the GPS origin's), not the map's
+    map_gps = sfm.frames[["x", "y"]].to_numpy(float) + offset
+    q = loc.Query(
+        "q",
+        "night → x",
+        wall.FAST_SIFT,
+        tuple(centre),
+        image=wall.render(wall.texture(0), image_centre, rotation),
+        gps=tuple(np.array([6.0, 0.0]) + offset),
+    )
+    rows = loc.localize_query(q, sfm, map_gps=map_gps, k=3, retrievals=["gps_prior", "global", "oracle"])
+    top = {r["retrieval"]: r["retrieved"].split()[0] for r in rows}
+    assert top == {"global": "day_1_00002", "gps_prior": "day_1_00006", "oracle": "day_1_00004"}
+    assert set(rows[0]["retrieved"].split()) == {"day_1_00005", "day_1_00006", "day_1_00007"}
+    by = {r["retrieval"]: r for r in rows}
+    assert by["global"]["status"] == "localized" and abs(by["global"]["x"] - 2.0) < 0.05  # the image's place
+
+
+def test_a_frame_without_a_fix_fails_gps_prior_retrieval_and_only_that(wall_map, wall):
+    sfm, _ = wall_map
+    centre, rotation = wall.pose_at(3.0)
+    image = wall.render(wall.texture(0), centre, rotation)
+    q = loc.Query("q", "day as is", wall.FAST_SIFT, tuple(centre), image=image)
+    map_gps = sfm.frames[["x", "y"]].to_numpy(float, copy=True)
+    map_gps[3] = np.nan  # a map frame without a valid fix is never retrieved by GPS
+    rows = {r["retrieval"]: r for r in loc.localize_query(q, sfm, map_gps=map_gps, k=2)}
+    assert (rows["gps_prior"]["status"], rows["gps_prior"]["reason"]) == ("failed", loc.NO_GPS_FIX)
+    assert rows["gps_prior"]["retrieved"] == "" and np.isnan(rows["gps_prior"]["fallback_x"])
+    assert rows["global"]["status"] == rows["oracle"]["status"] == "localized"
+    with_fix = loc.localize_query(
+        loc.Query("q", "day as is", wall.FAST_SIFT, tuple(centre), image=q.image, gps=(3.2, 0.0)),
+        sfm,
+        map_gps=map_gps,
+        k=2,
+        retrievals=["gps_prior"],
+    )
+    assert with_fix[0]["retrieved"] == "day_1_00004 day_1_00002"
+
+
+def test_a_failed_query_carries_hlocs_fallback_pose_and_an_unconverted_one_fails_without_work(wall_map, wall):
+    sfm, _ = wall_map
+    centre, rotation = wall.pose_at(3.0)
+    other = wall.render(wall.texture(7), centre, rotation)  # another facade: no match to the map
+    query = loc.Query("q", "night → x", wall.FAST_SIFT, tuple(centre), image=other)
+    (row,) = loc.localize_query(query, sfm, k=3, retrievals=["oracle"])
+    assert row["status"] == "failed" and row["retrieved"].split()[0] == "day_1_00003"
+    truth = sfm.frames.set_index("frame_id").loc["day_1_00003"]
+    assert [row[f"fallback_{c}"] for c in loc.POSE] == pytest.approx(truth[loc.POSE].tolist())
+    why = "x converted no frame q"
+    missing = loc.Query("q", "night → x", wall.FAST_SIFT, tuple(centre), not_converted=why)
+    rows = loc.localize_query(missing, sfm, k=3)
+    assert [(r["retrieval"], r["status"], r["reason"], r["keypoints"]) for r in rows] == [
+        (how, "failed", loc.NOT_CONVERTED, 0) for how in loc.RETRIEVALS
+    ]
+    with pytest.raises(ValueError, match=r"retrievals: \['gps'\] not among"):
+        loc.localize_query(missing, sfm, retrievals=["gps"])
 
 
 def _records():
@@ -93,6 +158,8 @@ def _records():
         for name in ("a", "b"):
             failed = name == "a" and f["frame_id"] == "s"
             pose = [np.nan] * 7 if failed else [f["x"] + (name == "b"), f["y"], 0.0, 1.0, 0.0, 0.0, 0.0]
+            # the failed query's top retrieved map frame stands 3 m from it (hloc's fallback pose)
+            fallback = [f["x"] + 3.0, f["y"], 0.0, 1.0, 0.0, 0.0, 0.0] if failed else [np.nan] * 7
             rows.append(
                 {
                     "frame_id": f["frame_id"],
@@ -100,7 +167,8 @@ def _records():
                     "retrieval": "global",
                     "status": "failed" if failed else "localized",
                     "reason": loc.TOO_FEW_MATCHES if failed else "",
-                    **dict(zip(["x", "y", "z", "qw", "qx", "qy", "qz"], pose, strict=True)),
+                    **dict(zip(loc.POSE, pose, strict=True)),
+                    **{f"fallback_{c}": v for c, v in zip(loc.POSE, fallback, strict=True)},
                 }
             )
     return pd.DataFrame(rows), frames
@@ -125,3 +193,10 @@ def test_failures_count_as_infinite_errors_and_the_table_compares_on_the_same_fr
     assert table.loc["a", "vs_b_difference"] == pytest.approx(0.75)
     assert table.loc["b", "vs_b_difference"] == 0.0
     assert table.loc["a", "places"] == 2 and table.loc["a", "vs_b_lo"] <= 0.75 <= table.loc["a", "vs_b_hi"]
+    # the failure keeps infinite errors in the main shares; with hloc's fallback it is 3 m off
+    assert a.loc["s", "translation_error_with_fallback_m"] == pytest.approx(3.0)
+    assert a.loc["p", "translation_error_with_fallback_m"] == 0.0
+    assert table.loc["a", "within_5m_10deg_with_fallback"] == 1.0
+    assert table.loc["a", "within_5m_10deg"] == 0.75
+    assert table.loc["a", "within_0.25m_2deg_with_fallback"] == 0.75
+    assert table.loc["a", "frames"] == table.loc["a", "images"] == 4

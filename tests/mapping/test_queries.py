@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 import pytest
 
-from night_pipeline.mapping.queries import query_inputs, select_query_frames, split_converted_keys
+from night_pipeline.mapping.queries import (
+    NotConverted,
+    gps_metres,
+    query_inputs,
+    select_query_frames,
+    split_converted_keys,
+)
 
 
 def _index():
@@ -37,35 +44,58 @@ def test_converted_keys_split_into_methods_and_a_bad_key_is_named():
         split_converted_keys(["clahe_n0"])
 
 
-def test_query_frames_are_test_frames_and_night_frames_every_input_has():
-    frames = select_query_frames(_index(), _split(), day_traversals=["day_2"], night_frames={"n0", "n2"})
-    assert frames["frame_id"].tolist() == ["d0", "n0", "n2"]
-    assert frames["place_id"].tolist() == ["a", "b", "c"]
+def test_query_frames_are_every_test_frame_whatever_was_converted():
+    frames = select_query_frames(_index(), _split(), day_traversals=["day_2"])
+    assert frames["frame_id"].tolist() == ["d0", "n0", "n1", "n2"]  # d1 is a training frame
+    assert frames["place_id"].tolist() == ["a", "b", "b", "c"]
+    assert select_query_frames(_index(), _split(), day_traversals=[], stride=2)["frame_id"].tolist() == [
+        "n0",
+        "n2",
+    ]
     with pytest.raises(ValueError, match=r"day_traversals names \['day_9'\]"):
-        select_query_frames(_index(), _split(), day_traversals=["day_9"], night_frames=set())
+        select_query_frames(_index(), _split(), day_traversals=["day_9"])
     with pytest.raises(ValueError, match=r"stride must be >= 1, got 0"):
-        select_query_frames(_index(), _split(), day_traversals=[], night_frames=set(), stride=0)
-    with pytest.raises(ValueError, match=r"1 frame\(s\) not in frame_index"):
-        select_query_frames(_index(), _split(), day_traversals=[], night_frames={"n9"})
+        select_query_frames(_index(), _split(), day_traversals=[], stride=0)
 
 
-def test_day_frames_get_one_input_and_night_frames_every_one_that_exists():
-    frames = select_query_frames(_index(), _split(), day_traversals=["day_2"], night_frames={"n0", "n1"})
+def test_an_input_without_an_image_of_a_frame_is_a_query_that_says_why():
+    frames = select_query_frames(_index(), _split(), day_traversals=["day_2"])
     inputs = query_inputs(
         frames,
         features="sift",
-        methods={"clahe": {"n0", "n1"}, "todaygan": {"n1"}},
+        methods={"clahe": {"n0", "n1", "n2"}, "todaygan": {"n1"}, "patch_pix2pix": {"n0", "n1"}},
         baselines={"sift_dark": "sift_dark"},
         composites={"clahe + signs": {"frame": "clahe", "patches": "patch_pix2pix"}},
     )
     by_frame = {}
     for fid, name, source, conf in inputs:
-        by_frame.setdefault(fid, []).append((name, source if isinstance(source, str) else "composite", conf))
+        kind = source if isinstance(source, str) else "composite"
+        kind = source.why if isinstance(source, NotConverted) else kind
+        by_frame.setdefault(fid, []).append((name, kind, conf))
     assert by_frame["d0"] == [("day as is", "raw", "sift")]
-    assert by_frame["n0"] == [
+    assert by_frame["n1"] == [
         ("night as is", "raw", "sift"),
         ("night as is, sift_dark", "raw", "sift_dark"),
         ("night → clahe", "clahe", "sift"),
+        ("night → todaygan", "todaygan", "sift"),
+        ("night → patch_pix2pix", "patch_pix2pix", "sift"),
         ("clahe + signs", "composite", "sift"),
     ]
-    assert ("night → todaygan", "todaygan", "sift") in by_frame["n1"]
+    # n2: pairing verified no day frame for it, so the patch method cut and converted nothing there
+    assert by_frame["n2"][3:] == [
+        ("night → todaygan", "todaygan converted no frame n2", "sift"),
+        ("night → patch_pix2pix", "patch_pix2pix converted no frame n2", "sift"),
+        ("clahe + signs", "patch_pix2pix converted no frame n2", "sift"),
+    ]
+    assert len({len(v) for k, v in by_frame.items() if k != "d0"}) == 1, "every input on every night frame"
+
+
+def test_gps_fixes_become_metres_at_the_origin_and_a_frame_without_one_gets_none():
+    from night_pipeline.geometry import enu_to_geodetic
+
+    lat, lon = enu_to_geodetic(np.array([0.0, 30.0, 5.0]), np.array([0.0, -4.0, 1.0]), 48.0, 11.0)[:2]
+    rows = pd.DataFrame({"latitude": lat, "longitude": lon, "gps_valid": [True, True, False]})
+    xy = gps_metres(rows, (48.0, 11.0))
+    assert xy[:2] == pytest.approx(np.array([[0.0, 0.0], [30.0, -4.0]]), abs=0.01)
+    assert np.isnan(xy[2]).all()
+    assert np.isnan(gps_metres(rows, None)).all()

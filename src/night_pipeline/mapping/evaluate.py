@@ -1,8 +1,9 @@
 """Errors of localized queries, and the comparison table of inputs.
 
 A query without a pose has infinite errors: it counts against every threshold and pulls the
-median up, as a failure should. Intervals resample *places* (``place_id`` of the data split),
-since neighbouring frames of one place succeed or fail together.
+median up, as a failure should; its errors *with fallback* are those of hloc's fallback pose (its
+top retrieved map frame's), for shares comparable with published ones. Intervals resample *places*
+(``place_id`` of the data split), since neighbouring frames of one place succeed or fail together.
 """
 
 from __future__ import annotations
@@ -22,12 +23,11 @@ from night_pipeline.evaluation.statistics import (
     paired_comparison,
 )
 from night_pipeline.localization.errors import pose_errors, share_within, threshold_label
-from night_pipeline.mapping.localize import FAILURE_REASONS
+from night_pipeline.mapping.localize import FAILURE_REASONS, NOT_CONVERTED, POSE
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 KEYS = ["traversal", "retrieval", "input"]
 
 
@@ -44,6 +44,15 @@ def pose_error_columns(predicted: pd.DataFrame, truth: pd.DataFrame) -> pd.DataF
     return pd.DataFrame({"translation_error_m": t, "rotation_error_deg": r}, index=predicted.index)
 
 
+def _within(g: pd.DataFrame, metres: float, degrees: float, fallback: bool = False) -> np.ndarray:
+    t, r = (
+        ("translation_error_with_fallback_m", "rotation_error_with_fallback_deg")
+        if fallback
+        else ("translation_error_m", "rotation_error_deg")
+    )
+    return ((g[t] <= metres) & (g[r] <= degrees)).to_numpy(float)
+
+
 def summarise_localization(
     per_frame: pd.DataFrame,
     *,
@@ -52,10 +61,12 @@ def summarise_localization(
     comparison_threshold: Sequence[float] = (0.5, 5.0),
     **bootstrap: Any,
 ) -> pd.DataFrame:
-    """One row per (traversal, retrieval, input): frames, failures by reason, median errors with
-    intervals resampled by place, the share within each threshold (with its interval for
-    ``comparison_threshold``), and for every input a paired comparison on the same frames against
-    each of ``references`` (inputs named in advance): the difference in the share within
+    """One row per (traversal, retrieval, input): frames queried, ``images`` (those the input had
+    an image of), places, failures by reason, median errors with intervals resampled by place, the
+    share within each threshold (with its interval for ``comparison_threshold``) and with hloc's
+    fallback pose for failed queries (``*_with_fallback``, comparable with published (5 m, 10°)
+    shares), and for every input a paired comparison on the same frames against each of
+    ``references`` (inputs named in advance): the difference in the share within
     ``comparison_threshold``, its place-resampled interval and a Wilcoxon test over places.
     ``bootstrap``: ``n_boot`` (1000), ``confidence`` (0.95), ``seed`` (0)."""
     b = checks.with_defaults(
@@ -64,20 +75,20 @@ def summarise_localization(
     resampling = Resampling(int(b["n_boot"]), float(b["confidence"]), int(b["seed"]))
     m, d = (float(v) for v in comparison_threshold)
     label = threshold_label(m, d)
-    df = per_frame.assign(
-        _ok=((per_frame["translation_error_m"] <= m) & (per_frame["rotation_error_deg"] <= d)).astype(float)
-    )
+    df = per_frame.assign(_ok=_within(per_frame, m, d))
     rows = []
     for (trav, retrieval, name), g in df.groupby(KEYS, sort=True):
+        failed = g["status"] != "localized"
+        reasons = g.loc[failed, "reason"].value_counts()
         row = {
             "traversal": trav,
             "retrieval": retrieval,
             "input": name,
             "frames": int(len(g)),
+            "images": int(len(g) - reasons.get(NOT_CONVERTED, 0)),
             "places": int(g["place_id"].nunique()),
-            "failures": int((g["status"] != "localized").sum()),
+            "failures": int(failed.sum()),
         }
-        reasons = g.loc[g["status"] != "localized", "reason"].value_counts()
         for reason in FAILURE_REASONS:
             row[f"failures_{reason}"] = int(reasons.get(reason, 0))
         for col, short in (("translation_error_m", "translation_m"), ("rotation_error_deg", "rotation_deg")):
@@ -86,6 +97,10 @@ def summarise_localization(
         row.update(share_within(g["translation_error_m"], g["rotation_error_deg"], thresholds))
         _, lo, hi = grouped_bootstrap_ci(g["_ok"], g["place_id"], resampling)
         row[f"{label}_lo"], row[f"{label}_hi"] = lo, hi
+        for tm, td in thresholds:
+            row[f"{threshold_label(float(tm), float(td))}_with_fallback"] = float(
+                _within(g, tm, td, fallback=True).mean()
+            )
         for ref in references:
             other = df[(df["traversal"] == trav) & (df["retrieval"] == retrieval) & (df["input"] == ref)]
             if not len(other):
@@ -134,6 +149,14 @@ def per_frame_errors(records: pd.DataFrame, frames: pd.DataFrame) -> pd.DataFram
         frames[cols], on="frame_id", how="left", validate="many_to_one"
     )
     errors = pose_error_columns(table, table)
+    if all(f"fallback_{c}" in table for c in POSE):
+        # hloc's answer for a failed query: the pose of its top retrieved map frame
+        posed = table[[f"pred_{c}" for c in POSE]].notna().all(axis=1).to_numpy()
+        fallback = table[[f"fallback_{c}" for c in POSE]].to_numpy(float)
+        either = np.where(posed[:, None], table[[f"pred_{c}" for c in POSE]].to_numpy(float), fallback)
+        with_fallback = pose_error_columns(pd.DataFrame(either, columns=[f"pred_{c}" for c in POSE]), table)
+        errors["translation_error_with_fallback_m"] = with_fallback["translation_error_m"].to_numpy()
+        errors["rotation_error_with_fallback_deg"] = with_fallback["rotation_error_deg"].to_numpy()
     table = table.drop(columns=POSE).join(errors)
     lead = ["frame_id", "traversal", "condition", "place_id", "input", "retrieval", "status", "reason"]
     return table[lead + [c for c in table.columns if c not in lead]]

@@ -3,7 +3,8 @@ matched to those of the retrieved map frames, the matched map keypoints lifted t
 points, and the pose from ``pycolmap.estimate_and_refine_absolute_pose`` (LO-RANSAC + refinement).
 
 A query without a pose is a :class:`QueryResult` with ``status == "failed"`` and its reason,
-never an exception.
+never an exception; its record also holds hloc's fallback pose (that of its top retrieved map frame,
+``fallback_*``), which the (5 m, 10°) shares ``*_with_fallback`` count as published benchmarks do.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from night_pipeline import checks
 from night_pipeline.frames import read_frame
 from night_pipeline.geometry import rotation_to_quaternion
 from night_pipeline.mapping.features import LocalFeatures, extract, to_colmap
-from night_pipeline.mapping.matching import match_descriptors
+from night_pipeline.mapping.matching import match_features
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
 from night_pipeline.mapping.triangulation import colmap_camera
 from night_pipeline.pairing.retrieval import global_descriptor, top_k
@@ -29,7 +30,11 @@ from night_pipeline.parallel import ordered_map
 TOO_FEW_MATCHES = "too_few_2d3d_matches"
 NO_POSE = "ransac_found_no_pose"
 TOO_FEW_INLIERS = "too_few_inliers"
-FAILURE_REASONS = (TOO_FEW_MATCHES, NO_POSE, TOO_FEW_INLIERS)
+NO_GPS_FIX = "no_gps_fix"  # GPS-prior retrieval of a frame without a valid fix: nothing retrieved
+NOT_CONVERTED = "input_not_converted"  # the input has no image of this frame (e.g. no verified pair)
+FAILURE_REASONS = (TOO_FEW_MATCHES, NO_POSE, TOO_FEW_INLIERS, NO_GPS_FIX, NOT_CONVERTED)
+RETRIEVALS = ("gps_prior", "global", "oracle")
+POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 
 
 @dataclass
@@ -45,7 +50,7 @@ class QueryResult:
     def record(self) -> dict:
         d = asdict(self)
         pose = d.pop("pose")
-        return {**d, **dict(zip(["x", "y", "z", "qw", "qx", "qy", "qz"], pose, strict=True))}
+        return {**d, **dict(zip(POSE, pose, strict=True))}
 
 
 def retrieve(sfm: SfMMap, descriptor: np.ndarray, k: int) -> list[str]:
@@ -60,11 +65,21 @@ def retrieve_nearest(sfm: SfMMap, centre: np.ndarray, k: int) -> list[str]:
     return sfm.frames["frame_id"].iloc[np.argsort(d, kind="stable")[: int(k)]].astype(str).tolist()
 
 
+def retrieve_by_gps(sfm: SfMMap, map_gps: np.ndarray, fix: np.ndarray, k: int) -> list[str]:
+    """GPS-prior retrieval: the ``k`` map frames whose own fixes (``map_gps``, ``(N, 2)`` metres in
+    the rows of ``sfm.frames``, NaN without a valid fix) lie nearest the query's fix ``fix``, both
+    projected at one origin (what a vehicle's receiver gives; no true pose involved)."""
+    d = np.linalg.norm(np.asarray(map_gps, float) - np.asarray(fix, float), axis=1)
+    order = np.argsort(np.where(np.isfinite(d), d, np.inf), kind="stable")
+    order = order[np.isfinite(d[order])][: int(k)]
+    return sfm.frames["frame_id"].iloc[order].astype(str).tolist()
+
+
 # the settings of each step of localizing one query, and their defaults (hloc's confs: one dict per
 # step; ``map_localization.localize`` in parameters_map_localization.yml names what differs)
 MATCH_DEFAULTS: dict[str, Any] = {"ratio": 0.8, "mutual": True}  # descriptor matching to map frames
 POSE_DEFAULTS: dict[str, Any] = {"max_error_px": 12.0, "min_matches": 12, "min_inliers": 12}  # PnP
-QUERY_DEFAULTS: dict[str, Any] = {"k": 5, "retrievals": ("global", "oracle"), "match": {}, "pose": {}}
+QUERY_DEFAULTS: dict[str, Any] = {"k": 20, "retrievals": RETRIEVALS, "match": {}, "pose": {}}
 
 
 def matches_2d3d(
@@ -80,7 +95,8 @@ def matches_2d3d(
     for fid in map_frames:
         if fid not in cache:
             ids = sfm.points3D_of(fid)
-            m = match_descriptors(query.descriptors, sfm.features(fid).descriptors, **match)
+            # the map configuration's own matcher (LightGlue for learned features), else these settings
+            m = match_features(query, sfm.features(fid), sfm.info["features"], **match)
             m = m[ids[m[:, 1]] >= 0]
             cache[fid] = list(zip(m[:, 0].tolist(), ids[m[:, 1]].tolist(), strict=True))
         pairs.update(cache[fid])
@@ -134,7 +150,9 @@ def localize(
 @dataclass(frozen=True)
 class Query:
     """One image to localize: a frame as it is (``path``) or as converted (``image``), with the
-    feature configuration to use and its true camera centre (for oracle retrieval only)."""
+    feature configuration to use, its true camera centre (for oracle retrieval only) and its own
+    GPS fix in metres at the map's GPS origin (``None``: no valid fix). ``not_converted``: the
+    input has no image of this frame (why, in words); the query then fails without any work."""
 
     frame_id: str
     input: str
@@ -142,51 +160,93 @@ class Query:
     centre: tuple[float, float, float]
     path: str | None = None
     image: np.ndarray | None = None
+    gps: tuple[float, float] | None = None
+    not_converted: str | None = None
 
 
-def localize_query(query: Query, sfm: SfMMap, **options: Any) -> list[dict]:
-    """Localize one query with each retrieval (``global``: the map frames of most similar global
-    descriptor, computed on the input as given with the map's own descriptor settings; ``oracle``:
-    the map frames nearest its true position). One record per retrieval. ``options``: the keys
-    of :data:`QUERY_DEFAULTS` (``k`` map frames retrieved; ``match`` and ``pose`` settings)."""
+def check_retrievals(retrievals: Iterable[str]) -> list[str]:
+    """The retrieval names, each one of :data:`RETRIEVALS` (a clear error otherwise)."""
+    retrievals = list(retrievals)
+    unknown = [r for r in retrievals if r not in RETRIEVALS]
+    if unknown or not retrievals:
+        raise ValueError(
+            f"map_localization.localize.retrievals: {unknown or retrievals} not among {list(RETRIEVALS)}"
+        )
+    return retrievals
+
+
+def localize_query(
+    query: Query, sfm: SfMMap, map_gps: np.ndarray | None = None, **options: Any
+) -> list[dict]:
+    """Localize one query with each retrieval (``gps_prior``: the map frames whose fixes lie
+    nearest the query's own fix, ``map_gps`` the map frames' fixes as in :func:`retrieve_by_gps`;
+    ``global``: the map frames of most similar global descriptor, computed on the input as given
+    with the map's own descriptor settings; ``oracle``: the map frames nearest its true position).
+    One record per retrieval, with hloc's fallback pose (the top retrieved map frame's) when it
+    fails. A query without a fix fails GPS-prior retrieval with :data:`NO_GPS_FIX`; one that is
+    ``not_converted`` fails every retrieval with :data:`NOT_CONVERTED`. ``options``: the keys of
+    :data:`QUERY_DEFAULTS` (``k`` map frames retrieved; ``match`` and ``pose`` settings)."""
     o = checks.with_defaults(QUERY_DEFAULTS, options, "map_localization.localize")
-    k, retrievals, match, pose = o["k"], o["retrievals"], o["match"], o["pose"]
-    image = query.image if query.image is not None else read_frame(query.path)
-    check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
-    feats = extract(image, query.features)
+    k = checks.integer("map_localization.localize.k", o["k"], 1)
+    retrievals, match, pose = check_retrievals(o["retrievals"]), o["match"], o["pose"]
+    if query.not_converted is not None:
+        image, feats = None, None
+    else:
+        image = query.image if query.image is not None else read_frame(query.path)
+        check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
+        feats = extract(image, query.features)
+    poses = sfm.frames.set_index("frame_id")[POSE]
+
+    def retrieved(how: str) -> list[str]:
+        if how == "global":
+            return retrieve(sfm, global_descriptor(image, **sfm.info["retrieval"]), k)
+        if how == "oracle":
+            return retrieve_nearest(sfm, np.asarray(query.centre), k)
+        if query.gps is None or map_gps is None:
+            return []
+        return retrieve_by_gps(sfm, map_gps, np.asarray(query.gps), k)
+
     out, cache = [], {}
     for how in retrievals:
-        if how == "global":
-            frames = retrieve(sfm, global_descriptor(image, **sfm.info["retrieval"]), k)
-        elif how == "oracle":
-            frames = retrieve_nearest(sfm, np.asarray(query.centre), k)
+        if feats is None:
+            frames, res = [], QueryResult("failed", NOT_CONVERTED)
         else:
-            raise ValueError(f"map_localization: unknown retrieval {how!r} (global | oracle)")
-        res = localize(feats, sfm, frames, cache=cache, **(match or {}), **(pose or {}))
+            frames = retrieved(how)
+            res = (
+                localize(feats, sfm, frames, cache=cache, **(match or {}), **(pose or {}))
+                if frames
+                else QueryResult("failed", NO_GPS_FIX)
+            )
+        fallback = poses.loc[frames[0]].tolist() if frames and res.status != "localized" else [np.nan] * 7
         out.append(
             {
                 "frame_id": query.frame_id,
                 "input": query.input,
                 "retrieval": how,
-                "keypoints": len(feats),
+                "keypoints": len(feats) if feats is not None else 0,
                 "retrieved": " ".join(frames),
                 **res.record(),
+                **{f"fallback_{c}": float(v) for c, v in zip(POSE, fallback, strict=True)},
             }
         )
     return out
 
 
 def localize_queries(
-    queries: Iterable[Query], sfm: SfMMap, total: int | None = None, **options: Any
+    queries: Iterable[Query],
+    sfm: SfMMap,
+    total: int | None = None,
+    map_gps: np.ndarray | None = None,
+    **options: Any,
 ) -> pd.DataFrame:
-    """Every query localized (:func:`localize_query` with ``options``) in order, one row per query
-    and retrieval; ``workers`` processes (1), ``chunksize`` queries per task (4) and ``progress``
-    (a bar over ``total`` queries) are taken from ``options`` first."""
+    """Every query localized (:func:`localize_query` with ``map_gps`` and ``options``) in order,
+    one row per query and retrieval; ``workers`` processes (1), ``chunksize`` queries per task (4)
+    and ``progress`` (a bar over ``total`` queries) are taken from ``options`` first."""
     workers, chunksize = options.pop("workers", 1), options.pop("chunksize", 4)
     progress = options.pop("progress", True)
     bar = {"total": total, "desc": "map localization", "unit": "query", "disable": not progress}
     per_query = ordered_map(
-        partial(localize_query, sfm=sfm, **options),
+        partial(localize_query, sfm=sfm, map_gps=map_gps, **options),
         queries,
         workers=workers,
         chunksize=chunksize,

@@ -4,6 +4,11 @@ Inputs are named as the table shows them: ``day as is`` for the day control, ``n
 ``night as is, <features>`` for a feature-level baseline that converts nothing, ``night → <method>``
 for a translation method's converted frame, and composites such as CLAHE frames with the proposed
 method's converted sign patches pasted in.
+
+Every night test frame of the stride is a query of every input: a frame an input has no image of
+(a method that converted no such frame, e.g. a patch method on a frame pairing did not verify) is a
+failure of that input (``input_not_converted``), never a dropped frame, so every input is scored
+on the same frames.
 """
 
 from __future__ import annotations
@@ -20,6 +25,8 @@ from night_pipeline import checks
 from night_pipeline.mapping.features import resolve_conf
 from night_pipeline.mapping.localize import Query
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
+from night_pipeline.pairing.candidates import fixes_to_metres
+from night_pipeline.pairing.pairing import gps_origin
 from night_pipeline.translation.compose import by_method, paste_patches
 
 DAY = "day as is"
@@ -45,14 +52,13 @@ def split_converted_keys(keys: Iterable[str]) -> dict[str, set[str]]:
 def select_query_frames(
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
-    night_frames: set[str],
     *,
     day_traversals: list[str],
     **selection: Any,
 ) -> pd.DataFrame:
-    """Query frames: the ``split`` frames of ``day_traversals`` and the night frames in
-    ``night_frames`` (those every compared input exists for), every ``stride``-th per traversal in
-    frame order, with ``place_id`` for resampling; ``selection``: ``stride`` (1), ``split`` (test)."""
+    """Query frames: the ``split`` frames of ``day_traversals`` and every night frame of ``split``
+    (whether or not pairing verified it), every ``stride``-th per traversal in frame order, with
+    ``place_id`` for resampling; ``selection``: ``stride`` (1), ``split`` (test)."""
     sel = checks.with_defaults({"stride": 1, "split": "test"}, selection, "map_localization.queries")
     stride, split = sel["stride"], sel["split"]
     if int(stride) < 1:
@@ -60,19 +66,29 @@ def select_query_frames(
     unknown_days = sorted(set(day_traversals) - set(frame_index["traversal"]))
     if unknown_days:
         raise ValueError(f"map_localization.day_traversals names {unknown_days}, absent from frame_index")
-    unknown = sorted(set(night_frames) - set(frame_index["frame_id"]))
-    if unknown:
-        raise ValueError(
-            f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}"
-        )
     split_ids = set(data_split.loc[data_split["split"] == split, "frame_id"])
     is_day = frame_index["traversal"].isin(day_traversals) & frame_index["frame_id"].isin(split_ids)
-    is_night = (frame_index["condition"] == "night") & frame_index["frame_id"].isin(night_frames)
+    is_night = (frame_index["condition"] == "night") & frame_index["frame_id"].isin(split_ids)
     frames = frame_index[is_day | is_night].merge(
         data_split[["frame_id", "place_id"]], on="frame_id", how="left"
     )
     frames = frames.sort_values(["traversal", "frame_id"])
     return frames[frames.groupby("traversal").cumcount() % int(stride) == 0].reset_index(drop=True)
+
+
+@dataclass(frozen=True)
+class NotConverted:
+    """The source of an input that has no image of a frame, and why."""
+
+    why: str
+
+
+def _composite_source(fid: str, spec: Mapping[str, str], converted: Mapping[str, set[str]]):
+    for role in ("frame", "patches"):
+        method = spec[role]
+        if method in converted and fid not in converted[method]:
+            return NotConverted(f"{method} converted no frame {fid}")
+    return dict(spec)
 
 
 def query_inputs(
@@ -84,9 +100,11 @@ def query_inputs(
     composites: Mapping[str, Mapping[str, str]],
 ) -> list[tuple]:
     """``(frame_id, input name, source, feature configuration)`` for every query. The source is
-    ``raw`` (the frame as it is), a method's name (its converted frame) or a composite's spec
-    ``{"frame": method, "patches": method}``. Day frames get ``day as is`` only; night frames every
-    input that exists for them; ``baselines`` maps a baseline's name to its feature configuration."""
+    ``raw`` (the frame as it is), a method's name (its converted frame), a composite's spec
+    ``{"frame": method, "patches": method}``, or :class:`NotConverted` where the input has no image
+    of the frame. Day frames get ``day as is`` only; night frames every input; ``baselines`` maps a
+    baseline's name to its feature configuration; a composite needs a frame of its ``frame`` and
+    (when compared) its ``patches`` method."""
     out: list[tuple] = []
     for r in frames.itertuples(index=False):
         if r.condition != "night":
@@ -95,12 +113,17 @@ def query_inputs(
         out.append((r.frame_id, NIGHT, "raw", features))
         out.extend((r.frame_id, baseline_input(name), "raw", conf) for name, conf in baselines.items())
         out.extend(
-            (r.frame_id, converted_input(m), m, features) for m, ids in methods.items() if r.frame_id in ids
+            (
+                r.frame_id,
+                converted_input(m),
+                m if r.frame_id in ids else NotConverted(f"{m} converted no frame {r.frame_id}"),
+                features,
+            )
+            for m, ids in methods.items()
         )
         out.extend(
-            (r.frame_id, name, dict(spec), features)
+            (r.frame_id, name, _composite_source(r.frame_id, spec, methods), features)
             for name, spec in composites.items()
-            if r.frame_id in methods.get(spec["frame"], ())
         )
     return out
 
@@ -130,22 +153,20 @@ def build_queries(frames: pd.DataFrame, inputs: list[tuple], sources: QuerySourc
     for fid, name, source, conf in inputs:
         r = rows.loc[fid]
         centre = (float(r["x"]), float(r["y"]), float(r["z"]))
+        gps = (float(r["gps_east"]), float(r["gps_north"])) if "gps_east" in r else (np.nan, np.nan)
+        at = {"gps": gps if np.isfinite(gps).all() else None}
         feats = resolve_conf(conf)
-        if source == "raw":
-            yield Query(fid, name, feats, centre, path=str(Path(raw_root) / r["path"]))
+        if isinstance(source, NotConverted):
+            yield Query(fid, name, feats, centre, not_converted=source.why, **at)
+        elif source == "raw":
+            yield Query(fid, name, feats, centre, path=str(Path(raw_root) / r["path"]), **at)
         elif isinstance(source, str):
-            yield Query(
-                fid, name, feats, centre, image=np.asarray(_value(converted_frames[f"{source}/{fid}"]))
-            )
+            image = np.asarray(_value(converted_frames[f"{source}/{fid}"]))
+            yield Query(fid, name, feats, centre, image=image, **at)
         else:
             base = np.asarray(_value(converted_frames[f"{source['frame']}/{fid}"]))
-            yield Query(
-                fid,
-                name,
-                feats,
-                centre,
-                image=paste_converted_patches(base, fid, source["patches"], converted_patches or {}, patches),
-            )
+            image = paste_converted_patches(base, fid, source["patches"], converted_patches or {}, patches)
+            yield Query(fid, name, feats, centre, image=image, **at)
 
 
 def paste_converted_patches(
@@ -182,16 +203,23 @@ QUERY_DEFAULTS: dict[str, Any] = {
 def plan_queries(
     frame_index: pd.DataFrame, data_split: pd.DataFrame, converted_frames: Mapping, sfm: SfMMap, **conf: Any
 ) -> tuple[pd.DataFrame, list[tuple]]:
-    """The query frames (:func:`select_query_frames`) and their inputs (:func:`query_inputs`);
-    ``conf``: any key of :data:`QUERY_DEFAULTS`.
+    """The query frames (:func:`select_query_frames`, with each frame's GPS fix in metres at the
+    map's origin, :func:`gps_metres`) and their inputs (:func:`query_inputs`); ``conf``: any key
+    of :data:`QUERY_DEFAULTS`.
 
-    Night frames are those every compared method converted, so every input is tested on the same
-    frames. ``features`` defaults to the map's own configuration (baselines name theirs). Frames of
-    a size other than the map camera's stop the run here, before any work."""
+    Every night frame of the split is queried with every input (an input without an image of it
+    fails, see the module's docstring), so every input is tested on the same frames. ``features``
+    defaults to the map's own configuration (baselines name theirs). Frames of a size other than
+    the map camera's stop the run here, before any work."""
     c = checks.with_defaults(QUERY_DEFAULTS, conf, "map_localization.queries")
     methods, baselines, composites, features = c["methods"], c["baselines"], c["composites"], c["features"]
     intrinsics = sfm.intrinsics
     per_method = split_converted_keys(converted_frames)
+    unknown = sorted(set().union(*per_method.values()) - set(frame_index["frame_id"]))
+    if unknown:
+        raise ValueError(
+            f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}"
+        )
     if methods is not None:
         absent = sorted(set(methods) - set(per_method))
         if absent:
@@ -207,12 +235,9 @@ def plan_queries(
                 f"map_localization.composites.{name}: needs {{frame: <method>, patches: <method>}} "
                 f"with frame among {sorted(per_method)}, got {dict(spec)}"
             )
-    nights = set(frame_index.loc[frame_index["condition"] == "night", "frame_id"])
-    shared = set.intersection(*per_method.values()) & nights if per_method else nights
     frames = select_query_frames(
         frame_index,
         data_split,
-        shared,
         day_traversals=list(c["day_traversals"] or []),
         stride=c["stride"],
         split=c["split"],
@@ -237,4 +262,47 @@ def plan_queries(
         baselines=dict(baselines or {}),
         composites=composites,
     )
-    return frames, inputs
+    origin = map_gps_origin(frame_index, sfm)
+    east_north = gps_metres(frames, origin)
+    return frames.assign(gps_east=east_north[:, 0], gps_north=east_north[:, 1]), inputs
+
+
+def map_gps_origin(frame_index: pd.DataFrame, sfm: SfMMap) -> tuple[float, float] | None:
+    """The origin GPS-prior retrieval projects fixes at: the mean valid fix of the map's frames
+    (``None`` when none has one, or ``frame_index`` has no GPS)."""
+    if not {"latitude", "longitude", "gps_valid"} <= set(frame_index.columns):
+        return None
+    rows = frame_index[frame_index["frame_id"].isin(sfm.frames["frame_id"])]
+    return gps_origin(rows.assign(gps_valid=rows["gps_valid"].fillna(False).astype(bool)))
+
+
+def gps_metres(frames: pd.DataFrame, origin: tuple[float, float] | None) -> np.ndarray:
+    """``(N, 2)`` east/north metres of the rows' GPS fixes at ``origin``; NaN where a row has no
+    valid fix (or there is no origin)."""
+    out = np.full((len(frames), 2), np.nan)
+    if origin is None or not {"latitude", "longitude", "gps_valid"} <= set(frames.columns):
+        return out
+    valid = frames["gps_valid"].fillna(False).astype(bool).to_numpy() & np.isfinite(
+        frames[["latitude", "longitude"]].to_numpy(float)
+    ).all(axis=1)
+    if valid.any():
+        lat, lon = (frames.loc[valid, c].to_numpy(float) for c in ("latitude", "longitude"))
+        out[valid] = fixes_to_metres(lat, lon, origin)
+    return out
+
+
+def map_gps_positions(frame_index: pd.DataFrame, sfm: SfMMap, retrievals=("gps_prior",)) -> np.ndarray | None:
+    """The map frames' own fixes in metres at :func:`map_gps_origin`, in the rows of ``sfm.frames``
+    (NaN without a valid fix), for GPS-prior retrieval; ``None`` when ``retrievals`` does not ask
+    for it. A map none of whose frames has a valid fix cannot be retrieved by GPS: a clear error."""
+    if "gps_prior" not in retrievals:
+        return None
+    origin = map_gps_origin(frame_index, sfm)
+    if origin is None:
+        name = sfm.info.get("statistics", {}).get("name", "its traversal")
+        raise ValueError(
+            f"map_localization.localize.retrievals names gps_prior, but no frame of the map "
+            f"({name}) has a valid GPS fix in frame_index"
+        )
+    rows = sfm.frames[["frame_id"]].merge(frame_index, on="frame_id", how="left", validate="one_to_one")
+    return gps_metres(rows, origin)

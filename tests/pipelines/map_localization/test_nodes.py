@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from night_pipeline.geometry import enu_to_geodetic
 from night_pipeline.pipelines.map_localization.nodes import localize_on_map, summarise_map_localization
 
 
@@ -19,6 +20,11 @@ def scene(wall_scene, wall, tmp_path_factory):
     day = wall.frame_table(root, bright, [0.5, 2.5, 4.5, 6.5], "day_2")
     night = wall.frame_table(root, (bright * 0.02).astype(np.uint8), [1.5, 3.5, 5.5], "night_1", "night")
     frame_index = pd.concat([wall_scene["frames"], day, night], ignore_index=True)
+    # GPS fixes 0.3 m off the true centres (night_1_00002 has none: it fails GPS-prior retrieval)
+    lat, lon = enu_to_geodetic(frame_index["x"] + 0.3, frame_index["y"], 48.0, 11.0)
+    frame_index = frame_index.assign(
+        latitude=lat, longitude=lon, gps_valid=frame_index["frame_id"] != "night_1_00002"
+    )
     split = frame_index[["frame_id"]].assign(
         split="test", place_id=[f"P{int(x // 2)}" for x in frame_index["x"]]
     )
@@ -27,6 +33,8 @@ def scene(wall_scene, wall, tmp_path_factory):
         centre, rotation = wall.pose_at(r.x)
         converted[f"clahe/{r.frame_id}"] = wall.render(bright, centre, rotation)
         converted[f"patch_pix2pix/{r.frame_id}"] = lambda fid=r.frame_id: np.zeros((240, 320), np.uint8)
+    # todaygan converted the first night frame only (as a patch method converts verified frames only)
+    converted["todaygan/night_1_00000"] = converted["clahe/night_1_00000"]
     patches = pd.DataFrame(
         {
             "patch_id": [f"p{i}" for i in range(3)],
@@ -79,18 +87,28 @@ def test_every_input_is_localized_from_its_own_pixels(per_frame):
         "night as is, sift_dark",
         "night → clahe",
         "night → patch_pix2pix",
+        "night → todaygan",
         "night → clahe + patch_pix2pix signs",
     }
-    assert by_input.size().to_dict()["day as is"] == 4 * 2  # four frames, two retrievals
+    todaygan = per_frame[per_frame["input"] == "night → todaygan"].set_index(["frame_id", "retrieval"])
+    assert len(todaygan) == 3 * 3, "every night frame is a query of every input"
+    assert (todaygan.drop(index="night_1_00000", level=0)["reason"] == "input_not_converted").all()
+    assert (todaygan.loc["night_1_00000"].drop(index="gps_prior")["status"] == "localized").all()
+    assert by_input.size().to_dict()["day as is"] == 4 * 3  # four frames, three retrievals
     ok = per_frame.assign(
         good=(per_frame["translation_error_m"] < 0.05) & (per_frame["rotation_error_deg"] < 0.5)
     )
+    # night_1_00002 has no GPS fix: it fails GPS-prior retrieval (and only that), whatever the input
+    no_fix = ok[(ok["retrieval"] == "gps_prior") & (ok["frame_id"] == "night_1_00002")]
+    no_fix = no_fix[no_fix["input"] != "night → todaygan"]  # which has no image of it at all
+    assert set(no_fix["reason"]) == {"no_gps_fix"} and len(no_fix) == 5
+    ok = ok[(ok["retrieval"] != "gps_prior") | (ok["frame_id"] != "night_1_00002")]
     share = ok.groupby("input")["good"].mean()
     assert share["day as is"] == 1.0
     assert share["night → clahe"] == 1.0, "the converted frames, not the raw ones, are localized"
     assert share["night → clahe + patch_pix2pix signs"] == 1.0
     assert share["night as is"] == 0.0 and share["night → patch_pix2pix"] == 0.0
-    failed = per_frame[per_frame["input"] == "night → patch_pix2pix"]
+    failed = ok[ok["input"] == "night → patch_pix2pix"]
     assert (failed["status"] == "failed").all() and set(failed["reason"]) <= {
         "too_few_2d3d_matches",
         "too_few_inliers",
@@ -140,8 +158,8 @@ def test_converted_frames_of_another_size_fail_before_any_work(wall_map, scene, 
             run_params,
         )
     params = copy.deepcopy(run_params)
-    params["queries"]["methods"] = ["clahe", "todaygan"]
-    with pytest.raises(ValueError, match=r"methods names \['todaygan'\], absent from converted_frames"):
+    params["queries"]["methods"] = ["clahe", "global_pix2pix"]
+    with pytest.raises(ValueError, match=r"methods names \['global_pix2pix'\], absent from converted_frames"):
         localize_on_map(
             sfm,
             scene["frame_index"],
@@ -167,7 +185,10 @@ def test_summary_compares_each_input_with_the_references_on_the_same_frames(per_
     table, figure = summarise_map_localization(per_frame, test_parameters["map_localization"]["evaluation"])
     table = table.set_index(["retrieval", "input"])
     row = table.loc[("global", "night → clahe")]
-    assert row["within_0.5m_5deg"] == 1.0 and row["frames"] == 3
+    assert row["within_0.5m_5deg"] == 1.0 and row["frames"] == row["images"] == 3
+    todaygan = table.loc[("oracle", "night → todaygan")]
+    assert (todaygan["frames"], todaygan["images"], todaygan["failures_input_not_converted"]) == (3, 1, 2)
+    assert table.loc[("gps_prior", "night → clahe"), "failures_no_gps_fix"] == 1
     assert row["vs_night_as_is_difference"] == 1.0 and row["vs_night_clahe_difference"] == 0.0
     assert table.loc[("global", "night as is"), "failures"] == 3
     assert table.loc[("oracle", "day as is"), "within_0.25m_2deg"] == 1.0

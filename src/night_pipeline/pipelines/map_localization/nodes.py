@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING
 import pandas as pd
 
 from night_pipeline.mapping.evaluate import cumulative_error_figure, per_frame_errors, summarise_localization
-from night_pipeline.mapping.localize import localize_queries
-from night_pipeline.mapping.queries import QuerySources, build_queries, plan_queries
+from night_pipeline.mapping.localize import RETRIEVALS, localize_queries
+from night_pipeline.mapping.queries import QuerySources, build_queries, map_gps_positions, plan_queries
 from night_pipeline.mapping.sfm_map import SfMMap
 
 if TYPE_CHECKING:
@@ -31,7 +31,8 @@ def localize_on_map(
     frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_map, **params["queries"])
     sources = QuerySources(params["raw_root"], converted_frames, converted_patches, patches)
     queries = build_queries(frames, inputs, sources)
-    records = localize_queries(queries, sfm_map, total=len(inputs), **params["localize"])
+    map_gps = map_gps_positions(frame_index, sfm_map, params["localize"].get("retrievals", RETRIEVALS))
+    records = localize_queries(queries, sfm_map, total=len(inputs), map_gps=map_gps, **params["localize"])
     return per_frame_errors(records, frames)
 
 

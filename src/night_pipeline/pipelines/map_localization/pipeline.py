@@ -4,6 +4,7 @@ them, once per evaluation protocol, and the protocols' tables stacked."""
 
 from kedro.pipeline import Node, Pipeline
 
+from night_pipeline.formats.poses_file import submission_files
 from night_pipeline.parallel import MULTICORE
 from night_pipeline.pipelines.map_localization.nodes import localize_on_map, summarise_map_localization
 from night_pipeline.pipelines.protocol_namespaces import per_protocol, stack_node
@@ -28,13 +29,20 @@ def protocol_pipeline() -> Pipeline:
                     "params:map_localization.run",
                 ],
                 "map_localization_errors",
-                name="localize_on_map", tags=[MULTICORE],
+                name="localize_on_map",
+                tags=[MULTICORE],
             ),
             Node(
                 summarise_map_localization,
                 ["map_localization_errors", "params:map_localization.evaluation"],
                 ["map_localization", "map_localization_figure@plot"],
                 name="summarise_map_localization",
+            ),
+            Node(
+                submission_files,
+                "map_localization_errors",
+                "map_localization_poses",
+                name="write_map_localization_poses",
             ),
         ]
     )
