@@ -8,5 +8,5 @@ ingestion:
   max_bad_fraction: 0.2          # the run fails when more frames than this are quarantined
   night_luminance_threshold: 0.25  # traversals without a condition: night below this median luminance
   max_pixels: 50000000           # a frame whose header declares more is quarantined before decoding
-  min_side: 16                   # a frame with a shorter side is quarantined (ORB finds nothing in it)
+  min_side: 16                   # a frame with a shorter side is quarantined (ORB finds nothing in it); 16 is also the floor
   allow_outside_root: false      # true: metadata may name files outside raw_root (symlinks included)

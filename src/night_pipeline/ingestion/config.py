@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from night_pipeline import checks
-from night_pipeline.ingestion.decode import DEFAULT_MAX_PIXELS, DEFAULT_MIN_SIDE
+from night_pipeline.ingestion.decode import DEFAULT_MAX_PIXELS, DEFAULT_MIN_SIDE, MIN_SIDE_FLOOR
 
 FORMATS = ("raw_layout", "cambridge")
 INTRINSIC_KEYS = ("width", "height", "fx", "fy", "cx", "cy")
@@ -35,15 +35,29 @@ class IngestionConfig:
         object.__setattr__(self, "workers", checks.workers("ingestion.workers", self.workers))
         object.__setattr__(self, "chunksize", checks.integer("ingestion.chunksize", self.chunksize, 1))
         checks.number("ingestion.max_bad_fraction", self.max_bad_fraction, low=0, high=1)
-        checks.number("ingestion.night_luminance_threshold", self.night_luminance_threshold,
-                      low=0, high=1, open_ends="both")
+        checks.number(
+            "ingestion.night_luminance_threshold",
+            self.night_luminance_threshold,
+            low=0,
+            high=1,
+            open_ends="both",
+        )
         object.__setattr__(self, "max_pixels", checks.integer("ingestion.max_pixels", self.max_pixels, 1))
-        object.__setattr__(self, "min_side", checks.integer("ingestion.min_side", self.min_side, 1))
+        min_side = checks.integer("ingestion.min_side", self.min_side, 1)
+        if min_side < MIN_SIDE_FLOOR:
+            raise checks.ParameterError(
+                f"parameter ingestion.min_side must be an integer >= {MIN_SIDE_FLOOR}, got {min_side}: "
+                f"pairing's ORB keeps an 8-pixel border on each side of a frame (a side under "
+                f"{MIN_SIDE_FLOOR} px leaves nothing to detect in) and a 1-pixel frame fails inside "
+                "OpenCV's resize, so frames that small must be quarantined at ingestion"
+            )
+        object.__setattr__(self, "min_side", min_side)
         checks.one_of("ingestion.allow_outside_root", self.allow_outside_root, (True, False))
         key = "cambridge_root" if self.format == "cambridge" else "raw_root"
         if not getattr(self, key):
-            raise checks.ParameterError(f"parameter ingestion.{key} is not set "
-                                        f"(ingestion.format={self.format})")
+            raise checks.ParameterError(
+                f"parameter ingestion.{key} is not set (ingestion.format={self.format})"
+            )
 
     @property
     def root(self) -> Path:
@@ -54,8 +68,9 @@ class IngestionConfig:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(params) - known)
         if unknown:
-            raise checks.ParameterError(f"parameter(s) {['ingestion.' + k for k in unknown]} unknown; "
-                                        f"known: {sorted(known)}")
+            raise checks.ParameterError(
+                f"parameter(s) {['ingestion.' + k for k in unknown]} unknown; known: {sorted(known)}"
+            )
         return cls(**params)
 
 
@@ -64,13 +79,17 @@ def check_cameras(cameras, frames: pd.DataFrame, source: str) -> None:
     camera name to PINHOLE intrinsics, lacks a camera a frame names, or gives a size other
     than the frames' own."""
     if not isinstance(cameras, dict):
-        raise ValueError(f"{source}: expected {{camera: {{model, width, height, fx, fy, cx, cy}}}}, "
-                         f"got a {type(cameras).__name__}")
+        raise ValueError(
+            f"{source}: expected {{camera: {{model, width, height, fx, fy, cx, cy}}}}, "
+            f"got a {type(cameras).__name__}"
+        )
     for cam, group in frames.groupby("camera", sort=True):
         entry = cameras.get(cam)
         if not isinstance(entry, dict):
-            raise ValueError(f"{source}: no camera {cam!r}, which {len(group)} frame(s) name "
-                             f"(e.g. {group['path'].iloc[0]}); cameras given: {sorted(cameras)}")
+            raise ValueError(
+                f"{source}: no camera {cam!r}, which {len(group)} frame(s) name "
+                f"(e.g. {group['path'].iloc[0]}); cameras given: {sorted(cameras)}"
+            )
         for key in INTRINSIC_KEYS:
             value = entry.get(key)
             if not (isinstance(value, int | float) and not isinstance(value, bool) and value > 0):
@@ -79,5 +98,6 @@ def check_cameras(cameras, frames: pd.DataFrame, source: str) -> None:
         declared = (int(entry["width"]), int(entry["height"]))
         if sizes != [declared]:
             found = ", ".join(f"{w}x{h}" for w, h in sizes)
-            raise ValueError(f"{source}: camera {cam!r} is {declared[0]}x{declared[1]}, "
-                             f"its frames are {found}")
+            raise ValueError(
+                f"{source}: camera {cam!r} is {declared[0]}x{declared[1]}, its frames are {found}"
+            )

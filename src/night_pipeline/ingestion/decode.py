@@ -26,6 +26,7 @@ UNDECODABLE = "undecodable"
 UNREADABLE = "unreadable"
 MISSING = "missing_file"
 SIZE_MISMATCH = "size_mismatch"
+MIXED_FORMAT = "mixed_format"
 DUPLICATE_ID = "duplicate_frame_id"
 NO_ROW = "frame_without_metadata_row"
 TOO_LARGE = "too_many_pixels"
@@ -34,6 +35,10 @@ OUTSIDE = "outside_dataset"
 
 DEFAULT_MAX_PIXELS = 50_000_000
 DEFAULT_MIN_SIDE = 16  # below this ORB (8 px border each side) finds no keypoint at all
+# the lowest ingestion.min_side a run accepts: pairing's ORB keeps an 8-pixel border on each side
+# (a shorter side has no pixel left to detect in) and fails on a 1-pixel frame inside OpenCV's
+# resize (its image pyramid), so smaller frames are quarantined, never handed on
+MIN_SIDE_FLOOR = 16
 
 
 class FrameError(Exception):
@@ -115,8 +120,11 @@ def check_pixels(data: bytes, max_pixels: int) -> None:
     memory of thousands of frames."""
     size = declared_size(data)
     if size is not None and size[0] * size[1] > max_pixels:
-        raise FrameError(TOO_LARGE, f"declares {size[0]}x{size[1]} = {size[0] * size[1]:,} pixels, "
-                                    f"more than ingestion.max_pixels={max_pixels:,}")
+        raise FrameError(
+            TOO_LARGE,
+            f"declares {size[0]}x{size[1]} = {size[0] * size[1]:,} pixels, "
+            f"more than ingestion.max_pixels={max_pixels:,}",
+        )
 
 
 def to_gray(img: np.ndarray) -> np.ndarray:
@@ -141,10 +149,15 @@ def measure(img: np.ndarray, content_hash: str) -> FrameStats:
     scale = float(np.iinfo(gray.dtype).max) if np.issubdtype(gray.dtype, np.integer) else 1.0
     mean = cv2.mean(gray)[0] / scale
     lap_std = cv2.meanStdDev(cv2.Laplacian(gray, cv2.CV_32F))[1][0, 0] / scale
-    return FrameStats(width=int(img.shape[1]), height=int(img.shape[0]),
-                      channels=int(img.shape[2]) if img.ndim == 3 else 1,
-                      bit_depth=int(img.dtype.itemsize * 8),
-                      mean_luminance=float(mean), sharpness=float(lap_std**2), content_hash=content_hash)
+    return FrameStats(
+        width=int(img.shape[1]),
+        height=int(img.shape[0]),
+        channels=int(img.shape[2]) if img.ndim == 3 else 1,
+        bit_depth=int(img.dtype.itemsize * 8),
+        mean_luminance=float(mean),
+        sharpness=float(lap_std**2),
+        content_hash=content_hash,
+    )
 
 
 def decode_bytes(data: bytes, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
@@ -168,15 +181,15 @@ def read_bytes(path: Path) -> bytes:
         raise FrameError(UNREADABLE, f"{type(exc).__name__}: {exc}") from exc
 
 
-def inspect_frame(path: Path, max_pixels: int = DEFAULT_MAX_PIXELS,
-                  min_side: int = DEFAULT_MIN_SIDE) -> FrameStats:
+def inspect_frame(
+    path: Path, max_pixels: int = DEFAULT_MAX_PIXELS, min_side: int = DEFAULT_MIN_SIDE
+) -> FrameStats:
     """Read, hash, check, decode and measure one frame file."""
     data = read_bytes(path)
     digest = hashlib.sha256(data).hexdigest()
     img = decode_bytes(data, max_pixels)
     if min(img.shape[:2]) < min_side:
-        raise FrameError(TOO_SMALL, f"{img.shape[1]}x{img.shape[0]}, a side below "
-                                    f"ingestion.min_side={min_side}")
+        raise FrameError(
+            TOO_SMALL, f"{img.shape[1]}x{img.shape[0]}, a side below ingestion.min_side={min_side}"
+        )
     return measure(img, digest)
-
-

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import pandas as pd
@@ -13,10 +14,14 @@ from night_pipeline.ingestion.index import (
     build_report,
     check_bad_fraction,
     finalise_index,
+    quarantine_summary,
+    reject_mixed_formats,
     reject_size_mismatch,
 )
 from night_pipeline.ingestion.sources import list_cambridge, list_raw_layout
 from night_pipeline.ingestion.stream import inspect_frames
+
+log = logging.getLogger(__name__)
 
 
 def list_frames(raw_traversals: pd.DataFrame, raw_metadata: dict, raw_frames: dict, params: dict) -> dict:
@@ -33,11 +38,21 @@ def list_frames(raw_traversals: pd.DataFrame, raw_metadata: dict, raw_frames: di
     if config.format == "cambridge":
         frames, rejected, splits = list_cambridge(config.root)
     else:
-        frames, rejected, coercions = list_raw_layout(raw_traversals, raw_metadata, config.root,
-                                                      files=raw_frames.keys(),
-                                                      allow_outside_root=config.allow_outside_root)
-    return {"format": config.format, "root": str(config.root), "frames": frames, "rejected": rejected,
-            "coercions": coercions, "splits": splits}
+        frames, rejected, coercions = list_raw_layout(
+            raw_traversals,
+            raw_metadata,
+            config.root,
+            files=raw_frames.keys(),
+            allow_outside_root=config.allow_outside_root,
+        )
+    return {
+        "format": config.format,
+        "root": str(config.root),
+        "frames": frames,
+        "rejected": rejected,
+        "coercions": coercions,
+        "splits": splits,
+    }
 
 
 def inspect_listed_frames(listing: dict, params: dict) -> dict:
@@ -52,7 +67,7 @@ def inspect_listed_frames(listing: dict, params: dict) -> dict:
 
 
 def build_frame_index(inspection: dict, raw_cameras: dict, params: dict) -> tuple[pd.DataFrame, dict]:
-    """Size checks, conditions from luminance where missing, the cameras' check and the report.
+    """Size and format checks, conditions from luminance where missing, the cameras' check and the report.
 
     Fails with one message carrying the reasons when more than ``ingestion.max_bad_fraction``
     of the frames were quarantined, and naming ``cameras.json`` when it does not describe the
@@ -60,15 +75,21 @@ def build_frame_index(inspection: dict, raw_cameras: dict, params: dict) -> tupl
     """
     config = IngestionConfig.from_params(params)
     frames, size_rejects = reject_size_mismatch(inspection["frames"])
-    rejected = inspection["rejected"] + size_rejects
+    frames, format_rejects = reject_mixed_formats(frames)
+    rejected = inspection["rejected"] + size_rejects + format_rejects
     listed = len(inspection["frames"]) + len(inspection["rejected"])
     check_bad_fraction(listed, rejected, config.max_bad_fraction, root=inspection["root"])
+    if rejected:  # the run goes on without them: one line saying so
+        log.warning("%s", quarantine_summary(listed, rejected))
     if config.format == "raw_layout":
         check_cameras(raw_cameras, frames, str(config.root / "cameras.json"))
     frames, decisions = assign_conditions(frames, config.night_luminance_threshold)
     index = finalise_index(frames)
-    extra = {"format": inspection["format"], "root": inspection["root"],
-             "coercions": inspection.get("coercions", [])}
+    extra = {
+        "format": inspection["format"],
+        "root": inspection["root"],
+        "coercions": inspection.get("coercions", []),
+    }
     if inspection.get("splits"):
         extra["splits"] = inspection["splits"]
     return index, build_report(index, rejected, decisions, listed, extra)
