@@ -1,0 +1,172 @@
+"""Mutation testing of the code behind the README's figures, one place at a time (mutmut 3).
+
+Each place is a few source files and the tests that pin them. The script exports the committed
+tree (``git archive HEAD``: what is tested is what is committed, whatever another edit in the
+working tree holds) into a temporary folder, narrows ``[tool.mutmut]`` there to the place, runs
+``mutmut run``, and writes every survivor (its name, diff and, carried over from the last report
+where the same mutant survived, why it changes no committed figure) to
+``benchmarks/results/mutation_survivors.json``; the places not rerun keep their last entry.
+
+    python benchmarks/mutation_testing.py                       # every place, 2 workers
+    python benchmarks/mutation_testing.py evaluation stages_protocols --workers 2
+    python benchmarks/mutation_testing.py mapping_evaluate --max-minutes 15
+
+A survivor is a mutant no test of its place fails on. Each one either changes a committed figure
+(then a known-answer test must pin it: add the test and rerun the place) or is explained in the
+JSON's ``why`` (equivalent code, a message's wording, a default every caller overrides, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results" / "mutation_survivors.json"
+PKG = "src/night_pipeline"
+
+# place: (files mutated, tests run against each mutant). The mapping package is split by module:
+# its tests build pycolmap maps, so one place per module keeps a run within minutes on 2 cores.
+PLACES: dict[str, tuple[list[str], list[str]]] = {
+    "evaluation": (
+        [f"{PKG}/evaluation/statistics.py", f"{PKG}/evaluation/scoring.py", f"{PKG}/evaluation/matching.py"],
+        ["tests/evaluation", "tests/pipelines/evaluation"],
+    ),
+    "stages_protocols": (
+        [f"{PKG}/stages.py", f"{PKG}/protocols.py"],
+        ["tests/test_stages.py", "tests/test_known_stages.py", "tests/test_protocols.py"],
+    ),
+    "mapping_evaluate": ([f"{PKG}/mapping/evaluate.py"], ["tests/mapping/test_map_localization.py"]),
+    "mapping_localize": (
+        [f"{PKG}/mapping/localize.py"],
+        ["tests/mapping/test_map_localization.py", "tests/mapping/test_known_parameters.py"],
+    ),
+    "mapping_geometry": (
+        [f"{PKG}/mapping/matching.py", f"{PKG}/mapping/pairs.py"],
+        ["tests/mapping/test_map_geometry.py", "tests/mapping/test_known_parameters.py"],
+    ),
+}
+
+# the block of pyproject.toml this script rewrites in the exported copy
+_BLOCK = re.compile(r"^\[tool\.mutmut\]\n(?:(?!^\[).*\n?)*", re.M)
+
+
+def export_tree(dest: Path) -> str:
+    """The committed tree at HEAD into ``dest``; returns the commit."""
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.strip()
+    archive = subprocess.run(["git", "archive", "HEAD"], cwd=ROOT, capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    return commit
+
+
+def mutmut_block(files: list[str], tests: list[str]) -> str:
+    as_list = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
+    return (
+        "[tool.mutmut]\n"
+        f'source_paths = ["{PKG}"]\n'
+        f"only_mutate = {as_list(files)}\n"
+        f'also_copy = ["conf", "README.md", "docs/results"]\n'
+        f"pytest_add_cli_args_test_selection = {as_list(tests)}\n"
+        'pytest_add_cli_args = ["-p", "no:randomly", "-q", "-x", "-p", "no:cacheprovider"]\n'
+    )
+
+
+def _mutmut(cwd: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONHASHSEED": "0", "KEDRO_DISABLE_TELEMETRY": "true"}
+    return subprocess.run(
+        [sys.executable, "-m", "mutmut", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def run_place(name: str, workers: int, max_minutes: float, previous: dict) -> dict:
+    files, tests = PLACES[name]
+    with tempfile.TemporaryDirectory(prefix=f"mutmut_{name}_") as tmp:
+        work = Path(tmp)
+        commit = export_tree(work)
+        pyproject = work / "pyproject.toml"
+        text = pyproject.read_text()
+        block = mutmut_block(files, tests)
+        pyproject.write_text(_BLOCK.sub(block, text) if _BLOCK.search(text) else text + "\n" + block)
+        started = time.perf_counter()
+        try:
+            run = _mutmut(work, "run", "--max-children", str(workers), timeout=max_minutes * 60)
+            finished = True
+        except subprocess.TimeoutExpired as exc:
+            run, finished = exc, False
+        wall = time.perf_counter() - started
+        listed = _mutmut(work, "results", "--all", "true").stdout
+        status = dict(re.findall(r"^\s+(\S+): (.+)$", listed, re.M))
+        counts: dict[str, int] = {}
+        for s in status.values():
+            counts[s] = counts.get(s, 0) + 1
+        old = {s["mutant"]: s for s in previous.get("survivors", [])}
+        survivors = []
+        for mutant, s in sorted(status.items()):
+            if s not in ("survived", "no tests"):
+                continue
+            diff = _mutmut(work, "show", mutant).stdout.split("\n", 1)[-1].strip()
+            keep = old.get(mutant, {})
+            why = keep.get("why", "") if keep.get("diff") == diff else ""
+            survivors.append({"mutant": mutant, "status": s, "diff": diff, "why": why})
+        tail = (run.stdout or "")[-2000:] if finished else str(run.stdout or "")[-2000:]
+        if not status:
+            print(tail, (run.stderr or "")[-4000:] if finished else "", file=sys.stderr)
+    return {
+        "commit": commit,
+        "files": files,
+        "tests": tests,
+        "workers": workers,
+        "wall_s": round(wall, 1),
+        "finished": finished,
+        "mutants": len(status),
+        "by_status": dict(sorted(counts.items())),
+        "survivors": survivors,
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("places", nargs="*", help=f"of {list(PLACES)} (default: all)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--max-minutes", type=float, default=20.0, help="stop a place's run after this long")
+    args = ap.parse_args(argv)
+    args.places = args.places or list(PLACES)
+    unknown = [p for p in args.places if p not in PLACES]
+    if unknown:
+        ap.error(f"unknown place(s) {unknown}; known: {list(PLACES)}")
+    if shutil.which("git") is None:
+        raise SystemExit("mutation_testing: needs git (the committed tree is what is tested)")
+    report = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {"places": {}}
+    report["about"] = (
+        "mutmut 3.10 survivors per place (benchmarks/mutation_testing.py); each survivor either "
+        "changes no committed figure (its 'why') or is pinned by a known-answer test and gone"
+    )
+    for name in args.places:
+        print(f"mutation testing: {name} ...", flush=True)
+        report["places"][name] = run_place(name, args.workers, args.max_minutes, report["places"].get(name, {}))
+        r = report["places"][name]
+        print(f"  {r['mutants']} mutants in {r['wall_s']} s: {r['by_status']}", flush=True)
+        RESULTS.parent.mkdir(parents=True, exist_ok=True)
+        tmp = RESULTS.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(report, indent=1, ensure_ascii=False) + "\n")
+        tmp.replace(RESULTS)
+
+
+if __name__ == "__main__":
+    main()
