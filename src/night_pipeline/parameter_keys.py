@@ -93,9 +93,14 @@ def check_parameter_keys(params: Mapping[str, Any], reference: Mapping[str, Any]
 def base_parameters(loader: OmegaConfigLoader) -> dict[str, Any]:
     """conf/base's parameters alone, read as ``loader`` reads its environments."""
     base = loader.base_env or "base"
-    return OmegaConfigLoader(conf_source=loader.conf_source, env=base, base_env=base, default_run_env=base,
-                             config_patterns=loader.config_patterns,
-                             merge_strategy=loader.merge_strategy)["parameters"]
+    try:
+        return OmegaConfigLoader(conf_source=loader.conf_source, env=base, base_env=base,
+                                 default_run_env=base, config_patterns=loader.config_patterns,
+                                 merge_strategy=loader.merge_strategy)["parameters"]
+    finally:
+        # a new loader registers its own ``globals`` resolver for the whole process: give the run's
+        # back, or its catalog resolves ${globals:data_root} from conf/base (conf/test wrote to data/)
+        loader._register_globals_resolver()
 
 
 class ParameterKeysHook:
