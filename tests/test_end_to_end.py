@@ -97,6 +97,10 @@ def test_the_day_map_localizes_the_day_control_and_compares_every_night_input(te
     table = table[table["protocol"] == "unseen_places"].set_index(["traversal", "retrieval", "input"])
     for retrieval in ("global", "oracle"):
         assert table.loc[("day_2", retrieval, "day as is"), "within_0.5m_5deg"] >= 0.7
+    errors = pd.read_parquet(test_run / "data" / "test" / "07_model_output" / "unseen_places"
+                             / "map_localization_errors.parquet")
+    day_control = errors[(errors["traversal"] == "day_2") & (errors["input"] == "day as is")]
+    _each_retrieval_retrieves_what_its_name_says(test_run / "data" / "test", day_control)
     night = table.loc["night_1"].reset_index()
     converted = pd.read_csv(reporting / "matching_table.csv")["method"]
     expected = {"night as is", "night as is, sift_dark", "night → clahe + patch_pix2pix signs"} | {
@@ -104,6 +108,37 @@ def test_the_day_map_localizes_the_day_control_and_compares_every_night_input(te
     assert expected <= set(night["input"])
     assert night.groupby("input")["frames"].nunique().eq(1).all() and night["frames"].nunique() == 1, \
         "every night input is scored on the same frames"
+
+
+def _each_retrieval_retrieves_what_its_name_says(data: Path, rows: pd.DataFrame) -> None:
+    """Both retrievals localize the day control, so its shares cannot tell them apart: recompute
+    what each retrieved: global, the map frames of most similar descriptor of the frame (the map's
+    own descriptor settings); oracle, the map frames nearest the frame's true centre."""
+    import numpy as np
+
+    from night_pipeline.frames import read_frame
+    from night_pipeline.pairing.retrieval import global_descriptor, top_k
+
+    maps = {p.parent.name: p.parent for p in (data / "06_models").rglob("retrieval.npy")}
+    index = pd.read_parquet(data / "02_intermediate" / "frame_index.parquet").set_index("frame_id")
+    assert set(rows["retrieval"]) >= {"global", "oracle"} and maps
+    differ = 0
+    keys = ["frame_id", "features"] if "features" in rows else ["frame_id"]
+    for (fid, *on), by in rows.groupby(keys):
+        got = dict(zip(by["retrieval"], by["retrieved"].str.split(), strict=True))
+        folder = maps[on[0]] if on and len(maps) > 1 else next(iter(maps.values()))
+        frames = pd.read_parquet(folder / "frames.parquet")
+        k = len(got["oracle"])
+        truth = index.loc[fid, ["x", "y", "z"]].to_numpy(float)
+        distance = np.linalg.norm(frames[["x", "y", "z"]].to_numpy(float) - truth, axis=1)
+        near = np.argsort(distance, kind="stable")
+        assert got["oracle"] == frames["frame_id"].iloc[near[:k]].tolist(), fid
+        info = json.loads((folder / "map.json").read_text())
+        image = read_frame(data / "01_raw" / "synthetic_drive" / index.loc[fid, "path"])
+        idx, _ = top_k(global_descriptor(image, **info["retrieval"]), np.load(folder / "retrieval.npy"), k)
+        assert got["global"] == frames["frame_id"].iloc[idx].tolist(), fid
+        differ += got["global"] != got["oracle"]
+    assert differ > 0, "global and oracle retrieval retrieved the same frames for every day_2 frame"
 
 
 def test_the_results_the_synthetic_truth_makes_checkable(test_run):
