@@ -1,4 +1,17 @@
-"""Project hooks: per-node run timings, and the session facts the runners need.
+"""Project hooks: one run at a time with nothing half-written (``RunGuardHooks``), per-node run
+timings (``RunTimingsHooks``), and the session facts the runners need.
+
+``RunGuardHooks``, before the pipeline runs (``tryfirst``: before any other hook touches the data
+folder) and until it ends, failed or not:
+
+- locks ``data_root`` (``night_pipeline.run_lock``): a second run on the same data folder is
+  refused with a message naming the holder; a killed run's lock is taken over;
+- removes what killed runs left (``night_pipeline.atomic.remove_stray_temporaries``);
+- points ``tempfile`` (and ``TMPDIR``, for worker processes) at ``<data_root>/.tmp``, so the
+  temporary folders of libraries and nodes (the map build's) live under the data folder and the
+  next run empties them;
+- makes every dataset the pipeline saves write atomically
+  (``night_pipeline.datasets.atomic_saves``).
 
 ``RunTimingsHooks`` writes ``<data_root>/08_reporting/run_timings.csv`` after every run (also a
 failed one), one row per node of the pipeline that was asked for:
@@ -26,6 +39,7 @@ import logging
 import os
 import re
 import resource
+import tempfile
 import threading
 import time
 from datetime import UTC, datetime
@@ -34,7 +48,7 @@ from typing import Any
 
 from kedro.framework.hooks import hook_impl
 
-from night_pipeline.atomic import remove_stray_temporaries, temporary_beside
+from night_pipeline.atomic import AtomicFile, remove_stray_temporaries, scratch_folder
 
 logger = logging.getLogger(__name__)
 
@@ -130,6 +144,96 @@ def stage_of_nodes(pipelines: dict[str, Any], packages: set[str] | None = None) 
     return {name: rank[2] for name, rank in owner.items()}
 
 
+def data_root_of(context: Any) -> str:
+    """The session's ``globals:data_root`` (``data`` when the globals do not say)."""
+    try:
+        globals_ = context.config_loader["globals"]
+    except Exception:  # noqa: BLE001
+        globals_ = {}
+    return str(globals_.get("data_root", "data"))
+
+
+def _is_local(path: str) -> bool:
+    return "://" not in path or path.startswith("file://")
+
+
+class RunGuardHooks:
+    """Locks the data folder for the run, cleans what killed runs left, keeps the run's temporary
+    folders under it and makes the catalog's saves atomic (the module's docstring)."""
+
+    def __init__(self) -> None:
+        self.data_root: str | None = None
+        self._lock: Any = None
+        self._tempdir: tuple[str | None, str | None] | None = None
+
+    @hook_impl
+    def after_context_created(self, context: Any) -> None:
+        self.data_root = data_root_of(context)
+
+    @hook_impl(tryfirst=True)
+    def before_pipeline_run(self, run_params: dict[str, Any], pipeline: Any, catalog: Any) -> None:
+        from night_pipeline.run_lock import acquire_run_lock
+
+        root = self.data_root or "data"
+        if not _is_local(root):
+            logger.info("data_root %s is not a local folder: no run lock, saves as its store makes them",
+                        root)
+            return
+        root = root.removeprefix("file://")
+        self._lock = acquire_run_lock(root)
+        try:
+            remove_stray_temporaries(root)
+            self._use_scratch(str(scratch_folder(root).resolve()))
+            make_catalog_saves_atomic(catalog, pipeline.all_outputs())
+        except BaseException:
+            self._end()
+            raise
+
+    def _use_scratch(self, folder: str) -> None:
+        self._tempdir = (tempfile.tempdir, os.environ.get("TMPDIR"))
+        tempfile.tempdir = folder
+        os.environ["TMPDIR"] = folder  # worker processes (spawned, Dask's) compute theirs from it
+
+    @hook_impl(trylast=True)
+    def after_pipeline_run(self) -> None:
+        self._end()
+
+    @hook_impl(trylast=True)
+    def on_pipeline_error(self) -> None:
+        self._end()
+
+    def _end(self) -> None:
+        if self._tempdir is not None:
+            tempfile.tempdir, tmpdir = self._tempdir
+            if tmpdir is None:
+                os.environ.pop("TMPDIR", None)
+            else:
+                os.environ["TMPDIR"] = tmpdir
+            self._tempdir = None
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+
+def make_catalog_saves_atomic(catalog: Any, names: set[str]) -> list[str]:
+    """Make the saves of the catalog's datasets ``names`` atomic; the persisted ones it cannot
+    reach (remote, or writing in a way of their own), which keep their own way (logged)."""
+    from kedro.io import MemoryDataset
+
+    from night_pipeline.datasets.atomic_saves import make_saves_atomic
+
+    left = []
+    for name in sorted(names):
+        if name not in catalog:
+            continue  # an in-memory dataset the runner makes
+        dataset = catalog.get(name)
+        if not isinstance(dataset, MemoryDataset) and not make_saves_atomic(dataset):
+            left.append(name)
+    if left:
+        logger.info("saved as their dataset saves them (not through a temporary name): %s", ", ".join(left))
+    return left
+
+
 class RunTimingsHooks:
     """Writes ``run_timings.csv`` per run (under the session's ``data_root``)."""
 
@@ -155,17 +259,11 @@ class RunTimingsHooks:
     # -- session
     @hook_impl
     def after_context_created(self, context: Any) -> None:
-        try:
-            globals_ = context.config_loader["globals"]
-        except Exception:  # noqa: BLE001
-            globals_ = {}
-        self.data_root = str(globals_.get("data_root", "data"))
+        self.data_root = data_root_of(context)
 
     @hook_impl
     def before_pipeline_run(self, run_params: dict[str, Any], pipeline: Any, catalog: Any) -> None:
         self._reset()
-        if self.data_root:
-            remove_stray_temporaries(self.data_root)
         self.run_id = str(run_params.get("run_id") or run_params.get("session_id") or "")
         # nodes no hook saw were skipped by the incremental runner; with another runner (e.g.
         # ParallelRunner, whose nodes run in other processes) they are only "not recorded"
@@ -287,16 +385,10 @@ def write_timings(path: str | os.PathLike, rows: list[dict[str, Any]]) -> None:
     """Write the rows atomically (temporary file in the same folder, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = temporary_beside(path, prefix=".run_timings-", suffix=".csv")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-            writer.writeheader()
-            writer.writerows({k: r.get(k, "") for k in COLUMNS} for r in rows)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with AtomicFile(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows({k: r.get(k, "") for k in COLUMNS} for r in rows)
 
 
 _DURATION = re.compile(r"^\s*([0-9]*\.?[0-9]+)\s*(s|sec|min|h)\b", re.IGNORECASE)

@@ -4,11 +4,12 @@ import warnings
 
 from kedro.config import OmegaConfigLoader
 
-from night_pipeline.hooks import RunTimingsHooks
+from night_pipeline.hooks import RunGuardHooks, RunTimingsHooks
 from night_pipeline.parameter_keys import ParameterKeysHook
 
-# run_timings.csv per run; tells the incremental runner where data_root is (docs/platform.md)
-HOOKS = (RunTimingsHooks(),)
+# run_timings.csv per run; tells the incremental runner where data_root is (docs/platform.md);
+# RunGuardHooks: one run at a time per data folder, atomic saves, temporary folders under it
+HOOKS = (RunTimingsHooks(), RunGuardHooks())
 # a parameter key that is not in conf/base's parameters fails the run before any node runs
 HOOKS = (*HOOKS, ParameterKeysHook())
 

@@ -1,6 +1,6 @@
 """``OpenCVImageDataset``: one image file read and written with OpenCV, in the kedro-datasets
 style. Unlike ``pillow.ImageDataset`` it keeps 16-bit depth and writes atomically (temporary
-name, then rename), so a partitioned folder of masks or patches is never left half-written.
+name, then rename: ``atomic_saves.filesystem``), so no mask or patch is ever half-written.
 """
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ from pathlib import PurePosixPath
 from typing import Any
 
 import cv2
-import fsspec
 import numpy as np
 from kedro.io.core import AbstractDataset, DatasetError, get_filepath_str, get_protocol_and_path
+
+from night_pipeline.datasets.atomic_saves import filesystem
 
 
 class OpenCVImageDataset(AbstractDataset[np.ndarray, np.ndarray]):
@@ -33,7 +34,7 @@ class OpenCVImageDataset(AbstractDataset[np.ndarray, np.ndarray]):
                  metadata: dict[str, Any] | None = None) -> None:
         protocol, path = get_protocol_and_path(filepath)
         self._protocol = protocol
-        self._fs = fsspec.filesystem(protocol, **(credentials or {}), **(fs_args or {}))
+        self._fs = filesystem(protocol, **(credentials or {}), **(fs_args or {}))
         self._filepath = PurePosixPath(path)
         self._save_args = deepcopy(save_args) or {}
         self.metadata = metadata
@@ -57,12 +58,9 @@ class OpenCVImageDataset(AbstractDataset[np.ndarray, np.ndarray]):
         ok, buf = cv2.imencode(ext, np.asarray(data), params)
         if not ok:
             raise DatasetError(f"could not encode an array of shape {np.shape(data)} as {ext} for {path}")
-        parent = str(self._filepath.parent)
-        self._fs.makedirs(get_filepath_str(PurePosixPath(parent), self._protocol), exist_ok=True)
-        tmp = f"{get_filepath_str(PurePosixPath(parent), self._protocol)}/.{self._filepath.name}.tmp"
-        with self._fs.open(tmp, "wb") as fh:
+        self._fs.makedirs(get_filepath_str(self._filepath.parent, self._protocol), exist_ok=True)
+        with self._fs.open(path, "wb") as fh:
             fh.write(buf.tobytes())
-        self._fs.mv(tmp, path)
 
     def _exists(self) -> bool:
         return self._fs.exists(get_filepath_str(self._filepath, self._protocol))

@@ -11,6 +11,7 @@ from typing import Any
 
 from kedro.io.core import AbstractDataset, DatasetError
 
+from night_pipeline.atomic import saving_folder, swap_in
 from night_pipeline.mapping.sfm_map import SfMMap
 
 MARKER = "map.json"
@@ -19,6 +20,8 @@ MARKER = "map.json"
 class SfMMapDataset(AbstractDataset[SfMMap, SfMMap]):
     """A map folder: ``model/`` (COLMAP), ``features/``, ``frames.parquet``, ``retrieval.npy``,
     ``map.json``."""
+
+    saves_atomically = True  # night_pipeline.datasets.atomic_saves: its folder is swapped in
 
     def __init__(self, path: str, metadata: dict[str, Any] | None = None) -> None:
         self._path = Path(path)
@@ -39,16 +42,11 @@ class SfMMapDataset(AbstractDataset[SfMMap, SfMMap]):
             raise DatasetError(f"{src} holds no finished map (no {MARKER})")
         if src.resolve() == self._path.resolve():
             return
-        self._path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self._path.parent / f".{self._path.name}.saving"
-        old = self._path.parent / f".{self._path.name}.old"
-        shutil.rmtree(tmp, ignore_errors=True)
-        shutil.rmtree(old, ignore_errors=True)
-        shutil.move(str(src), str(tmp))  # a rename on one file system; else copy, then remove
-        if self._path.exists():
-            self._path.rename(old)
-        tmp.rename(self._path)
-        shutil.rmtree(old, ignore_errors=True)
+        tmp = saving_folder(self._path)
+        # a rename when the map was built under the data folder (the run's scratch folder, see
+        # RunGuardHooks); else a copy, then a removal
+        shutil.move(str(src), str(tmp))
+        swap_in(tmp, self._path)
 
     def _exists(self) -> bool:
         return (self._path / MARKER).is_file()

@@ -14,8 +14,9 @@ from copy import deepcopy
 from pathlib import PurePosixPath
 from typing import TYPE_CHECKING, Any
 
-import fsspec
 from kedro.io.core import AbstractDataset, DatasetError, get_filepath_str, get_protocol_and_path
+
+from night_pipeline.datasets.atomic_saves import filesystem
 
 if TYPE_CHECKING:  # torch is imported where a model is read or written: a catalog that merely
     from torch import nn  # holds this dataset (every `kedro run`, a no-op one too) costs no torch import
@@ -54,7 +55,7 @@ class TorchModelDataset(AbstractDataset["nn.Module", "nn.Module"]):
     ):
         protocol, path = get_protocol_and_path(filepath)
         self._protocol = protocol
-        self._fs = fsspec.filesystem(protocol, **(credentials or {}), **(fs_args or {}))
+        self._fs = filesystem(protocol, **(credentials or {}), **(fs_args or {}))
         self._filepath = PurePosixPath(path)
         self._load_args = {**self.DEFAULT_LOAD_ARGS, **(load_args or {})}
         self.metadata = metadata
@@ -96,12 +97,9 @@ class TorchModelDataset(AbstractDataset["nn.Module", "nn.Module"]):
         buffer = io.BytesIO()
         torch.save(payload, buffer)
         path = get_filepath_str(self._filepath, self._protocol)
-        parent = str(PurePosixPath(path).parent)
-        self._fs.makedirs(parent, exist_ok=True)
-        tmp = f"{parent}/.{PurePosixPath(path).name}.tmp"
-        with self._fs.open(tmp, "wb") as f:
+        self._fs.makedirs(str(PurePosixPath(path).parent), exist_ok=True)
+        with self._fs.open(path, "wb") as f:  # a temporary name, then a rename, on a local disk
             f.write(buffer.getvalue())
-        self._fs.mv(tmp, path)  # atomic on local disks
 
     def _exists(self) -> bool:
         return self._fs.exists(get_filepath_str(self._filepath, self._protocol))

@@ -3,11 +3,12 @@ written by ``Translator.save`` and read back whatever its method (``load_transla
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from kedro.io.core import AbstractDataset, DatasetError
+
+from night_pipeline.atomic import saving_folder, swap_in
 
 if TYPE_CHECKING:  # the translators import torch: only when one is loaded (a no-op run reads none)
     from night_pipeline.translation.base import Translator
@@ -15,6 +16,8 @@ if TYPE_CHECKING:  # the translators import torch: only when one is loaded (a no
 
 class TranslatorsDataset(AbstractDataset[dict[str, "Translator"], dict[str, "Translator"]]):
     """A folder of saved translators: ``<path>/<method>/translator.json`` plus method files."""
+
+    saves_atomically = True  # night_pipeline.datasets.atomic_saves: each method's folder is swapped in
 
     def __init__(self, path: str, device: str = "auto", metadata: dict[str, Any] | None = None) -> None:
         self._path = Path(path)
@@ -38,15 +41,9 @@ class TranslatorsDataset(AbstractDataset[dict[str, "Translator"], dict[str, "Tra
         self._path.mkdir(parents=True, exist_ok=True)
         for name, translator in data.items():
             # write beside, then swap in: a crash never leaves a half-saved method under its name
-            tmp = self._path / f".{name}.saving"
-            shutil.rmtree(tmp, ignore_errors=True)
+            tmp = saving_folder(self._path / name)
             translator.save(tmp)
-            final = self._path / name
-            old = self._path / f".{name}.old"
-            if final.exists():
-                final.rename(old)
-            tmp.rename(final)
-            shutil.rmtree(old, ignore_errors=True)
+            swap_in(tmp, self._path / name)
 
     def _exists(self) -> bool:
         from night_pipeline.translation.base import META_FILE
