@@ -58,6 +58,31 @@ def _by_sign_interval(values, signs, n_boot, seed, level=0.95):
     return np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
 
 
+def _hand_bootstrap_t(values, groups, n_boot, seed, level=0.95):
+    """The studentized bootstrap by sign written out: the same draws of the signs; each resample's
+    pooled mean minus the sample's over the resample's own cluster-robust (CR1) standard error
+    (resamples with no spread left out); the sample's mean minus those t quantiles times its own."""
+    values, groups = np.asarray(values, float), np.asarray(groups)
+    labels = sorted(set(groups))
+    members = [values[groups == s] for s in labels]
+
+    def mean_se(parts):
+        pooled = np.concatenate(parts)
+        m, g = pooled.mean(), len(parts)
+        resid = [np.sum(p - m) for p in parts]
+        return m, np.sqrt(g / (g - 1) * np.sum(np.square(resid))) / len(pooled)
+
+    m, se = mean_se(members)
+    picks = np.random.default_rng(seed).integers(0, len(labels), size=(n_boot, len(labels)))
+    ts = []
+    for row in picks:
+        mb, seb = mean_se([members[p] for p in row])
+        if seb > 0:
+            ts.append((mb - m) / seb)
+    q_lo, q_hi = np.quantile(ts, [(1 - level) / 2, (1 + level) / 2])
+    return m - q_hi * se, m - q_lo * se
+
+
 def _per_patch_interval(values, n_boot, seed, level=0.95):
     picks = np.random.default_rng(seed).integers(0, len(values), size=(n_boot, len(values)))
     return np.quantile(np.asarray(values)[picks].mean(1), [(1 - level) / 2, (1 + level) / 2])
@@ -73,7 +98,7 @@ def test_the_tables_paired_interval_is_the_hand_resampled_one_by_sign():
     assert diff.groupby(signs).mean().to_dict() == pytest.approx(PROPOSED_MINUS_CLAHE)
     assert row["proposed_minus_this_mean_difference"] == pytest.approx(10.0 / 3)
     assert row["proposed_minus_this_groups"] == 3
-    lo, hi = _by_sign_interval(diff.to_numpy(), signs, PARAMS["bootstrap_samples"], PARAMS["seed"])
+    lo, hi = _hand_bootstrap_t(diff.to_numpy(), signs, PARAMS["bootstrap_samples"], PARAMS["seed"])
     assert (row["proposed_minus_this_ci_low"], row["proposed_minus_this_ci_high"]) == pytest.approx((lo, hi))
     assert lo < 0 < hi
     # the bug this guards against: resampling patches as if independent is clear of zero here
