@@ -103,6 +103,22 @@ def pinhole_cameras(frames: dict[str, tuple[int, int]], hfov_deg: float = 60.0) 
 REALDATA = Path(__file__).resolve().parents[2] / "shared" / "realdata"  # ../shared/realdata
 
 
+def require_realdata(*samples: Path) -> None:
+    """Skip the calling test when a real-data sample is absent, except under CI (``CI=true``,
+    where ``.ci/run`` lays ``shared/`` beside the clone): there the test fails, naming what is
+    missing, so a CI that has lost the samples cannot pass by running none of their tests."""
+    import os
+
+    import pytest
+
+    missing = [str(s) for s in samples if not Path(s).is_dir()]
+    if not missing:
+        return
+    if os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}:
+        pytest.fail(f"CI=true and the shared real data is missing: {missing} (../shared/realdata)", False)
+    pytest.skip(f"shared real data absent: {missing}")
+
+
 def sample_layout(root: Path, sample: Path, day_prefix: str) -> None:
     """A folder of bare real frames (``../shared/realdata/<sample>``) in the raw layout: day frames
     are those named ``<day_prefix>*``; metadata without GPS or poses; one camera per traversal

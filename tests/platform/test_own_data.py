@@ -14,12 +14,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from tests.support import REALDATA, sample_layout
+from tests.support import REALDATA, require_realdata, sample_layout
 
 SAMPLE = REALDATA / "robotcar_sample"
 AACHEN = REALDATA / "aachen_sample"
 
-pytestmark = pytest.mark.skipif(not SAMPLE.is_dir() or not AACHEN.is_dir(), reason="shared real data absent")
+
+@pytest.fixture(autouse=True)
+def _real_data():
+    """Skipped where ../shared/realdata is absent, failed where CI=true (tests.support.require_realdata)."""
+    require_realdata(SAMPLE, AACHEN)
+
 
 TRAINING_FREE = {"night_input", "histogram_matching", "clahe", "gamma_clahe"}
 
