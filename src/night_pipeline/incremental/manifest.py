@@ -23,7 +23,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from night_pipeline.atomic import temporary_beside
+from night_pipeline.atomic import AtomicFile
 from night_pipeline.incremental.fingerprint import FileStatCache
 
 VERSION = 1
@@ -38,6 +38,7 @@ class Manifest:
         files: dict[str, list] = {}
         self.code: dict[str, Any] = {}  # the code fingerprints of the last plan, under its source stamp
         self.left_out_outputs: dict[str, str] = {}  # what a cut pipeline must read as absent
+        self.unfinished_outputs: dict[str, str] = {}  # what a cut pipeline must not read at all
         if self.path.is_file():
             try:
                 data = json.loads(self.path.read_text())
@@ -48,31 +49,35 @@ class Manifest:
                 files = data.get("files", {})
                 self.code = data.get("code", {})
                 self.left_out_outputs = data.get("left_out_outputs", {})
+                self.unfinished_outputs = data.get("unfinished_outputs", {})
         self.cache = FileStatCache(files)
 
     def get(self, node: str) -> dict[str, Any] | None:
         return self.nodes.get(node)
 
-    def invalidate(self, node: str) -> None:
-        """Forget a node before it runs (persisted at once)."""
-        if self.nodes.pop(node, None) is not None:
-            self.save()
+    def start(self, node: str, outputs: list[str]) -> None:
+        """Forget a node before it runs and mark its outputs unfinished until :meth:`record`
+        (persisted at once)."""
+        self.nodes.pop(node, None)
+        self.unfinished_outputs.update(dict.fromkeys(outputs, node))
+        self.save()
 
     def record(self, node: str, record: dict[str, Any]) -> None:
         """Store a node's record after its outputs were saved (persisted at once)."""
         self.nodes[node] = {**record, "finished": datetime.now(UTC).isoformat(timespec="seconds")}
+        self.unfinished_outputs = {d: n for d, n in self.unfinished_outputs.items() if n != node}
         self.save()
 
     def save(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries, "code": self.code,
-                   "left_out_outputs": self.left_out_outputs}
+                   "left_out_outputs": self.left_out_outputs, "unfinished_outputs": self.unfinished_outputs}
+        # temporary name, fsync, rename; a failed write (a full disk) names the manifest's path
+        from night_pipeline.atomic import temporary_beside
         fd, tmp = temporary_beside(self.path, prefix=".manifest-")
         try:
             with os.fdopen(fd, "w") as fh:
                 json.dump(payload, fh, separators=(",", ":"))
-                fh.flush()
-                os.fsync(fh.fileno())
             os.replace(tmp, self.path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

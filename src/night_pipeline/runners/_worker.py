@@ -42,6 +42,7 @@ def run_node_timed(node: Node, catalog: Any, is_async: bool, run_id: str | None)
     from kedro.runner.task import Task
 
     from night_pipeline.hooks import _cpu_seconds, _Sampler
+    from night_pipeline.incremental import reads
 
     sampler = _Sampler()
     sampler.start()
@@ -49,7 +50,7 @@ def run_node_timed(node: Node, catalog: Any, is_async: bool, run_id: str | None)
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0, c0 = time.perf_counter(), _cpu_seconds()
     try:
-        with left_out_stages_unlogged():
+        with left_out_stages_unlogged(), reads.collecting() as read:
             Task(node=node, catalog=catalog, hook_manager=_create_hook_manager(), is_async=is_async,
                  run_id=run_id).execute()
     finally:
@@ -57,7 +58,7 @@ def run_node_timed(node: Node, catalog: Any, is_async: bool, run_id: str | None)
     wall, cpu = time.perf_counter() - t0, _cpu_seconds() - c0
     peak = sampler.stop_node(node.name)
     return {"node": node.name, "worker": f"pid {os.getpid()}", "pid": os.getpid(), "wall_s": wall,
-            "cpu_s": cpu, "peak_rss_mb": peak / 2**20, "started": started}
+            "cpu_s": cpu, "peak_rss_mb": peak / 2**20, "started": started, "reads": sorted(read)}
 
 
 def hand_to_hooks(hook_manager: Any, report: dict) -> None:

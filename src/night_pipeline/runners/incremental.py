@@ -36,6 +36,7 @@ from __future__ import annotations
 import logging
 import os
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from itertools import chain
 from pathlib import Path
@@ -46,6 +47,7 @@ from kedro.runner import SequentialRunner
 from kedro.runner.task import Task
 
 from night_pipeline import checks
+from night_pipeline.incremental import reads
 from night_pipeline.incremental.codehash import callable_identity, function_fingerprint, source_stamp
 from night_pipeline.incremental.fingerprint import combine
 from night_pipeline.incremental.manifest import Manifest
@@ -227,6 +229,7 @@ class IncrementalRunner(SequentialRunner):
         # file an earlier run left there (--pipelines or --from-nodes after a full run)
         made_here = {_dataset_of(d) for n in nodes for d in n.outputs}
         self._unavailable = {d: n for d, n in self._manifest.left_out_outputs.items() if d not in made_here}
+        self._refuse_unfinished_inputs(nodes, made_here)
         plan = Plan()
         dirty: set[str] = set()
         for node in nodes:
@@ -262,6 +265,27 @@ class IncrementalRunner(SequentialRunner):
         plan.skip = [n for n in nodes if n.name not in needed and n.name not in plan.left_out]
         self.last_plan = plan
         return plan
+
+    def _refuse_unfinished_inputs(self, nodes: list[Node], made_here: set[str]) -> None:
+        """A cut run (``--pipelines``, ``--from-nodes``) must not read what a node outside it
+        started to make and did not finish (it failed or was killed): the file on disk is an
+        earlier run's, made from other inputs."""
+        unfinished = self._manifest.unfinished_outputs
+        readers: dict[str, list[str]] = {}
+        for node in nodes:
+            for name in node.inputs:
+                if _dataset_of(name) in unfinished and _dataset_of(name) not in made_here:
+                    readers.setdefault(_dataset_of(name), []).append(node.name)
+        if readers:
+            what = "; ".join(
+                f"'{d}' (read by {', '.join(r)}): the last run of '{unfinished[d]}' failed or was stopped"
+                for d, r in readers.items()
+            )
+            raise RuntimeError(
+                f"This run reads outputs a node outside it did not finish making, so the files on disk "
+                f"are an earlier run's: {what}. Run `kedro run` (or `kedro run --to-outputs "
+                f"{','.join(readers)}`) to make them first."
+            )
 
     def _blocked_by(self, node: Node, catalog: Any) -> str:
         """Why ``node`` cannot run: an input a left-out node would make, unless ``node`` reads it as
@@ -312,6 +336,10 @@ class IncrementalRunner(SequentialRunner):
                 return f"{what} '{name}' changed"
         if set(old_inputs) != set(inputs):
             return "its inputs changed"
+        for entry, fp in record.get("reads", {}).items():
+            now = reads.fingerprint(entry, self._manifest.cache)
+            if now != fp:
+                return f"{reads.describe(entry)}, which it read, {'is missing' if now is None else 'changed'}"
         if not check_outputs:
             return ""
         old_outputs = record.get("outputs", {})
@@ -376,7 +404,8 @@ class IncrementalRunner(SequentialRunner):
             return {}
         return super().run(pipeline.only_nodes(*plan.run_names), catalog, hook_manager, run_id)
 
-    def _record(self, node: Node, catalog: Any, left_out: str | None = None) -> None:
+    def _record(self, node: Node, catalog: Any, left_out: str | None = None,
+                read: Iterable[str] = ()) -> None:
         inputs = self._inputs_fp(node, catalog)
         self._keys[node.name] = self._key(node, inputs)
         record = {
@@ -385,6 +414,9 @@ class IncrementalRunner(SequentialRunner):
             "outputs": {} if left_out else self._outputs_fp(node, catalog),
             "key": self._keys[node.name],
         }
+        if read:  # files it read beside the catalog (night_pipeline.incremental.reads)
+            cache = self._manifest.cache
+            record["reads"] = {entry: reads.fingerprint(entry, cache) for entry in sorted(read)}
         if left_out:
             record["left_out"] = left_out
         else:
@@ -411,15 +443,16 @@ class IncrementalRunner(SequentialRunner):
             if not self._prepare(node, catalog):
                 continue
             try:
-                Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
-                     run_id=run_id).execute()
+                with reads.collecting() as read:
+                    Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
+                         run_id=run_id).execute()
             except StageSkipped as skipped:
                 self._left_out_while_running(node, catalog, skipped)
                 continue
             except Exception:
                 self._suggest_resume_scenario(pipeline, done, catalog)
                 raise
-            self._finished(node, catalog, done, pipeline, load_counts)
+            self._finished(node, catalog, done, pipeline, load_counts, read)
 
     def _prepare(self, node: Node, catalog: Any) -> bool:
         """Before ``node`` starts: ``False`` when it cannot run (left out), else its record is
@@ -428,7 +461,7 @@ class IncrementalRunner(SequentialRunner):
         if blocked:
             self._leave_out(node, blocked, self.last_plan, log=True)
             return False
-        self._manifest.invalidate(node.name)
+        self._manifest.start(node.name, [_dataset_of(name) for name in node.outputs])
         for name in node.inputs:
             if _dataset_of(name) in self._unavailable:  # optional (else blocked): read as absent
                 get_dataset(catalog, name).treat_as_absent()
@@ -438,9 +471,11 @@ class IncrementalRunner(SequentialRunner):
         self._leave_out(node, skipped.reason, self.last_plan, log=True)
         self._record(node, catalog, left_out=skipped.reason)
 
-    def _finished(self, node: Node, catalog: Any, done: list[Node], pipeline: Pipeline,
-                  load_counts: Counter) -> None:
-        self._record(node, catalog)  # only now: every output is saved
+    def _finished(  # noqa: PLR0913, PLR0917  (the node, what it read, and the run's progress)
+        self, node: Node, catalog: Any, done: list[Node], pipeline: Pipeline, load_counts: Counter,
+        read: Iterable[str],
+    ) -> None:
+        self._record(node, catalog, read=read)  # only now: every output is saved
         done.append(node)
         self._logger.info("Completed %d out of %d tasks", len(done), len(pipeline.nodes))
         self._release_datasets(node, catalog, load_counts, pipeline)
@@ -489,14 +524,15 @@ class IncrementalRunner(SequentialRunner):
                         self._logger.info("Started %s in a worker process", node.name)
                         continue
                     try:  # here, while the workers go on
-                        Task(node=node, catalog=catalog, hook_manager=hook_manager, is_async=self._is_async,
-                             run_id=run_id).execute()
+                        with reads.collecting() as read:
+                            Task(node=node, catalog=catalog, hook_manager=hook_manager,
+                                 is_async=self._is_async, run_id=run_id).execute()
                     except StageSkipped as skipped:
                         self._left_out_while_running(node, catalog, skipped)
                     except Exception as exc:  # noqa: BLE001  (raised once the running nodes are in)
                         failure = exc
                     else:
-                        self._finished(node, catalog, done, pipeline, load_counts)
+                        self._finished(node, catalog, done, pipeline, load_counts, read)
                     settled.add(node)
                     break  # what it made may have readied others
                 if started:
@@ -521,7 +557,7 @@ class IncrementalRunner(SequentialRunner):
                         continue
                     self.node_reports[node.name] = report
                     hand_to_hooks(hook_manager, report)
-                    self._finished(node, catalog, done, pipeline, load_counts)
+                    self._finished(node, catalog, done, pipeline, load_counts, report.get("reads", ()))
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
         if failure is not None:
