@@ -289,3 +289,69 @@ def group_wilcoxon_p(diff: np.ndarray, groups: np.ndarray, min_groups: int = 2) 
     per_group = pd.Series(np.asarray(diff, float)).groupby(np.asarray(groups)).mean()
     nonzero = per_group[per_group != 0]
     return float(stats.wilcoxon(nonzero).pvalue) if len(nonzero) >= max(2, min_groups) else float("nan")
+
+
+# Comparisons fixed in advance (issue 31), before any table is looked at: every night input against
+# the night frame as it is and against its CLAHE conversion, on the same frames, map and retrieval;
+# and every other feature configuration against SIFT on the same input.
+PLANNED_REFERENCES = ("night as is", "night → clahe")
+FEATURE_REFERENCE = "sift"
+COMPARISON_COLUMNS = ["kind", "features", "input", "reference_features", "reference_input"]
+
+
+def planned_comparisons(
+    keys: pd.DataFrame,
+    references: tuple[str, ...] | list[str] = PLANNED_REFERENCES,
+    feature_reference: str = FEATURE_REFERENCE,
+    control_prefix: str = "day",
+) -> pd.DataFrame:
+    """Every comparison the map-localization table makes, from its key rows ``keys`` (columns
+    ``input``, optionally ``features``, and any strata: ``traversal``, ``retrieval``,
+    ``protocol``...; duplicates are fine, e.g. a per-frame table). One row per comparison: the
+    strata, ``kind`` (``input``: an input against a reference input, same features; ``features``:
+    a feature configuration against ``feature_reference``, same input), the compared
+    ``features``/``input`` and the ``reference_features``/``reference_input``.
+
+    Inputs whose name starts with ``control_prefix`` (the day control) are compared with nothing;
+    a reference is compared with the other references once (CLAHE against the night as is, not
+    also the mirror); a reference absent from a stratum gives no comparison there. The list
+    depends on the configured inputs, features, traversals and retrievals only, never on results."""
+    keys = keys.copy()
+    if "features" not in keys:
+        keys["features"] = ""
+    strata = [c for c in keys.columns if c not in ("input", "features")]
+    keys = keys[[*strata, "features", "input"]].drop_duplicates()
+    keys = keys[~keys["input"].astype(str).str.startswith(control_prefix)]
+    references = list(references)
+    rows = []
+    for stratum, g in keys.groupby([*strata, "features"], sort=True, dropna=False):
+        *values, features = stratum  # a list of keys: always a tuple
+        present = set(g["input"])
+        for name in sorted(present):
+            for ref in references:
+                if ref == name or ref not in present:
+                    continue
+                if name in references and references.index(name) < references.index(ref):
+                    continue  # the mirror of a comparison already listed
+                rows.append([*values, "input", features, name, features, ref])
+    for stratum, g in keys.groupby([*strata, "input"], sort=True, dropna=False):
+        *values, name = stratum
+        present = set(g["features"])
+        if feature_reference not in present:
+            continue
+        for features in sorted(present - {feature_reference}):
+            rows.append([*values, "features", features, name, feature_reference, name])
+    out = pd.DataFrame(rows, columns=[*strata, *COMPARISON_COLUMNS])
+    return out.sort_values([*strata, "kind", "features", "input", "reference_input"]).reset_index(drop=True)
+
+
+def comparison_count(planned: pd.DataFrame) -> dict[str, int]:
+    """How many comparisons :func:`planned_comparisons` lists (for the README): in all and by kind.
+    Each is one interval at the comparison threshold; at a 95 % level each, about 5 % of true
+    null differences are expected to come out clear of zero by chance."""
+    by_kind = planned["kind"].value_counts()
+    return {
+        "comparisons": int(len(planned)),
+        "input_comparisons": int(by_kind.get("input", 0)),
+        "feature_comparisons": int(by_kind.get("features", 0)),
+    }
