@@ -1,7 +1,7 @@
 # The 3-D day map (mapping) and the localization against it (map_localization).
-sfm_map:
-  type: night_pipeline.datasets.sfm_map_dataset.SfMMapDataset
-  path: ${globals:data_root}/06_models/day_map
+sfm_maps:   # one map of the day traversal per mapping.features configuration (SfMMaps: name -> SfMMap)
+  type: night_pipeline.datasets.sfm_maps_dataset.SfMMapsDataset
+  path: ${globals:data_root}/06_models/day_maps
   metadata: {kedro-viz: {layer: 06_models}}
 
 map_report:

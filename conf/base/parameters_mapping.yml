@@ -3,8 +3,9 @@ mapping:
   raw_root: ${globals:raw_root}  # where the frame index's paths are
   traversal: day_1               # the reference traversal the map is built from
   stride: 1                      # every n-th frame of it
+  features: [sift, aliked_lightglue]  # one map per configuration: names in night_pipeline.mapping.features.CONFS
+                                      # (or {folder name: a CONFS name or a dict with base and overrides})
   build:
-    features: sift               # a name in night_pipeline.mapping.features.CONFS, or a dict
     matcher: {ratio: 0.8, mutual: true}
     pairs:                       # map pairs from the known poses
       max_distance_m: 4.0

@@ -83,6 +83,11 @@ def test_feature_confs_names_each_configuration_and_refuses_bad_lists():
     assert feature_confs("sift") == {"sift": "sift"}
     both = {"sift": "sift", "aliked_lightglue": "aliked_lightglue"}
     assert feature_confs(["sift", "aliked_lightglue"]) == both
+    # a profile's list may name a configuration of its own as a one-entry dict
+    small = [{"aliked_lightglue": ALIKED_SMALL}, "sift"]
+    assert feature_confs(small) == {"aliked_lightglue": ALIKED_SMALL, "sift": "sift"}
+    with pytest.raises(ValueError, match="distinct"):
+        feature_confs(["sift", {"sift": ALIKED_SMALL}])
     with pytest.raises(ValueError, match="distinct"):
         feature_confs(["sift", "sift"])
     with pytest.raises(ValueError, match="unknown feature configuration 'surf'"):

@@ -321,17 +321,23 @@ _NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
 
 def feature_confs(features: str | list | dict) -> dict[str, str | dict]:
-    """``{name: configuration}`` of ``mapping.features``: a ``CONFS`` name, a list of names, or a
-    dict from a name of one's own (a folder name) to a configuration."""
+    """``{name: configuration}`` of ``mapping.features``: a ``CONFS`` name, a list of them, or a
+    dict from a name of one's own (a folder name) to a configuration. A list's item may also be a
+    one-entry dict ``{name: configuration}`` (a profile's list replaces conf/base's whole: YAML
+    profiles cannot merge a dict into a list)."""
     if isinstance(features, str):
         features = [features]
-    if isinstance(features, dict):
+    if isinstance(features, Mapping):
         confs = dict(features)
     else:
-        names = list(features or [])
-        if len(set(names)) != len(names) or not all(isinstance(n, str) for n in names):
-            raise ValueError(f"mapping.features: a list of distinct configuration names, got {names}")
-        confs = {n: n for n in names}
+        items = list(features or [])
+        names = [next(iter(i)) if isinstance(i, Mapping) and len(i) == 1 else i for i in items]
+        if len(set(map(str, names))) != len(names) or not all(isinstance(n, str) for n in names):
+            raise ValueError(
+                "mapping.features: a list of distinct configuration names (or one-entry "
+                f"{{name: configuration}} dicts), got {items}"
+            )
+        confs = {n: (i[n] if isinstance(i, Mapping) else n) for n, i in zip(names, items, strict=True)}
     if not confs:
         raise ValueError("mapping.features names no feature configuration")
     for name, conf in confs.items():
