@@ -124,6 +124,12 @@ class FillingDisk:
     def __getattr__(self, name):
         return getattr(self.real, name)
 
+    def __enter__(self):  # a writer of its own may open it in a `with` block
+        return self
+
+    def __exit__(self, *exc):
+        return self.real.__exit__(*exc)
+
 
 def _disk_full_after(room: int):
     real_fdopen = os.fdopen
@@ -209,6 +215,24 @@ def test_the_project_writers_name_the_path_on_a_full_disk(tmp_path):
     with _disk_full_after(5), pytest.raises(OSError, match=r"No space left on device: '.*frame\.png'"):
         write_bytes(tmp_path / "frame.png", b"x" * 100)
     assert _files(tmp_path) == {".incremental/manifest.json": b'{"version": 1}'}
+
+
+def test_the_manifest_save_names_its_path_and_keeps_the_last_manifest(tmp_path):
+    """The probe's full disk ended in a bare ``OSError: [Errno 28]`` from the manifest save."""
+    from night_pipeline.hooks import write_timings
+    from night_pipeline.incremental.manifest import Manifest
+
+    path = tmp_path / "data" / ".incremental" / "manifest.json"
+    manifest = Manifest(path)
+    manifest.record("clean", {"inputs": {}})
+    before = path.read_bytes()
+    with _disk_full_after(50), pytest.raises(OSError) as err:
+        manifest.record("featurise", {"inputs": {f"x{i}": i for i in range(1000)}})
+    assert str(err.value) == f"[Errno 28] No space left on device: '{path}'"
+    timings = tmp_path / "data" / "08_reporting" / "run_timings.csv"
+    with _disk_full_after(5), pytest.raises(OSError, match=rf"No space left on device: '{timings}'"):
+        write_timings(timings, [{"node": "clean", "status": "run"}])
+    assert _files(tmp_path) == {"data/.incremental/manifest.json": before}
 
 
 def test_a_failing_rename_keeps_the_previous_file(saved):

@@ -73,12 +73,5 @@ class Manifest:
         payload = {"version": VERSION, "nodes": self.nodes, "files": self.cache.entries, "code": self.code,
                    "left_out_outputs": self.left_out_outputs, "unfinished_outputs": self.unfinished_outputs}
         # temporary name, fsync, rename; a failed write (a full disk) names the manifest's path
-        from night_pipeline.atomic import temporary_beside
-        fd, tmp = temporary_beside(self.path, prefix=".manifest-")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                json.dump(payload, fh, separators=(",", ":"))
-            os.replace(tmp, self.path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with AtomicFile(self.path, "w", fsync=True, prefix=".manifest-") as fh:
+            json.dump(payload, fh, separators=(",", ":"))
