@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -115,6 +118,8 @@ def test_a_frame_without_a_fix_fails_gps_prior_retrieval_and_only_that(wall_map,
         retrievals=["gps_prior"],
     )
     assert with_fix[0]["retrieved"] == "day_1_00004 day_1_00002"
+    every = loc.retrieve_by_gps(sfm, map_gps, np.array([3.2, 0.0]), k=20)
+    assert len(every) == len(sfm.frames) - 1 and "day_1_00003" not in every
 
 
 def test_a_failed_query_carries_hlocs_fallback_pose_and_an_unconverted_one_fails_without_work(wall_map, wall):
@@ -138,6 +143,7 @@ def test_a_failed_query_carries_hlocs_fallback_pose_and_an_unconverted_one_fails
 
 def _records():
     # four frames in two places; "a" is exact on three and fails on one, "b" is 1 m off everywhere
+    # on the sift map and exact everywhere on the orb map
     frames = pd.DataFrame(
         {
             "frame_id": list("pqrs"),
@@ -154,38 +160,52 @@ def _records():
         }
     )
     rows = []
-    for _, f in frames.iterrows():
-        for name in ("a", "b"):
-            failed = name == "a" and f["frame_id"] == "s"
-            pose = [np.nan] * 7 if failed else [f["x"] + (name == "b"), f["y"], 0.0, 1.0, 0.0, 0.0, 0.0]
-            # the failed query's top retrieved map frame stands 3 m from it (hloc's fallback pose)
-            fallback = [f["x"] + 3.0, f["y"], 0.0, 1.0, 0.0, 0.0, 0.0] if failed else [np.nan] * 7
-            rows.append(
-                {
-                    "frame_id": f["frame_id"],
-                    "input": name,
-                    "retrieval": "global",
-                    "status": "failed" if failed else "localized",
-                    "reason": loc.TOO_FEW_MATCHES if failed else "",
-                    **dict(zip(loc.POSE, pose, strict=True)),
-                    **{f"fallback_{c}": v for c, v in zip(loc.POSE, fallback, strict=True)},
-                }
-            )
+    for features, (_, f), name in itertools.product(("sift", "orb"), frames.iterrows(), ("a", "b")):
+        failed = name == "a" and f["frame_id"] == "s"
+        off = float(name == "b" and features == "sift")
+        pose = [np.nan] * 7 if failed else [f["x"] + off, f["y"], 0.0, 1.0, 0.0, 0.0, 0.0]
+        # the failed query's top retrieved map frame stands 3 m from it (hloc's fallback pose)
+        fallback = [f["x"] + 3.0, f["y"], 0.0, 1.0, 0.0, 0.0, 0.0] if failed else [np.nan] * 7
+        rows.append(
+            {
+                "frame_id": f["frame_id"],
+                "input": name,
+                "features": features,
+                "retrieval": "global",
+                "status": "failed" if failed else "localized",
+                "reason": loc.TOO_FEW_MATCHES if failed else "",
+                **dict(zip(loc.POSE, pose, strict=True)),
+                **{f"fallback_{c}": v for c, v in zip(loc.POSE, fallback, strict=True)},
+            }
+        )
     return pd.DataFrame(rows), frames
 
 
 def test_failures_count_as_infinite_errors_and_the_table_compares_on_the_same_frames():
     records, frames = _records()
     per_frame = per_frame_errors(records, frames)
-    a = per_frame[per_frame["input"] == "a"].set_index("frame_id")
+    a = per_frame[(per_frame["input"] == "a") & (per_frame["features"] == "sift")].set_index("frame_id")
     assert a.loc["p", "translation_error_m"] == 0 and np.isinf(a.loc["s", "translation_error_m"])
-    table = summarise_localization(
+    both = summarise_localization(
         per_frame,
         thresholds=[[0.25, 2.0], [5.0, 10.0]],
         references=["b"],
         comparison_threshold=[0.25, 2.0],
         n_boot=200,
-    ).set_index("input")
+    )
+    assert both[["features", "input"]].values.tolist() == [
+        ["orb", "a"],
+        ["orb", "b"],
+        ["sift", "a"],
+        ["sift", "b"],
+    ]
+    # each map's rows compare inputs on that map's queries only: "b" is exact on the orb map
+    orb = both[both["features"] == "orb"].set_index("input")
+    assert (
+        orb.loc["a", "vs_b_difference"] == pytest.approx(-0.25) and orb.loc["b", "within_0.25m_2deg"] == 1.0
+    )
+    assert orb.loc["a", "frames"] == 4
+    table = both[both["features"] == "sift"].set_index("input")
     assert table.loc["a", "failures"] == 1 and table.loc["a", "failures_too_few_2d3d_matches"] == 1
     assert table.loc["a", "within_0.25m_2deg"] == 0.75 and table.loc["b", "within_0.25m_2deg"] == 0.0
     assert table.loc["b", "within_5m_10deg"] == 1.0 and table.loc["a", "within_5m_10deg"] == 0.75
@@ -200,3 +220,44 @@ def test_failures_count_as_infinite_errors_and_the_table_compares_on_the_same_fr
     assert table.loc["a", "within_5m_10deg"] == 0.75
     assert table.loc["a", "within_0.25m_2deg_with_fallback"] == 0.75
     assert table.loc["a", "frames"] == table.loc["a", "images"] == 4
+    for label in ("within_0.25m_2deg", "within_5m_10deg"):
+        assert table.loc["a", f"{label}_lo"] <= table.loc["a", label] <= table.loc["a", f"{label}_hi"]
+    # two places: no Wilcoxon p is reported below six (it could never fall under 0.05)
+    assert np.isnan(table.loc["a", "vs_b_wilcoxon_p"])
+
+
+def test_several_maps_share_one_extraction_per_configuration(wall_map, wall, monkeypatch):
+    """Two maps of one configuration: the query's features and global descriptor are computed once
+    and serve both maps and every retrieval; ``maps`` picks the maps, and features of another
+    descriptor family than a map's are refused."""
+    sfm, _ = wall_map
+    calls = {"extract": 0, "global": 0}
+
+    def counting(name, real):
+        def wrapped(*args, **kwargs):
+            calls[name] += 1
+            return real(*args, **kwargs)
+
+        return wrapped
+
+    monkeypatch.setattr(loc, "extract", counting("extract", loc.extract))
+    monkeypatch.setattr(loc, "global_descriptor", counting("global", loc.global_descriptor))
+    centre, rotation = wall.pose_at(3.0)
+    image = wall.render(wall.texture(0), centre, rotation)
+    q = loc.Query("q", "day as is", None, tuple(centre), image=image)
+    rows = loc.localize_query(q, {"one": sfm, "two": sfm}, k=3, retrievals=["global", "oracle"])
+    assert [(r["features"], r["retrieval"]) for r in rows] == [
+        ("one", "global"),
+        ("one", "oracle"),
+        ("two", "global"),
+        ("two", "oracle"),
+    ]
+    assert calls == {"extract": 1, "global": 1}
+    assert all(r["status"] == "localized" and abs(r["x"] - 3.0) < 0.05 for r in rows)
+    assert rows[0]["keypoints"] == rows[2]["keypoints"] > 0
+    only = loc.localize_query(replace(q, maps=("two",)), {"one": sfm, "two": sfm}, k=3)
+    assert {r["features"] for r in only} == {"two"}
+    with pytest.raises(ValueError, match=r"names maps \['three'\]"):
+        loc.localize_query(replace(q, maps=("three",)), {"one": sfm}, k=3)
+    with pytest.raises(ValueError, match=r"has orb features \(binary descriptors\)"):
+        loc.localize_query(replace(q, features="orb"), {"one": sfm}, k=3)

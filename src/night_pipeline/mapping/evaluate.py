@@ -2,8 +2,10 @@
 
 A query without a pose has infinite errors: it counts against every threshold and pulls the
 median up, as a failure should; its errors *with fallback* are those of hloc's fallback pose (its
-top retrieved map frame's), for shares comparable with published ones. Intervals resample *places*
-(``place_id`` of the data split), since neighbouring frames of one place succeed or fail together.
+top retrieved map frame's), for shares comparable with published ones. Intervals treat *places*
+(``place_id`` of the data split) as the independent units, since neighbouring frames of one place
+succeed or fail together; with 4 to 24 places they use small-sample cluster methods whose coverage
+``tests/evaluation/test_interval_coverage.py`` checks by simulation.
 """
 
 from __future__ import annotations
@@ -17,18 +19,20 @@ import pandas as pd
 
 from night_pipeline import checks
 from night_pipeline.evaluation.statistics import (
+    MIN_WILCOXON_GROUPS,
     Resampling,
-    grouped_bootstrap_ci,
+    cluster_t_interval,
+    cluster_wilson_interval,
+    group_wilcoxon_p,
     grouped_bootstrap_interval,
-    paired_comparison,
 )
-from night_pipeline.localization.errors import pose_errors, share_within, threshold_label
+from night_pipeline.localization.errors import pose_errors, threshold_label
 from night_pipeline.mapping.localize import FAILURE_REASONS, NOT_CONVERTED, POSE
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-KEYS = ["traversal", "retrieval", "input"]
+KEYS = ["features", "traversal", "retrieval", "input"]
 
 
 def pose_error_columns(predicted: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
@@ -61,26 +65,32 @@ def summarise_localization(
     comparison_threshold: Sequence[float] = (0.5, 5.0),
     **bootstrap: Any,
 ) -> pd.DataFrame:
-    """One row per (traversal, retrieval, input): frames queried, ``images`` (those the input had
+    """One row per (features, traversal, retrieval, input), ``features`` the map's configuration
+    the input was localized against: frames queried, ``images`` (those the input had
     an image of), places, failures by reason, median errors with intervals resampled by place, the
-    share within each threshold (with its interval for ``comparison_threshold``) and with hloc's
+    share within each threshold with its interval over places
+    (:func:`~night_pipeline.evaluation.statistics.cluster_wilson_interval`) and with hloc's
     fallback pose for failed queries (``*_with_fallback``, comparable with published (5 m, 10°)
     shares), and for every input a paired comparison on the same frames against each of
     ``references`` (inputs named in advance): the difference in the share within
-    ``comparison_threshold``, its place-resampled interval and a Wilcoxon test over places.
-    ``bootstrap``: ``n_boot`` (1000), ``confidence`` (0.95), ``seed`` (0)."""
+    ``comparison_threshold``, its interval over places
+    (:func:`~night_pipeline.evaluation.statistics.cluster_t_interval`) and a Wilcoxon test over
+    places (NaN below :data:`~night_pipeline.evaluation.statistics.MIN_WILCOXON_GROUPS` places,
+    where no p below 0.05 is possible). ``bootstrap``: ``n_boot`` (1000), ``confidence`` (0.95),
+    ``seed`` (0); the bootstrap serves the medians only."""
     b = checks.with_defaults(
         {"n_boot": 1000, "confidence": 0.95, "seed": 0}, bootstrap, "map_localization.evaluation"
     )
-    resampling = Resampling(int(b["n_boot"]), float(b["confidence"]), int(b["seed"]))
+    level = float(b["confidence"])
+    resampling = Resampling(int(b["n_boot"]), level, int(b["seed"]))
     m, d = (float(v) for v in comparison_threshold)
-    label = threshold_label(m, d)
     df = per_frame.assign(_ok=_within(per_frame, m, d))
     rows = []
-    for (trav, retrieval, name), g in df.groupby(KEYS, sort=True):
+    for (features, trav, retrieval, name), g in df.groupby(KEYS, sort=True):
         failed = g["status"] != "localized"
         reasons = g.loc[failed, "reason"].value_counts()
         row = {
+            "features": features,
             "traversal": trav,
             "retrieval": retrieval,
             "input": name,
@@ -94,23 +104,27 @@ def summarise_localization(
         for col, short in (("translation_error_m", "translation_m"), ("rotation_error_deg", "rotation_deg")):
             med, lo, hi = grouped_bootstrap_interval(g[col], g["place_id"], np.median, resampling)
             row[f"median_{short}"], row[f"median_{short}_lo"], row[f"median_{short}_hi"] = med, lo, hi
-        row.update(share_within(g["translation_error_m"], g["rotation_error_deg"], thresholds))
-        _, lo, hi = grouped_bootstrap_ci(g["_ok"], g["place_id"], resampling)
-        row[f"{label}_lo"], row[f"{label}_hi"] = lo, hi
+        for tm, td in thresholds:
+            label = threshold_label(float(tm), float(td))
+            share, lo, hi = cluster_wilson_interval(_within(g, tm, td), g["place_id"], level)
+            row[label], row[f"{label}_lo"], row[f"{label}_hi"] = share, lo, hi
         for tm, td in thresholds:
             row[f"{threshold_label(float(tm), float(td))}_with_fallback"] = float(
                 _within(g, tm, td, fallback=True).mean()
             )
         for ref in references:
-            other = df[(df["traversal"] == trav) & (df["retrieval"] == retrieval) & (df["input"] == ref)]
+            same = (df["features"] == features) & (df["traversal"] == trav) & (df["retrieval"] == retrieval)
+            other = df[same & (df["input"] == ref)]
             if not len(other):
                 continue
             both = g.merge(other[["frame_id", "_ok"]], on="frame_id", suffixes=("", "_ref"))
-            cmp = paired_comparison(both["_ok"], both["_ok_ref"], both["place_id"], resampling)
+            diff = (both["_ok"] - both["_ok_ref"]).to_numpy(float)
             key = "vs_" + re.sub(r"[^0-9a-z]+", "_", ref.lower()).strip("_")
-            row[f"{key}_difference"] = cmp["mean_difference"]
-            row[f"{key}_lo"], row[f"{key}_hi"] = cmp["ci_low"], cmp["ci_high"]
-            row[f"{key}_wilcoxon_p"] = cmp["wilcoxon_p"]
+            places = both["place_id"].to_numpy()
+            row[f"{key}_difference"], row[f"{key}_lo"], row[f"{key}_hi"] = cluster_t_interval(
+                diff, places, level
+            )
+            row[f"{key}_wilcoxon_p"] = group_wilcoxon_p(diff, places, MIN_WILCOXON_GROUPS)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -118,8 +132,9 @@ def summarise_localization(
 def cumulative_error_figure(
     per_frame: pd.DataFrame, *, retrieval: str = "global", max_error_m: float = 20.0
 ) -> Figure:
-    """Share of frames localized within a translation error, one curve per input, one panel per
-    traversal (frames without a pose never reach any threshold)."""
+    """Share of frames localized within a translation error, one curve per input (and map's
+    feature configuration, when there are several), one panel per traversal (frames without a pose
+    never reach any threshold)."""
     import matplotlib.pyplot as plt
 
     df = per_frame[per_frame["retrieval"] == retrieval]
@@ -127,9 +142,11 @@ def cumulative_error_figure(
     fig, axes = plt.subplots(1, len(travs), figsize=(7.8 * len(travs), 3.8), squeeze=False)
     grid = np.logspace(-2, np.log10(max_error_m), 200)
     for ax, trav in zip(axes[0], travs, strict=True):
-        for name, g in df[df["traversal"] == trav].groupby("input", sort=True):
+        several = df["features"].nunique() > 1
+        for (features, name), g in df[df["traversal"] == trav].groupby(["features", "input"], sort=True):
             err = np.sort(g["translation_error_m"].to_numpy(float))
-            ax.plot(grid, np.searchsorted(err, grid, side="right") / max(1, len(err)), label=name)
+            label = f"{name} ({features})" if several else name
+            ax.plot(grid, np.searchsorted(err, grid, side="right") / max(1, len(err)), label=label)
         ax.set_xscale("log")
         ax.set_xlabel("translation error (m)")
         ax.set_ylabel("share of frames within")
@@ -142,7 +159,7 @@ def cumulative_error_figure(
 
 
 def per_frame_errors(records: pd.DataFrame, frames: pd.DataFrame) -> pd.DataFrame:
-    """Localization records (one per query and retrieval) joined to their frames (traversal,
+    """Localization records (one per query, map and retrieval) joined to their frames (traversal,
     condition, place, true pose), with ``pred_*`` pose columns and the errors."""
     cols = ["frame_id", "traversal", "condition", "place_id", *POSE]
     table = records.rename(columns={c: f"pred_{c}" for c in POSE}).merge(
@@ -158,5 +175,16 @@ def per_frame_errors(records: pd.DataFrame, frames: pd.DataFrame) -> pd.DataFram
         errors["translation_error_with_fallback_m"] = with_fallback["translation_error_m"].to_numpy()
         errors["rotation_error_with_fallback_deg"] = with_fallback["rotation_error_deg"].to_numpy()
     table = table.drop(columns=POSE).join(errors)
-    lead = ["frame_id", "traversal", "condition", "place_id", "input", "retrieval", "status", "reason"]
+    lead = [
+        "frame_id",
+        "traversal",
+        "condition",
+        "place_id",
+        "features",
+        "input",
+        "retrieval",
+        "status",
+        "reason",
+    ]
+    lead = [c for c in lead if c in table]  # records of one map may have no features column
     return table[lead + [c for c in table.columns if c not in lead]]

@@ -9,7 +9,8 @@ never an exception; its record also holds hloc's fallback pose (that of its top 
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import json
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from typing import Any
@@ -20,7 +21,7 @@ import pandas as pd
 from night_pipeline import checks
 from night_pipeline.frames import read_frame
 from night_pipeline.geometry import rotation_to_quaternion
-from night_pipeline.mapping.features import LocalFeatures, extract, to_colmap
+from night_pipeline.mapping.features import LocalFeatures, check_matchable, conf_name, extract, to_colmap
 from night_pipeline.mapping.matching import match_features
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
 from night_pipeline.mapping.triangulation import colmap_camera
@@ -150,18 +151,21 @@ def localize(
 @dataclass(frozen=True)
 class Query:
     """One image to localize: a frame as it is (``path``) or as converted (``image``), with the
-    feature configuration to use, its true camera centre (for oracle retrieval only) and its own
-    GPS fix in metres at the map's GPS origin (``None``: no valid fix). ``not_converted``: the
-    input has no image of this frame (why, in words); the query then fails without any work."""
+    feature configuration to use (``None``: each map's own), its true camera centre (for oracle
+    retrieval only) and its own GPS fix in metres at the maps' GPS origin (``None``: no valid fix).
+    ``maps``: the names of the maps to localize it against (``None``: every one given).
+    ``not_converted``: the input has no image of this frame (why, in words); the query then fails
+    without any work."""
 
     frame_id: str
     input: str
-    features: dict
+    features: dict | None
     centre: tuple[float, float, float]
     path: str | None = None
     image: np.ndarray | None = None
     gps: tuple[float, float] | None = None
     not_converted: str | None = None
+    maps: tuple[str, ...] | None = None
 
 
 def check_retrievals(retrievals: Iterable[str]) -> list[str]:
@@ -175,78 +179,124 @@ def check_retrievals(retrievals: Iterable[str]) -> list[str]:
     return retrievals
 
 
+def as_maps(sfm: SfMMap | Mapping[str, SfMMap]) -> dict[str, SfMMap]:
+    """``{name: map}``: a mapping of maps as it is (e.g. :class:`~night_pipeline.mapping.sfm_map.SfMMaps`),
+    one map under its feature configuration's name."""
+    if isinstance(sfm, SfMMap):
+        return {conf_name(sfm.info["features"]): sfm}
+    return {str(name): sfm[name] for name in sfm}
+
+
+def _key(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
+
+
 def localize_query(
-    query: Query, sfm: SfMMap, map_gps: np.ndarray | None = None, **options: Any
+    query: Query,
+    sfm: SfMMap | Mapping[str, SfMMap],
+    map_gps: np.ndarray | Mapping[str, np.ndarray] | None = None,
+    **options: Any,
 ) -> list[dict]:
-    """Localize one query with each retrieval (``gps_prior``: the map frames whose fixes lie
-    nearest the query's own fix, ``map_gps`` the map frames' fixes as in :func:`retrieve_by_gps`;
-    ``global``: the map frames of most similar global descriptor, computed on the input as given
-    with the map's own descriptor settings; ``oracle``: the map frames nearest its true position).
-    One record per retrieval, with hloc's fallback pose (the top retrieved map frame's) when it
-    fails. A query without a fix fails GPS-prior retrieval with :data:`NO_GPS_FIX`; one that is
+    """Localize one query against each map (``sfm``: one map or ``{name: map}``, of which those
+    ``query.maps`` names) with each retrieval (``gps_prior``: the map frames whose fixes lie nearest
+    the query's own fix, ``map_gps`` the map frames' fixes as in :func:`retrieve_by_gps`, by map
+    name for several maps; ``global``: the map frames of most similar global descriptor, computed on
+    the input as given with the map's own descriptor settings; ``oracle``: the map frames nearest
+    its true position). The image is read once and its features extracted once per feature
+    configuration (the map's own unless ``query.features`` names one, which must be matchable
+    with the map's: :func:`~night_pipeline.mapping.features.check_matchable`), shared by every
+    retrieval and by maps of one configuration. One record per map and retrieval (``features``:
+    the map's name), with hloc's fallback pose (the top retrieved map frame's) when it fails. A
+    query without a fix fails GPS-prior retrieval with :data:`NO_GPS_FIX`; one that is
     ``not_converted`` fails every retrieval with :data:`NOT_CONVERTED`. ``options``: the keys of
     :data:`QUERY_DEFAULTS` (``k`` map frames retrieved; ``match`` and ``pose`` settings)."""
     o = checks.with_defaults(QUERY_DEFAULTS, options, "map_localization.localize")
     k = checks.integer("map_localization.localize.k", o["k"], 1)
     retrievals, match, pose = check_retrievals(o["retrievals"]), o["match"], o["pose"]
-    if query.not_converted is not None:
-        image, feats = None, None
-    else:
-        image = query.image if query.image is not None else read_frame(query.path)
-        check_size(image, sfm.intrinsics, f"query {query.input!r} of {query.frame_id}")
-        feats = extract(image, query.features)
-    poses = sfm.frames.set_index("frame_id")[POSE]
-
-    def retrieved(how: str) -> list[str]:
-        if how == "global":
-            return retrieve(sfm, global_descriptor(image, **sfm.info["retrieval"]), k)
-        if how == "oracle":
-            return retrieve_nearest(sfm, np.asarray(query.centre), k)
-        if query.gps is None or map_gps is None:
-            return []
-        return retrieve_by_gps(sfm, map_gps, np.asarray(query.gps), k)
-
-    out, cache = [], {}
-    for how in retrievals:
-        if feats is None:
-            frames, res = [], QueryResult("failed", NOT_CONVERTED)
-        else:
-            frames = retrieved(how)
-            res = (
-                localize(feats, sfm, frames, cache=cache, **(match or {}), **(pose or {}))
-                if frames
-                else QueryResult("failed", NO_GPS_FIX)
-            )
-        fallback = poses.loc[frames[0]].tolist() if frames and res.status != "localized" else [np.nan] * 7
-        out.append(
-            {
-                "frame_id": query.frame_id,
-                "input": query.input,
-                "retrieval": how,
-                "keypoints": len(feats) if feats is not None else 0,
-                "retrieved": " ".join(frames),
-                **res.record(),
-                **{f"fallback_{c}": float(v) for c, v in zip(POSE, fallback, strict=True)},
-            }
+    maps = as_maps(sfm)
+    names = list(maps) if query.maps is None else list(query.maps)
+    absent = [n for n in names if n not in maps]
+    if absent:
+        raise ValueError(
+            f"query {query.input!r} of {query.frame_id} names maps {absent}; the maps are {list(maps)}"
         )
+    if map_gps is not None and not isinstance(map_gps, Mapping):
+        map_gps = dict.fromkeys(maps, map_gps)
+    what = f"query {query.input!r} of {query.frame_id}"
+    image = None
+    if query.not_converted is None:
+        image = query.image if query.image is not None else read_frame(query.path)
+    extracted: dict[str, LocalFeatures] = {}  # by configuration: once per query
+    described: dict[str, np.ndarray] = {}  # global descriptors by their settings
+    out = []
+    for name in names:
+        m = maps[name]
+        conf = m.info["features"] if query.features is None else query.features
+        feats = None
+        if image is not None:
+            check_size(image, m.intrinsics, what)
+            check_matchable(conf, m.info["features"], what)
+            if _key(conf) not in extracted:
+                extracted[_key(conf)] = extract(image, conf)
+            feats = extracted[_key(conf)]
+        poses = m.frames.set_index("frame_id")[POSE]
+        gps = None if map_gps is None else map_gps.get(name)
+
+        def retrieved(how: str, m: SfMMap = m, gps: np.ndarray | None = gps) -> list[str]:
+            if how == "global":
+                settings = _key(m.info["retrieval"])
+                if settings not in described:
+                    described[settings] = global_descriptor(image, **m.info["retrieval"])
+                return retrieve(m, described[settings], k)
+            if how == "oracle":
+                return retrieve_nearest(m, np.asarray(query.centre), k)
+            if query.gps is None or gps is None:
+                return []
+            return retrieve_by_gps(m, gps, np.asarray(query.gps), k)
+
+        cache: dict = {}  # 2-D–3-D matches of this map's frames, shared by the retrievals
+        for how in retrievals:
+            if feats is None:
+                frames, res = [], QueryResult("failed", NOT_CONVERTED)
+            else:
+                frames = retrieved(how)
+                res = (
+                    localize(feats, m, frames, cache=cache, **(match or {}), **(pose or {}))
+                    if frames
+                    else QueryResult("failed", NO_GPS_FIX)
+                )
+            fallback = poses.loc[frames[0]].tolist() if frames and res.status != "localized" else [np.nan] * 7
+            out.append(
+                {
+                    "frame_id": query.frame_id,
+                    "input": query.input,
+                    "features": name,
+                    "retrieval": how,
+                    "keypoints": len(feats) if feats is not None else 0,
+                    "retrieved": " ".join(frames),
+                    **res.record(),
+                    **{f"fallback_{c}": float(v) for c, v in zip(POSE, fallback, strict=True)},
+                }
+            )
     return out
 
 
 def localize_queries(
     queries: Iterable[Query],
-    sfm: SfMMap,
+    sfm: SfMMap | Mapping[str, SfMMap],
     total: int | None = None,
-    map_gps: np.ndarray | None = None,
+    map_gps: np.ndarray | Mapping[str, np.ndarray] | None = None,
     **options: Any,
 ) -> pd.DataFrame:
-    """Every query localized (:func:`localize_query` with ``map_gps`` and ``options``) in order,
-    one row per query and retrieval; ``workers`` processes (1), ``chunksize`` queries per task (4)
-    and ``progress`` (a bar over ``total`` queries) are taken from ``options`` first."""
+    """Every query localized (:func:`localize_query` against ``sfm``, one map or ``{name: map}``,
+    with ``map_gps`` and ``options``) in order, one row per query, map and retrieval; ``workers``
+    processes (1), ``chunksize`` queries per task (4) and ``progress`` (a bar over ``total``
+    queries) are taken from ``options`` first."""
     workers, chunksize = options.pop("workers", 1), options.pop("chunksize", 4)
     progress = options.pop("progress", True)
     bar = {"total": total, "desc": "map localization", "unit": "query", "disable": not progress}
     per_query = ordered_map(
-        partial(localize_query, sfm=sfm, map_gps=map_gps, **options),
+        partial(localize_query, sfm=as_maps(sfm), map_gps=map_gps, **options),
         queries,
         workers=workers,
         chunksize=chunksize,

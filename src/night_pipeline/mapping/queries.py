@@ -13,6 +13,7 @@ on the same frames.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,8 +23,8 @@ import numpy as np
 import pandas as pd
 
 from night_pipeline import checks
-from night_pipeline.mapping.features import resolve_conf
-from night_pipeline.mapping.localize import Query
+from night_pipeline.mapping.features import check_matchable, resolve_conf
+from night_pipeline.mapping.localize import Query, as_maps
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
 from night_pipeline.pairing.candidates import fixes_to_metres
 from night_pipeline.pairing.pairing import gps_origin
@@ -31,6 +32,8 @@ from night_pipeline.translation.compose import by_method, paste_patches
 
 DAY = "day as is"
 NIGHT = "night as is"
+
+log = logging.getLogger(__name__)
 
 
 def converted_input(method: str) -> str:
@@ -94,7 +97,7 @@ def _composite_source(fid: str, spec: Mapping[str, str], converted: Mapping[str,
 def query_inputs(
     frames: pd.DataFrame,
     *,
-    features: str,
+    features: str | dict | None,
     methods: Mapping[str, set[str]],
     baselines: Mapping[str, str],
     composites: Mapping[str, Mapping[str, str]],
@@ -102,7 +105,8 @@ def query_inputs(
     """``(frame_id, input name, source, feature configuration)`` for every query. The source is
     ``raw`` (the frame as it is), a method's name (its converted frame), a composite's spec
     ``{"frame": method, "patches": method}``, or :class:`NotConverted` where the input has no image
-    of the frame. Day frames get ``day as is`` only; night frames every input; ``baselines`` maps a
+    of the frame; the configuration is ``features`` (``None``: each map's own) or a baseline's.
+    Day frames get ``day as is`` only; night frames every input; ``baselines`` maps a
     baseline's name to its feature configuration; a composite needs a frame of its ``frame`` and
     (when compared) its ``patches`` method."""
     out: list[tuple] = []
@@ -145,17 +149,18 @@ class QuerySources:
 
 
 def build_queries(frames: pd.DataFrame, inputs: list[tuple], sources: QuerySources) -> Iterator[Query]:
-    """:class:`Query` objects for ``inputs`` (from :func:`query_inputs`), converted images loaded
-    one at a time as the queries are consumed (raw frames are read by the worker)."""
+    """:class:`Query` objects for ``inputs`` (from :func:`plan_queries`, or :func:`query_inputs`'
+    tuples for every map), converted images loaded one at a time as the queries are consumed (raw
+    frames are read by the worker); a configuration ``None`` is each map's own."""
     raw_root, converted_frames = sources.raw_root, sources.converted_frames
     converted_patches, patches = sources.converted_patches, sources.patches
     rows = frames.set_index("frame_id")
-    for fid, name, source, conf in inputs:
+    for fid, name, source, conf, *on in inputs:
         r = rows.loc[fid]
         centre = (float(r["x"]), float(r["y"]), float(r["z"]))
         gps = (float(r["gps_east"]), float(r["gps_north"])) if "gps_east" in r else (np.nan, np.nan)
-        at = {"gps": gps if np.isfinite(gps).all() else None}
-        feats = resolve_conf(conf)
+        at = {"gps": gps if np.isfinite(gps).all() else None, "maps": tuple(on[0]) if on else None}
+        feats = None if conf is None else resolve_conf(conf)
         if isinstance(source, NotConverted):
             yield Query(fid, name, feats, centre, not_converted=source.why, **at)
         elif source == "raw":
@@ -190,7 +195,7 @@ def paste_converted_patches(
 
 # every setting of the query plan and its default (``map_localization.queries``)
 QUERY_DEFAULTS: dict[str, Any] = {
-    "features": None,  # None: the map's own configuration
+    "features": None,  # None: each map's own configuration
     "day_traversals": [],  # day traversals whose test frames are the day control
     "stride": 1,
     "methods": None,  # None: every method that converted frames
@@ -201,19 +206,39 @@ QUERY_DEFAULTS: dict[str, Any] = {
 
 
 def plan_queries(
-    frame_index: pd.DataFrame, data_split: pd.DataFrame, converted_frames: Mapping, sfm: SfMMap, **conf: Any
+    frame_index: pd.DataFrame,
+    data_split: pd.DataFrame,
+    converted_frames: Mapping,
+    sfm: SfMMap | Mapping[str, SfMMap],
+    **conf: Any,
 ) -> tuple[pd.DataFrame, list[tuple]]:
     """The query frames (:func:`select_query_frames`, with each frame's GPS fix in metres at the
-    map's origin, :func:`gps_metres`) and their inputs (:func:`query_inputs`); ``conf``: any key
-    of :data:`QUERY_DEFAULTS`.
+    maps' origin, :func:`gps_metres`) and their inputs: :func:`query_inputs`' tuples with the
+    names of the maps each is localized against appended; ``sfm``: one map or ``{name: map}``
+    (one per feature configuration, :class:`~night_pipeline.mapping.sfm_map.SfMMaps`); ``conf``:
+    any key of :data:`QUERY_DEFAULTS`.
 
     Every night frame of the split is queried with every input (an input without an image of it
-    fails, see the module's docstring), so every input is tested on the same frames. ``features``
-    defaults to the map's own configuration (baselines name theirs). Frames of a size other than
-    the map camera's stop the run here, before any work."""
+    fails, see the module's docstring), so every input is tested on the same frames, against every
+    map. ``features`` (``None``) leaves each map its own configuration, which it then must match
+    (:func:`~night_pipeline.mapping.features.check_matchable`); a baseline is localized against
+    the maps its configuration can match (an ORB map cannot be queried with SIFT), and one that
+    matches none is left out with a log line. Frames of a size other than the maps' camera's stop
+    the run here, before any work."""
     c = checks.with_defaults(QUERY_DEFAULTS, conf, "map_localization.queries")
     methods, baselines, composites, features = c["methods"], c["baselines"], c["composites"], c["features"]
-    intrinsics = sfm.intrinsics
+    maps = as_maps(sfm)
+    if not maps:
+        raise ValueError("map_localization: no map to localize against (sfm_maps is empty)")
+    intrinsics = next(iter(maps.values())).intrinsics
+    for name, m in maps.items():
+        if m.intrinsics != intrinsics:
+            raise ValueError(
+                f"map_localization: the maps' cameras differ ({name}: {m.intrinsics}, "
+                f"{next(iter(maps))}: {intrinsics}); maps of one traversal share its camera"
+            )
+        if features is not None:
+            check_matchable(features, m.info["features"], f"map_localization.queries.features (map {name})")
     per_method = split_converted_keys(converted_frames)
     unknown = sorted(set().union(*per_method.values()) - set(frame_index["frame_id"]))
     if unknown:
@@ -251,28 +276,44 @@ def plan_queries(
             f"{intrinsics.width}x{intrinsics.height} px"
         )
     for method, ids in per_method.items():
-        first = sorted(ids & set(frames["frame_id"]))[:1]
-        for fid in first:
+        first_id = sorted(ids & set(frames["frame_id"]))[:1]
+        for fid in first_id:
             image = np.asarray(_value(converted_frames[f"{method}/{fid}"]))
             check_size(image, intrinsics, f"converted frame {method}/{fid}")
+    on = {}  # the maps each baseline is localized against (every other input: every map)
+    for name, bconf in dict(baselines or {}).items():
+        on[baseline_input(name)] = tuple(n for n, m in maps.items() if _matchable(bconf, m.info["features"]))
+        if not on[baseline_input(name)]:
+            log.info("map_localization: baseline %r matches no map (%s): left out", name, list(maps))
     inputs = query_inputs(
         frames,
-        features=features or sfm.info["features"],
+        features=features,
         methods=per_method,
-        baselines=dict(baselines or {}),
+        baselines={n: b for n, b in dict(baselines or {}).items() if on[baseline_input(n)]},
         composites=composites,
     )
-    origin = map_gps_origin(frame_index, sfm)
-    east_north = gps_metres(frames, origin)
+    inputs = [(*row, on.get(row[1], tuple(maps))) for row in inputs]
+    east_north = gps_metres(frames, map_gps_origin(frame_index, maps))
     return frames.assign(gps_east=east_north[:, 0], gps_north=east_north[:, 1]), inputs
 
 
-def map_gps_origin(frame_index: pd.DataFrame, sfm: SfMMap) -> tuple[float, float] | None:
-    """The origin GPS-prior retrieval projects fixes at: the mean valid fix of the map's frames
-    (``None`` when none has one, or ``frame_index`` has no GPS)."""
+def _matchable(conf: str | dict, map_conf: str | dict) -> bool:
+    try:
+        check_matchable(conf, map_conf, "a baseline")
+    except ValueError:
+        return False
+    return True
+
+
+def map_gps_origin(
+    frame_index: pd.DataFrame, sfm: SfMMap | Mapping[str, SfMMap]
+) -> tuple[float, float] | None:
+    """The origin GPS-prior retrieval projects fixes at: the mean valid fix of the maps' frames
+    (one map or ``{name: map}``; ``None`` when none has one, or ``frame_index`` has no GPS)."""
     if not {"latitude", "longitude", "gps_valid"} <= set(frame_index.columns):
         return None
-    rows = frame_index[frame_index["frame_id"].isin(sfm.frames["frame_id"])]
+    ids = set().union(*(set(m.frames["frame_id"]) for m in as_maps(sfm).values()))
+    rows = frame_index[frame_index["frame_id"].isin(ids)]
     return gps_origin(rows.assign(gps_valid=rows["gps_valid"].fillna(False).astype(bool)))
 
 
@@ -291,18 +332,25 @@ def gps_metres(frames: pd.DataFrame, origin: tuple[float, float] | None) -> np.n
     return out
 
 
-def map_gps_positions(frame_index: pd.DataFrame, sfm: SfMMap, retrievals=("gps_prior",)) -> np.ndarray | None:
-    """The map frames' own fixes in metres at :func:`map_gps_origin`, in the rows of ``sfm.frames``
-    (NaN without a valid fix), for GPS-prior retrieval; ``None`` when ``retrievals`` does not ask
-    for it. A map none of whose frames has a valid fix cannot be retrieved by GPS: a clear error."""
+def map_gps_positions(
+    frame_index: pd.DataFrame, sfm: SfMMap | Mapping[str, SfMMap], retrievals: Iterable[str] = ("gps_prior",)
+) -> dict[str, np.ndarray] | None:
+    """Each map's frames' own fixes (``{name: (N, 2)}``, one map or ``{name: map}``) in metres at
+    :func:`map_gps_origin`, in the rows of its ``frames`` (NaN without a valid fix), for GPS-prior
+    retrieval; ``None`` when ``retrievals`` does not ask for it. Maps none of whose frames has a
+    valid fix cannot be retrieved by GPS: a clear error."""
     if "gps_prior" not in retrievals:
         return None
-    origin = map_gps_origin(frame_index, sfm)
+    maps = as_maps(sfm)
+    origin = map_gps_origin(frame_index, maps)
     if origin is None:
-        name = sfm.info.get("statistics", {}).get("name", "its traversal")
+        name = next(iter(maps.values())).info.get("statistics", {}).get("name", "its traversal")
         raise ValueError(
-            f"map_localization.localize.retrievals names gps_prior, but no frame of the map "
+            f"map_localization.localize.retrievals names gps_prior, but no frame of the maps "
             f"({name}) has a valid GPS fix in frame_index"
         )
-    rows = sfm.frames[["frame_id"]].merge(frame_index, on="frame_id", how="left", validate="one_to_one")
-    return gps_metres(rows, origin)
+    out = {}
+    for name, m in maps.items():
+        rows = m.frames[["frame_id"]].merge(frame_index, on="frame_id", how="left", validate="one_to_one")
+        out[name] = gps_metres(rows, origin)
+    return out

@@ -69,7 +69,7 @@ def run_params(test_parameters, scene, wall):
 def per_frame(wall_map, scene, run_params):
     sfm, _ = wall_map
     return localize_on_map(
-        sfm,
+        {"sift": sfm},  # as the catalog's sfm_maps loads: configuration name -> map
         scene["frame_index"],
         scene["split"],
         scene["converted"],
@@ -80,6 +80,7 @@ def per_frame(wall_map, scene, run_params):
 
 
 def test_every_input_is_localized_from_its_own_pixels(per_frame):
+    assert set(per_frame["features"]) == {"sift"}
     by_input = per_frame.groupby("input")
     assert set(by_input.groups) == {
         "day as is",
@@ -193,3 +194,74 @@ def test_summary_compares_each_input_with_the_references_on_the_same_frames(per_
     assert table.loc[("global", "night as is"), "failures"] == 3
     assert table.loc[("oracle", "day as is"), "within_0.25m_2deg"] == 1.0
     assert len(figure.axes) == 2  # one panel per traversal
+
+
+@pytest.fixture(scope="module")
+def orb_map(wall_scene, wall, tmp_path_factory):
+    from night_pipeline.mapping.sfm_map import SfMMap, build_map
+
+    out = tmp_path_factory.mktemp("wall_orb_map") / "map"
+    build_map(
+        wall_scene["frames"],
+        wall_scene["root"],
+        wall.INTRINSICS,
+        out,
+        features={"base": "orb", "max_keypoints": 2000},
+        min_points=100,
+        progress=False,
+        name="day_1",
+    )
+    return SfMMap(out)
+
+
+def test_every_input_is_localized_against_every_map_with_the_maps_features(
+    wall_map, orb_map, scene, run_params
+):
+    """A SIFT and an ORB map: each input is queried against both with the map's own features (the
+    features column names the map); the SIFT baseline only against the SIFT map; one pose file
+    per map, input and retrieval."""
+    from night_pipeline.pipelines.map_localization.nodes import map_localization_poses
+
+    sfm, _ = wall_map
+    params = copy.deepcopy(run_params)
+    params["queries"].update(methods=["clahe"], composites={})
+    params["localize"]["retrievals"] = ["oracle"]
+    per_frame = localize_on_map(
+        {"sift": sfm, "orb": orb_map},
+        scene["frame_index"],
+        scene["split"],
+        scene["converted"],
+        scene["converted_patches"],
+        scene["patches"],
+        params,
+    )
+    rows = per_frame.groupby(["features", "input"]).size().to_dict()
+    assert rows == {
+        ("orb", "day as is"): 4,
+        ("orb", "night as is"): 3,
+        ("orb", "night → clahe"): 3,
+        ("sift", "day as is"): 4,
+        ("sift", "night as is"): 3,
+        ("sift", "night as is, sift_dark"): 3,
+        ("sift", "night → clahe"): 3,
+    }
+    good = (per_frame["translation_error_m"] < 0.05) & (per_frame["rotation_error_deg"] < 0.5)
+    share = per_frame.assign(good=good).groupby(["features", "input"])["good"].mean()
+    assert share[("orb", "day as is")] == share[("orb", "night → clahe")] == 1.0
+    assert share[("sift", "night → clahe")] == 1.0
+    # ORB keypoints, not SIFT's, were matched to the ORB map
+    kp = per_frame[per_frame["input"] == "day as is"].pivot(
+        index="frame_id", columns="features", values="keypoints"
+    )
+    assert (kp["orb"] != kp["sift"]).all()
+    files = map_localization_poses(per_frame)
+    assert sorted(files) == [
+        "orb/day_as_is/oracle/poses",
+        "orb/night_as_is/oracle/poses",
+        "orb/night_clahe/oracle/poses",
+        "sift/day_as_is/oracle/poses",
+        "sift/night_as_is/oracle/poses",
+        "sift/night_as_is_sift_dark/oracle/poses",
+        "sift/night_clahe/oracle/poses",
+    ]
+    assert len(files["orb/day_as_is/oracle/poses"].splitlines()) == 4

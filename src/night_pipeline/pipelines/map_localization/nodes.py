@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
+from night_pipeline.formats.poses_file import submission_files
 from night_pipeline.mapping.evaluate import cumulative_error_figure, per_frame_errors, summarise_localization
 from night_pipeline.mapping.localize import RETRIEVALS, localize_queries
 from night_pipeline.mapping.queries import QuerySources, build_queries, map_gps_positions, plan_queries
@@ -17,7 +18,7 @@ if TYPE_CHECKING:
 
 
 def localize_on_map(
-    sfm_map: SfMMap,
+    sfm_maps: Mapping[str, SfMMap],
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
     converted_frames: Mapping,
@@ -26,14 +27,26 @@ def localize_on_map(
     params: dict,
 ) -> pd.DataFrame:
     """The day control and every night test frame, as it is, with each feature-level baseline and
-    as each translation method (and composite) converted it, localized against the day map; one
-    row per frame, input and retrieval, with its errors."""
-    frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_map, **params["queries"])
+    as each translation method (and composite) converted it, localized against each day map (one
+    per feature configuration, queries with the map's configuration); one row per frame, map,
+    input and retrieval, with its errors."""
+    frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_maps, **params["queries"])
     sources = QuerySources(params["raw_root"], converted_frames, converted_patches, patches)
     queries = build_queries(frames, inputs, sources)
-    map_gps = map_gps_positions(frame_index, sfm_map, params["localize"].get("retrievals", RETRIEVALS))
-    records = localize_queries(queries, sfm_map, total=len(inputs), map_gps=map_gps, **params["localize"])
+    map_gps = map_gps_positions(frame_index, sfm_maps, params["localize"].get("retrievals", RETRIEVALS))
+    records = localize_queries(queries, sfm_maps, total=len(inputs), map_gps=map_gps, **params["localize"])
     return per_frame_errors(records, frames)
+
+
+def map_localization_poses(map_localization_errors: pd.DataFrame) -> dict[str, str]:
+    """The benchmark's submission file (world → camera) of every map, input and retrieval,
+    keyed ``<features>/<input>/<retrieval>/poses``
+    (:func:`~night_pipeline.formats.poses_file.submission_files` per map's configuration)."""
+    return {
+        f"{features}/{key}": text
+        for features, g in map_localization_errors.groupby("features", sort=True)
+        for key, text in submission_files(g).items()
+    }
 
 
 def summarise_map_localization(

@@ -1,16 +1,20 @@
-"""The ``map_localization`` pipeline: day and night test frames localized against the day map,
-night frames as they are, with feature-level baselines and as every translation method converted
-them, once per evaluation protocol, and the protocols' tables stacked."""
+"""The ``map_localization`` pipeline: day and night test frames localized against the day maps
+(one per feature configuration), night frames as they are, with feature-level baselines and as
+every translation method converted them, once per evaluation protocol; the protocols' tables
+stacked, and the benchmark's pose files per map, input and retrieval."""
 
 from kedro.pipeline import Node, Pipeline
 
-from night_pipeline.formats.poses_file import submission_files
 from night_pipeline.parallel import MULTICORE
-from night_pipeline.pipelines.map_localization.nodes import localize_on_map, summarise_map_localization
+from night_pipeline.pipelines.map_localization.nodes import (
+    localize_on_map,
+    map_localization_poses,
+    summarise_map_localization,
+)
 from night_pipeline.pipelines.protocol_namespaces import per_protocol, stack_node
 from night_pipeline.protocols import PROTOCOLS
 
-SHARED_INPUTS = {"sfm_map", "frame_index"}
+SHARED_INPUTS = {"sfm_maps", "frame_index"}
 PARAMETERS = {"params:map_localization.run", "params:map_localization.evaluation"}
 
 
@@ -20,7 +24,7 @@ def protocol_pipeline() -> Pipeline:
             Node(
                 localize_on_map,
                 [
-                    "sfm_map",
+                    "sfm_maps",
                     "frame_index",
                     "protocol_split",
                     "converted_frames",
@@ -39,7 +43,7 @@ def protocol_pipeline() -> Pipeline:
                 name="summarise_map_localization",
             ),
             Node(
-                submission_files,
+                map_localization_poses,
                 "map_localization_errors",
                 "map_localization_poses",
                 name="write_map_localization_poses",
