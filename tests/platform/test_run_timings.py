@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 
 import pytest
@@ -89,13 +90,23 @@ def test_the_committed_base_run_keeps_the_readme_budgets():
     assert [r for r in report if r["stage"] in complete and not r["within"]] == []
 
 
-@pytest.mark.skipif(not BASE_TIMINGS.is_file(), reason="no conf/base run in data/ (run `kedro run --full`)")
 def test_a_full_base_run_keeps_the_stage_budgets():
-    with open(BASE_TIMINGS) as fh:
+    """A run of one's own, named on purpose (``NIGHT_PIPELINE_RUN_TIMINGS=data/08_reporting/
+    run_timings.csv`` after ``kedro run --full``): whatever run data/ happens to hold (stale, partial,
+    another profile's) decides nothing. Named, the file must exist and have run every stage in full."""
+    named = os.environ.get("NIGHT_PIPELINE_RUN_TIMINGS")
+    if not named:
+        pytest.skip(f"set NIGHT_PIPELINE_RUN_TIMINGS (e.g. {BASE_TIMINGS}) to check a run of your own")
+    path = Path(named) if Path(named).is_absolute() else PROJECT_ROOT / named
+    assert path.is_file(), f"NIGHT_PIPELINE_RUN_TIMINGS names {path}, which does not exist"
+    with open(path) as fh:
         rows = list(csv.DictReader(fh))
-    report = compare_with_budgets(rows, parse_stage_budgets(README.read_text()))
-    complete = [r for r in report if r["complete"] and r["budget_s"] is not None]
-    if not complete:
-        pytest.skip("the last base run skipped nodes: totals need `kedro run --full`")
-    over = [r for r in complete if not r["within"]]
+    budgets = parse_stage_budgets(README.read_text())
+    report = compare_with_budgets(rows, budgets)
+    budgeted = [r for r in report if r["budget_s"] is not None]
+    absent = sorted(set(budgets) - {r["stage"] for r in budgeted})
+    assert not absent, f"{path}: no row of the budgeted stage(s) {absent}: not a full conf/base run"
+    partial = [r["stage"] for r in budgeted if not r["complete"]]
+    assert not partial, f"{path}: stages {partial} skipped nodes; their totals need `kedro run --full`"
+    over = [r for r in budgeted if not r["within"]]
     assert not over, over
