@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from night_pipeline.atomic import write_bytes
+from night_pipeline.checkpoints import CheckpointError, read_checkpoint
 
 logger = logging.getLogger(__name__)
 
@@ -42,12 +43,27 @@ class RunOptions:
         return Path(self.checkpoint_dir) / name if self.checkpoint_dir is not None else None
 
 
-def load_checkpoint(path: Path | None, fingerprint: str, map_location: Any = "cpu") -> dict | None:
+def load_checkpoint(
+    path: Path | None, fingerprint: str, map_location: Any = "cpu", parameter: str = "checkpoint_dir"
+) -> dict | None:
     """The state saved at ``path`` when it was written under ``fingerprint`` (the run's parameters
-    and data); ``None`` when there is none, or (with a warning) when it belongs to another run."""
+    and data); ``None`` when there is none, or (with a warning) when it belongs to another run.
+
+    A file there that is not a checkpoint of this project is a ``CheckpointError`` naming it and
+    ``parameter`` (the folder's parameter). It is read with ``weights_only=False`` (it holds the
+    generators' states): only a run of the project writes it, under a fingerprint.
+    """
     if path is None or not path.is_file():
         return None
-    state = torch.load(path, map_location=map_location, weights_only=False)
+    remedy = "; delete it, or set resume: false, to start afresh"
+    try:
+        state = read_checkpoint(path, parameter, map_location=map_location, weights_only=False)
+    except CheckpointError as err:
+        raise CheckpointError(path, parameter, err.problem + remedy) from err.__cause__
+    if not isinstance(state, dict):
+        raise CheckpointError(
+            path, parameter, f"holds a {type(state).__name__}, not a training checkpoint{remedy}"
+        )
     if state.get("fingerprint") != fingerprint:
         logger.warning("Checkpoint %s was written for other parameters or data; starting afresh", path)
         return None

@@ -33,6 +33,7 @@ import torchvision
 from torch import nn
 
 from night_pipeline import checks
+from night_pipeline.checkpoints import CheckpointError, load_state, read_checkpoint
 
 BACKBONES = ("googlenet", "resnet18", "resnet34", "resnet50", "resnet152")
 BUILDER = "night_pipeline.localization.regressor.build_pose_regressor"
@@ -51,20 +52,24 @@ def _backbone(name: str) -> tuple[nn.Module, int]:
     return net, net.fc.in_features
 
 
-def _load_checkpoint(net: nn.Module, path: str | Path) -> None:
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"localization: backbone checkpoint {path} does not exist")
-    state = torch.load(path, map_location="cpu", weights_only=True)
+def _load_checkpoint(net: nn.Module, path: str | Path, backbone: str) -> None:
+    """The backbone's local torchvision weights, or a ``CheckpointError`` naming the file and
+    ``localization.regressor.checkpoints.<backbone>``."""
+    parameter = f"localization.regressor.checkpoints.{backbone}"
+    state = read_checkpoint(path, parameter)
     if isinstance(state, dict) and "state_dict" in state and isinstance(state["state_dict"], dict):
         state = state["state_dict"]
+    if not isinstance(state, dict):
+        raise CheckpointError(path, parameter, f"holds a {type(state).__name__}, not a state_dict")
     state = {k: v for k, v in state.items() if not k.startswith(("fc.", "aux1.", "aux2."))}
-    missing, unexpected = net.load_state_dict(state, strict=False)
+    missing, unexpected = load_state(net, state, path, parameter, strict=False)
     missing = [k for k in missing if not k.startswith("fc.")]
     if missing or unexpected:
-        raise ValueError(
-            f"localization: checkpoint {path} does not fit the backbone "
-            f"(missing {missing[:5]}, unexpected {list(unexpected)[:5]})"
+        raise CheckpointError(
+            path,
+            parameter,
+            f"does not fit the {backbone} backbone "
+            f"(missing {missing[:5]}, unexpected {list(unexpected)[:5]})",
         )
 
 
@@ -166,7 +171,7 @@ def build_pose_regressor(
     output_offset, output_scale = h["output_offset"], h["output_scale"]
     net, features = _backbone(backbone)
     if checkpoint:
-        _load_checkpoint(net, checkpoint)
+        _load_checkpoint(net, checkpoint, backbone)
     _adapt_input_channels(net, backbone, int(in_channels))
     net.fc = nn.Identity()
     if backbone == "googlenet":

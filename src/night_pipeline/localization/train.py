@@ -109,7 +109,11 @@ def train_regressor(
     )
     ckpt = run.checkpoint_path(CHECKPOINT_NAME)
     start, history = 0, []
-    state = load_checkpoint(ckpt, fp, dev) if run.resume else None
+    state = (
+        load_checkpoint(ckpt, fp, dev, parameter="localization.regressor.checkpoint_dir")
+        if run.resume
+        else None
+    )
     if state is not None:
         model.load_state_dict(state["model"])
         loss_fn.load_state_dict(state["loss"])

@@ -12,7 +12,6 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-import torch
 from torch import nn
 from torchvision.models import resnet
 from torchvision.models.detection import MaskRCNN
@@ -23,6 +22,7 @@ from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
 from torchvision.ops import misc as misc_nn_ops
 
 from night_pipeline import checks
+from night_pipeline.checkpoints import CheckpointError, read_checkpoint
 from night_pipeline.segmentation.roi_pooling import thread_roi_pooling
 
 log = logging.getLogger(__name__)
@@ -170,14 +170,19 @@ def _mask_head(channels: int, layers: int, width: int) -> nn.Module:
     return MaskRCNNHeads(channels, [width] * layers, 1)
 
 
+# the parameter a model's weights come from; segmentation.steps puts the model's name in its place
+PRETRAINED_PARAMETER = "segmentation.models.<model>.model.pretrained_weights"
+
+
 def read_state_dict(path: str | Path) -> dict[str, Any]:
     """A local torchvision checkpoint's tensors (``weights_only=True``; a ``{"state_dict": ...}``
-    wrapper is opened), or an error naming the file."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"segmentation model: pretrained_weights {str(path)!r} is not a file")
-    state: Any = torch.load(path, map_location="cpu", weights_only=True)
-    return state["state_dict"] if isinstance(state, dict) and "state_dict" in state else state
+    wrapper is opened), or a :class:`~night_pipeline.checkpoints.CheckpointError` naming the file
+    and the parameter (a missing file: ``MissingCheckpoint``, a ``FileNotFoundError``)."""
+    state: Any = read_checkpoint(path, PRETRAINED_PARAMETER)
+    state = state["state_dict"] if isinstance(state, dict) and "state_dict" in state else state
+    if not isinstance(state, dict):
+        raise CheckpointError(path, PRETRAINED_PARAMETER, f"holds a {type(state).__name__}, not a state_dict")
+    return state
 
 
 def load_pretrained(model: MaskRCNN, path: str | Path) -> None:
@@ -193,9 +198,8 @@ def load_pretrained(model: MaskRCNN, path: str | Path) -> None:
     replaced = sorted(k for k, v in state.items() if k in own and own[k].shape != v.shape)
     missing = sorted(k for k in own if k not in state)
     if not kept:
-        raise ValueError(
-            f"segmentation model: no tensor of {str(path)!r} fits the configured model "
-            "(check backbone and norm)"
+        raise CheckpointError(
+            path, PRETRAINED_PARAMETER, "has no tensor that fits the model (check backbone and norm)"
         )
     model.load_state_dict(kept, strict=False)
     log.info(
@@ -250,9 +254,11 @@ def build_coco_maskrcnn(
         try:
             model.load_state_dict(state)
         except RuntimeError as exc:
-            raise ValueError(
-                f"segmentation model: {str(path)!r} is not a COCO checkpoint of torchvision's "
-                f"maskrcnn_resnet50_fpn{'' if version == 'v1' else '_v2'}: {str(exc)[:300]}"
+            raise CheckpointError(
+                path,
+                PRETRAINED_PARAMETER,
+                f"is not a COCO checkpoint of torchvision's "
+                f"maskrcnn_resnet50_fpn{'' if version == 'v1' else '_v2'}: {str(exc)[:300]}",
             ) from exc
     names: list[str | None] = [None] * 90
     for name in class_names:

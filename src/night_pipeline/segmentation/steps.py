@@ -7,6 +7,8 @@ modules that need torch are imported inside the functions that use them.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -112,6 +114,21 @@ class LabelledFrames:
     data_split: pd.DataFrame
 
 
+@contextlib.contextmanager
+def _weights_named(params: dict) -> Iterator[None]:
+    """A checkpoint error of the model's ``pretrained_weights`` under the parameter's full name."""
+    from night_pipeline.checkpoints import CheckpointError
+    from night_pipeline.segmentation.model import PRETRAINED_PARAMETER
+
+    try:
+        yield
+    except CheckpointError as err:
+        if err.parameter != PRETRAINED_PARAMETER:
+            raise
+        full = f"segmentation.models.{params['name']}.model.pretrained_weights"
+        raise err.for_parameter(full) from err.__cause__
+
+
 def detector_training_setup(
     frames: LabelledFrames, shared: dict, params: dict
 ) -> tuple[nn.Module, FrameDataset, TrainConfig]:
@@ -128,7 +145,8 @@ def detector_training_setup(
     coco_only = ("pretrained_label_set", "coco_version")
     model_params = {k: v for k, v in params["model"].items() if k not in coco_only}
     torch.manual_seed(int(params["train"].get("seed", 0)))  # the initial weights are part of the config
-    model = build_maskrcnn(classes, **model_params)
+    with _weights_named(params):
+        model = build_maskrcnn(classes, **model_params)
     train_cfg = dict(params["train"])
     crop = train_cfg.pop("crop", None)
     object_bias = float(train_cfg.pop("object_bias", 0.75))
@@ -158,9 +176,10 @@ def train_segmentation_model(frames: LabelledFrames, shared: dict, params: dict)
     version = model_params.pop("coco_version", "v1")
     if label_set == "coco":  # a user's COCO checkpoint, used as it is: inference only
         inference = {k: model_params.get(k) for k in ("box_score_thresh", "box_detections_per_img")}
-        return build_coco_maskrcnn(
-            classes, model_params.get("pretrained_weights"), version, **inference
-        ).eval()
+        with _weights_named(params):
+            return build_coco_maskrcnn(
+                classes, model_params.get("pretrained_weights"), version, **inference
+            ).eval()
     if label_set is not None:
         raise ValueError(
             f"segmentation.models.{params['name']}.model.pretrained_label_set must be null or "

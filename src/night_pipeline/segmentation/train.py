@@ -126,7 +126,11 @@ def train_detector(
     fp = fingerprint(config, model_config, [r.frame_id for r in dataset.records])
     ckpt_path = run.checkpoint_path(CHECKPOINT_NAME)
     start_epoch, history = 0, []
-    state = load_checkpoint(ckpt_path, fp, device) if run.resume else None
+    state = (
+        load_checkpoint(ckpt_path, fp, device, parameter="segmentation.checkpoint_dir")
+        if run.resume
+        else None
+    )
     if state is not None:
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])

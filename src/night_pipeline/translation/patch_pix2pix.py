@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from night_pipeline.checkpoints import load_state, read_checkpoint
 from night_pipeline.models import UnetGenerator, check_unet_input_size, unet_depth_for
 from night_pipeline.training import RunOptions, save_atomic, torch_threads
 from night_pipeline.translation.base import (
@@ -227,6 +228,7 @@ class PatchPix2Pix(Translator):
         g = UnetGenerator(
             c, c, int(state.get("depth", self.model_depth())), self.params["ngf"], self.params["use_dropout"]
         )
-        g.load_state_dict(torch.load(path / WEIGHTS_FILE, map_location="cpu", weights_only=True))
+        what = f"the {self.name} translator saved under {path}"  # the catalog's {protocol}.translators
+        load_state(g, read_checkpoint(path / WEIGHTS_FILE, what), path / WEIGHTS_FILE, what)
         mf = torch.channels_last if self.params["channels_last"] else torch.contiguous_format
         self.generator = g.to(self.device, memory_format=mf)

@@ -196,7 +196,11 @@ class Pix2PixTrainer:
         """
         n_total = int(self.config.n_epochs) + int(self.config.n_epochs_decay)
         ckpt_path = run.checkpoint_path(CHECKPOINT_FILE)
-        resumed = load_checkpoint(ckpt_path, fingerprint, self.device) if run.resume else None
+        resumed = (
+            load_checkpoint(ckpt_path, fingerprint, self.device, parameter="translation.checkpoint_dir")
+            if run.resume
+            else None
+        )
         n, batch_size = night.shape[0], int(self.config.batch_size)
         with torch.random.fork_rng(devices=fork_devices(self.device)):
             data_gen = torch.Generator()

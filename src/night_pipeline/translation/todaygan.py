@@ -23,6 +23,7 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
+from night_pipeline.checkpoints import load_state, read_checkpoint
 from night_pipeline.models import LuminanceGradientDiscriminator, TwoDomainGenerator, init_weights
 from night_pipeline.models.todaygan_generator import DAY, NIGHT
 from night_pipeline.training import load_checkpoint, rng_state, save_atomic, set_rng_state, torch_threads
@@ -200,7 +201,7 @@ class ToDayGAN(Translator):
             torch.manual_seed(self.seed + 1)
             start_epoch, self.history = 0, []
             ckpt = Path(checkpoint_dir) / CHECKPOINT_FILE if checkpoint_dir is not None else None
-            state = load_checkpoint(ckpt, fp, self.device)
+            state = load_checkpoint(ckpt, fp, self.device, parameter="translation.checkpoint_dir")
             if state is not None:
                 self.G.load_state_dict(state["G"])
                 self.D.load_state_dict(state["D"])
@@ -316,4 +317,6 @@ class ToDayGAN(Translator):
 
     def _load_state(self, path: Path, state: dict[str, Any]) -> None:
         self.G = self._build_generator()
-        self.G.load_state_dict(torch.load(path / WEIGHTS_FILE, map_location=self.device, weights_only=True))
+        what = f"the {self.name} translator saved under {path}"  # the catalog's {protocol}.translators
+        weights = read_checkpoint(path / WEIGHTS_FILE, what, map_location=self.device)
+        load_state(self.G, weights, path / WEIGHTS_FILE, what)
