@@ -24,6 +24,7 @@ map_localization:
     thresholds: [[0.25, 2.0], [0.5, 5.0], [5.0, 10.0]]   # (m, deg) of Aachen Day-Night / RobotCar Seasons
     comparison_threshold: [0.5, 5.0]
     references: [night as is, night → clahe]              # paired comparisons, fixed in advance
+    feature_reference: sift                               # every other map's rows against the SIFT map's (same input, frames)
     n_boot: 1000
     confidence: 0.95
     seed: 0

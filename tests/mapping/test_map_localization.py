@@ -191,6 +191,7 @@ def test_failures_count_as_infinite_errors_and_the_table_compares_on_the_same_fr
         thresholds=[[0.25, 2.0], [5.0, 10.0]],
         references=["b"],
         comparison_threshold=[0.25, 2.0],
+        feature_reference="sift",
         n_boot=200,
     )
     assert both[["features", "input"]].values.tolist() == [
@@ -205,6 +206,13 @@ def test_failures_count_as_infinite_errors_and_the_table_compares_on_the_same_fr
         orb.loc["a", "vs_b_difference"] == pytest.approx(-0.25) and orb.loc["b", "within_0.25m_2deg"] == 1.0
     )
     assert orb.loc["a", "frames"] == 4
+    # and each input on the orb map against the same input on the sift map (the feature reference)
+    assert (
+        orb.loc["b", "vs_sift_features_difference"] == 1.0
+        and orb.loc["a", "vs_sift_features_difference"] == 0
+    )
+    assert orb.loc["b", "vs_sift_features_lo"] <= 1.0 <= orb.loc["b", "vs_sift_features_hi"]
+    assert both.loc[both["features"] == "sift", "vs_sift_features_difference"].isna().all()
     table = both[both["features"] == "sift"].set_index("input")
     assert table.loc["a", "failures"] == 1 and table.loc["a", "failures_too_few_2d3d_matches"] == 1
     assert table.loc["a", "within_0.25m_2deg"] == 0.75 and table.loc["b", "within_0.25m_2deg"] == 0.0

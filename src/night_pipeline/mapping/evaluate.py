@@ -57,12 +57,28 @@ def _within(g: pd.DataFrame, metres: float, degrees: float, fallback: bool = Fal
     return ((g[t] <= metres) & (g[r] <= degrees)).to_numpy(float)
 
 
+def _slug(name: str) -> str:
+    return re.sub(r"[^0-9a-z]+", "_", str(name).lower()).strip("_")
+
+
+def _paired(g: pd.DataFrame, other: pd.DataFrame, key: str, level: float) -> dict[str, float]:
+    """``g``'s successes (``_ok``) minus ``other``'s on the frames both have: the mean difference,
+    its interval over places and the Wilcoxon p over places, as ``<key>_*`` columns."""
+    both = g.merge(other[["frame_id", "_ok"]], on="frame_id", suffixes=("", "_ref"))
+    diff = (both["_ok"] - both["_ok_ref"]).to_numpy(float)
+    places = both["place_id"].to_numpy()
+    mean, lo, hi = cluster_t_interval(diff, places, level)
+    p = group_wilcoxon_p(diff, places, MIN_WILCOXON_GROUPS)
+    return {f"{key}_difference": mean, f"{key}_lo": lo, f"{key}_hi": hi, f"{key}_wilcoxon_p": p}
+
+
 def summarise_localization(
     per_frame: pd.DataFrame,
     *,
     thresholds: Sequence[Sequence[float]],
     references: Sequence[str] = (),
     comparison_threshold: Sequence[float] = (0.5, 5.0),
+    feature_reference: str | None = None,
     **bootstrap: Any,
 ) -> pd.DataFrame:
     """One row per (features, traversal, retrieval, input), ``features`` the map's configuration
@@ -76,8 +92,10 @@ def summarise_localization(
     ``comparison_threshold``, its interval over places
     (:func:`~night_pipeline.evaluation.statistics.cluster_t_interval`) and a Wilcoxon test over
     places (NaN below :data:`~night_pipeline.evaluation.statistics.MIN_WILCOXON_GROUPS` places,
-    where no p below 0.05 is possible). ``bootstrap``: ``n_boot`` (1000), ``confidence`` (0.95),
-    ``seed`` (0); the bootstrap serves the medians only."""
+    where no p below 0.05 is possible); likewise, on another map than ``feature_reference``'s (a
+    feature configuration named in advance, e.g. ``sift``), the same input on the same frames
+    against that map (``vs_<reference>_features_*``). ``bootstrap``: ``n_boot`` (1000),
+    ``confidence`` (0.95), ``seed`` (0); the bootstrap serves the medians only."""
     b = checks.with_defaults(
         {"n_boot": 1000, "confidence": 0.95, "seed": 0}, bootstrap, "map_localization.evaluation"
     )
@@ -112,19 +130,15 @@ def summarise_localization(
             row[f"{threshold_label(float(tm), float(td))}_with_fallback"] = float(
                 _within(g, tm, td, fallback=True).mean()
             )
+        stratum = (df["traversal"] == trav) & (df["retrieval"] == retrieval)
         for ref in references:
-            same = (df["features"] == features) & (df["traversal"] == trav) & (df["retrieval"] == retrieval)
-            other = df[same & (df["input"] == ref)]
-            if not len(other):
-                continue
-            both = g.merge(other[["frame_id", "_ok"]], on="frame_id", suffixes=("", "_ref"))
-            diff = (both["_ok"] - both["_ok_ref"]).to_numpy(float)
-            key = "vs_" + re.sub(r"[^0-9a-z]+", "_", ref.lower()).strip("_")
-            places = both["place_id"].to_numpy()
-            row[f"{key}_difference"], row[f"{key}_lo"], row[f"{key}_hi"] = cluster_t_interval(
-                diff, places, level
-            )
-            row[f"{key}_wilcoxon_p"] = group_wilcoxon_p(diff, places, MIN_WILCOXON_GROUPS)
+            other = df[stratum & (df["features"] == features) & (df["input"] == ref)]
+            if len(other):
+                row.update(_paired(g, other, "vs_" + _slug(ref), level))
+        if feature_reference is not None and features != feature_reference:
+            other = df[stratum & (df["features"] == feature_reference) & (df["input"] == name)]
+            if len(other):
+                row.update(_paired(g, other, f"vs_{_slug(feature_reference)}_features", level))
         rows.append(row)
     return pd.DataFrame(rows)
 

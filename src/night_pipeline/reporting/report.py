@@ -46,8 +46,9 @@ FRAME_COLUMNS = [
 ]
 
 
-MAP_COLUMNS = ["protocol", "traversal", "retrieval", "input", "frames", "failures", "median_translation_m",
-               "median_translation_m_lo", "median_translation_m_hi", "median_rotation_deg"]
+MAP_COLUMNS = ["protocol", "features", "traversal", "retrieval", "input", "frames", "images", "failures",
+               "median_translation_m", "median_translation_m_lo", "median_translation_m_hi",
+               "median_rotation_deg"]
 
 
 def _fmt(value, digits: int = 2) -> str:

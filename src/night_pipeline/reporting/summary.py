@@ -119,9 +119,11 @@ def map_finding(map_localization: pd.DataFrame | None, threshold: str = "within_
     said = []
     for trav, group in rows.groupby("traversal"):
         best = group.sort_values(threshold, ascending=False).iloc[0]
-        as_is = group.loc[group["input"] == "night as is", threshold]
+        same = group["features"] == best["features"] if "features" in group else True  # one map's rows
+        as_is = group.loc[same & (group["input"] == "night as is"), threshold]
+        on = f" ({best['features']})" if "features" in group else ""
         said.append(
-            f"{trav}: {best['input']} {rounded(best[threshold])}"
+            f"{trav}: {best['input']}{on} {rounded(best[threshold])}"
             + (f" (as is {rounded(as_is.iloc[0])})" if len(as_is) else "")
         )
     limit = threshold.removeprefix("within_").replace("m_", " m, ").replace("deg", "°")

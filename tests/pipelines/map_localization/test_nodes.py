@@ -265,3 +265,23 @@ def test_every_input_is_localized_against_every_map_with_the_maps_features(
         "sift/night_clahe/oracle/poses",
     ]
     assert len(files["orb/day_as_is/oracle/poses"].splitlines()) == 4
+
+
+def test_the_reports_finding_names_the_map_of_the_best_input_and_its_own_as_is_share():
+    from night_pipeline.reporting.summary import map_finding
+
+    table = pd.DataFrame(
+        {
+            "features": ["sift", "sift", "aliked_lightglue", "aliked_lightglue"],
+            "traversal": "night_1",
+            "retrieval": "global",
+            "input": ["night as is", "night → clahe", "night as is", "night → clahe"],
+            "within_0.5m_5deg": [0.1, 0.5, 0.9, 0.8],
+        }
+    )
+    assert map_finding(table) == (
+        "Localized on the day map within (0.5 m, 5°), the best night input: "
+        "night_1: night as is (aliked_lightglue) 0.90 (as is 0.90)."
+    )
+    best_clahe = table.assign(**{"within_0.5m_5deg": [0.1, 0.5, 0.2, 0.95]})
+    assert map_finding(best_clahe).endswith("night_1: night → clahe (aliked_lightglue) 0.95 (as is 0.20).")
