@@ -103,3 +103,17 @@ def test_a_resume_checkpoint_names_the_folders_parameter_and_the_way_out(tmp_pat
         r"torch checkpoint: a text file.*delete it, or set resume: false",
     ):
         load_checkpoint(path, "fingerprint", parameter="segmentation.checkpoint_dir")
+
+
+def test_a_catalog_model_file_that_is_text_names_the_file(tmp_path):
+    from kedro.io.core import DatasetError
+
+    from night_pipeline.datasets.torch_model_dataset import TorchModelDataset
+
+    path = _text_file(tmp_path, "model.pt")
+    with pytest.raises(DatasetError) as err:  # Kedro's wrapper, naming the dataset
+        TorchModelDataset(filepath=str(path)).load()
+    assert str(err.value).endswith(
+        f"\nTorchModelDataset: checkpoint '{path}' is not a torch checkpoint: a text file of 17 bytes "
+        "starting 'not a checkpoint'; torch said UnpicklingError: Unsupported operand 110"
+    )

@@ -64,11 +64,11 @@ class TorchModelDataset(AbstractDataset["nn.Module", "nn.Module"]):
         return {"filepath": self._filepath, "protocol": self._protocol, "load_args": self._load_args}
 
     def load(self) -> nn.Module:
-        import torch
+        from night_pipeline.checkpoints import read_checkpoint  # names the file when it is no checkpoint
 
         path = get_filepath_str(self._filepath, self._protocol)
         with self._fs.open(path, "rb") as f:
-            payload = torch.load(io.BytesIO(f.read()), weights_only=True, **self._load_args)
+            payload = read_checkpoint(path, "TorchModelDataset", data=f.read(), **self._load_args)
         if not isinstance(payload, dict) or payload.get("format") != FORMAT:
             raise DatasetError(f"TorchModelDataset: {path} is not a {FORMAT} artefact")
         config = payload["config"]
