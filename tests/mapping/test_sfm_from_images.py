@@ -1,0 +1,222 @@
+"""A map from photos alone (mapping.sfm_from_images): the similarity's closed form, the pairs, the
+synthetic day drive reconstructed and aligned, and the real Aachen sample."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from night_pipeline.geometry import quaternion_to_rotation
+from night_pipeline.mapping.localize import FAILURE_REASONS, TOO_FEW_MATCHES
+from night_pipeline.mapping.sfm_from_images import (
+    Similarity,
+    align,
+    image_pairs,
+    main,
+    reconstruct,
+    register_queries,
+    umeyama,
+)
+from night_pipeline.pipelines.synthetic.nodes import (
+    build_synthetic_world,
+    describe_cameras,
+    plan_synthetic_traversals,
+    render_synthetic_frames,
+    validate_synthetic_parameters,
+)
+
+AACHEN = Path(__file__).resolve().parents[2].parent / "shared" / "realdata" / "aachen_sample"
+
+
+def _rotation(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def test_umeyama_recovers_a_known_similarity_exactly():
+    rng = np.random.default_rng(0)
+    src = rng.normal(size=(12, 3))
+    truth = Similarity(2.5, _rotation([1, 2, 3], 0.7), np.array([10.0, -4.0, 1.5]))
+    got = umeyama(src, truth.apply(src))
+    assert got.scale == pytest.approx(2.5, abs=1e-12)
+    assert np.abs(got.rotation - truth.rotation).max() < 1e-12
+    assert np.abs(got.translation - truth.translation).max() < 1e-12
+    assert np.linalg.det(got.rotation) == pytest.approx(1.0)
+
+
+def test_umeyama_never_returns_a_reflection_and_refuses_points_on_a_line():
+    rng = np.random.default_rng(1)
+    src = rng.normal(size=(8, 3))
+    mirrored = src * np.array([1.0, 1.0, -1.0])  # no rotation maps these: the best proper one
+    assert np.linalg.det(umeyama(src, mirrored).rotation) == pytest.approx(1.0)
+    line = np.outer(np.arange(5.0), [1.0, 2.0, 0.5])
+    with pytest.raises(ValueError, match="one line"):
+        umeyama(line, line)
+
+
+def test_pairs_exhaustive_sequential_and_by_retrieval():
+    names = ["a", "b", "c", "d"]
+    assert image_pairs(names, "exhaustive") == [
+        ("a", "b"),
+        ("a", "c"),
+        ("a", "d"),
+        ("b", "c"),
+        ("b", "d"),
+        ("c", "d"),
+    ]
+    assert image_pairs(names, "sequential", overlap=2) == [
+        ("a", "b"),
+        ("a", "c"),
+        ("b", "c"),
+        ("b", "d"),
+        ("c", "d"),
+    ]
+    # a and c look alike, b and d look alike: each one's single nearest is its twin
+    desc = np.array([[1.0, 0.0], [0.0, 1.0], [0.9, 0.1], [0.1, 0.9]], np.float32)
+    desc /= np.linalg.norm(desc, axis=1, keepdims=True)
+    assert image_pairs(names, "retrieval", num=1, descriptors=desc) == [("a", "c"), ("b", "d")]
+    with pytest.raises(ValueError, match="method"):
+        image_pairs(names, "vocab_tree")
+
+
+@pytest.fixture(scope="module")
+def day_drive(tmp_path_factory, test_parameters):
+    """A short stretch of the synthetic day traversal (20 frames about 1 m apart), rendered at
+    320 x 256 px."""
+    params = copy.deepcopy(test_parameters["synthetic"])
+    params["raw_root"] = str(tmp_path_factory.mktemp("sfm_drive") / "raw")
+    params["image"].update(width=320, height=256)
+    params["world"].update(route_length_m=20.0, texture_px_per_m=32.0)
+    day, night = params["traversals"][0], params["traversals"][2]  # the validation wants a night
+    params["traversals"] = [dict(day, speed_mps=10.0), dict(night, speed_mps=10.0)]
+    spec = validate_synthetic_parameters(params)
+    world = build_synthetic_world(spec)
+    _, metadata, _, _ = render_synthetic_frames(spec, world, plan_synthetic_traversals(spec, world))
+    return Path(params["raw_root"]), metadata["day_1"], describe_cameras(params)["cam0"]
+
+
+@pytest.fixture(scope="module")
+def day_sfm(day_drive, tmp_path_factory):
+    root, table, _ = day_drive
+    truth = {r.file: (r.x, r.y, r.z) for r in table.itertuples()}
+    out = tmp_path_factory.mktemp("sfm_day") / "map"
+    # the camera unknown: COLMAP's prior focal length, refined; every pair matched (sequential
+    # pairs of the next 5 frames break the model at the stretch's turn: 5.0 m median error)
+    stats = reconstruct(
+        root,
+        out,
+        list(table["file"]),
+        positions=truth,
+        features="sift_dark",
+        pairs={"method": "exhaustive"},
+        name="day_1",
+    )
+    return out, stats, truth
+
+
+def test_the_synthetic_day_drive_registers_from_its_images_alone(day_sfm, day_drive):
+    out, stats, truth = day_sfm
+    _, table, camera = day_drive
+    assert stats["images"] == len(table) == 20
+    assert stats["registered_frames"] == 20 and stats["unregistered"] == []
+    # similarity-aligned to the true centres: measured 0.031 m median, 0.077 m at most
+    assert stats["aligned_to"] == 20
+    assert stats["aligned_median_error_m"] < 0.5
+    assert stats["aligned_max_error_m"] < 0.5
+    info = json.loads((out / "map.json").read_text())
+    assert info["scale_free"] is False and info["source"] == "sfm_from_images"
+    # the refined focal length lands near the renderer's (277.1 px)
+    assert info["camera"]["model"] == "SIMPLE_RADIAL"
+    assert info["camera"]["f"] == pytest.approx(camera["fx"], rel=0.1)
+    # the map folder's pose table holds the aligned cameras: centres at the truth, axes too
+    frames = pd.read_parquet(out / "frames.parquet").set_index("frame_id")
+    rows = table.set_index("file")
+    for name in frames.index:
+        assert np.linalg.norm(frames.loc[name, ["x", "y", "z"]].to_numpy(float) - truth[name]) < 0.5
+        R = quaternion_to_rotation(frames.loc[name, ["qw", "qx", "qy", "qz"]].to_numpy(float))
+        R_true = quaternion_to_rotation(rows.loc[name, ["qw", "qx", "qy", "qz"]].to_numpy(float))
+        angle = np.degrees(np.arccos(np.clip((np.trace(R.T @ R_true) - 1) / 2, -1, 1)))
+        # measured 2.8-3.1 degrees, nearly all of it a roll about the drive's direction: centres
+        # close to one line (and one height) hold the rotation about that line only weakly
+        assert angle < 5.0
+    assert (out / "model" / "images.bin").is_file() and (out / "database.db").is_file()
+    assert len(np.load(out / "retrieval.npy")) == len(frames)
+
+
+def test_without_positions_the_map_is_scale_free(day_drive, tmp_path):
+    root, table, camera = day_drive
+    names = list(table["file"])[:8]
+    stats = reconstruct(
+        root,
+        tmp_path / "map",
+        names,
+        features="sift_dark",
+        camera=camera,
+        pairs={"method": "exhaustive"},
+        mapper={"min_model_size": 3},
+    )
+    info = json.loads((tmp_path / "map" / "map.json").read_text())
+    assert stats["registered_frames"] == 8
+    assert "aligned_median_error_m" not in stats
+    assert info["scale_free"] is True and info["alignment"] is None
+    # a camera given is kept as given (not refined)
+    assert info["camera"] == {
+        k: (float(v) if k not in ("model", "width", "height") else v) for k, v in camera.items()
+    }
+
+
+def test_align_by_ransac_ignores_a_wild_fix(day_sfm):
+    import pycolmap
+
+    out, _, truth = day_sfm
+    rec = pycolmap.Reconstruction(str(out / "model"))  # already aligned: the identity is the answer
+    fixes = dict(truth)
+    wild = sorted(fixes)[3]
+    fixes[wild] = np.asarray(fixes[wild]) + [40.0, -30.0, 5.0]
+    robust = align(rec, fixes, max_error_m=1.0)
+    assert robust.scale == pytest.approx(1.0, abs=0.01)
+    assert np.abs(robust.translation).max() < 0.2
+    plain = align(rec, fixes)  # least squares is pulled by the wild fix
+    assert np.abs(plain.translation).max() > 1.0
+    assert align(rec, {wild: fixes[wild]}) is None  # fewer than three positions
+
+
+def test_too_few_registered_images_names_the_set(day_drive, tmp_path):
+    root, table, _ = day_drive
+    with pytest.raises(ValueError, match=r"day_1: 0 of 2 images registered"):
+        # two frames far apart along the drive: no pair survives verification
+        reconstruct(
+            root,
+            tmp_path / "map",
+            [table["file"].iloc[0], table["file"].iloc[-1]],
+            features="sift_dark",
+            name="day_1",
+            min_registered=2,
+        )
+
+
+@pytest.mark.skipif(not AACHEN.is_dir(), reason="../shared/realdata/aachen_sample is absent")
+def test_the_aachen_sample_shop_front_and_its_night_frame(tmp_path, capsys):
+    """Three day frames of one shop front reconstructed from the photos alone; the night frame
+    registered against them (ALIKED + LightGlue: measured 195 2-D–3-D matches, 105 inliers) or
+    refused with its reason (SIFT: 5 matches, too few)."""
+    out = tmp_path / "aachen"
+    assert main([str(AACHEN), str(out), "--features", "aliked_lightglue", "--queries", "query.jpg"]) == 0
+    info = json.loads((out / "map.json").read_text())
+    assert info["statistics"]["registered_frames"] == 3 and info["scale_free"] is True
+    assert info["statistics"]["points3D"] >= 100
+    table = pd.read_csv(out / "queries.csv")
+    night = table.set_index("name").loc["query.jpg"]
+    assert night["status"] == "registered", night.to_dict()
+    assert night["inliers"] >= 50
+    assert 500 < night["focal_px"] < 3000  # refined from the 1920 px prior
+
+    refused = register_queries(out, {"query.jpg": AACHEN / "query.jpg"}, pose={"min_matches": 400})
+    assert refused.loc[0, "status"] == "refused" and refused.loc[0, "reason"] == TOO_FEW_MATCHES
+    assert set(refused["reason"]) <= set(FAILURE_REASONS)
