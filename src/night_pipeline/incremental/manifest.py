@@ -62,10 +62,21 @@ class Manifest:
         self.unfinished_outputs.update(dict.fromkeys(outputs, node))
         self.save()
 
+    def planned(self, outputs: dict[str, str]) -> None:
+        """Mark the outputs (dataset -> node) of the nodes a run is about to remake unfinished
+        until each node is recorded: a run that fails or is stopped before reaching them leaves
+        them marked, their files being made from what the inputs were before (persisted at once)."""
+        self.unfinished_outputs.update(outputs)
+        self.save()
+
+    def settled(self, node: str) -> None:
+        """``node``'s outputs are current after all (it is up to date, or left out): unmarked."""
+        self.unfinished_outputs = {d: n for d, n in self.unfinished_outputs.items() if n != node}
+
     def record(self, node: str, record: dict[str, Any]) -> None:
         """Store a node's record after its outputs were saved (persisted at once)."""
         self.nodes[node] = {**record, "finished": datetime.now(UTC).isoformat(timespec="seconds")}
-        self.unfinished_outputs = {d: n for d, n in self.unfinished_outputs.items() if n != node}
+        self.settled(node)
         self.save()
 
     def save(self) -> None:

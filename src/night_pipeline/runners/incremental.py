@@ -23,6 +23,17 @@ Before a node starts its record is removed from the manifest; it is written agai
 new fingerprints, only after every output is saved. ``force=True`` (``kedro run --full``)
 runs everything and records fresh fingerprints.
 
+Files a node reads beside the catalog — named by a parameter (``annotation.sources``, a
+``pretrained_weights`` checkpoint) or by its data (frames under a folder symlinked outside
+raw_root) — are declared by the code that opens them (:mod:`night_pipeline.incremental.reads`)
+and fingerprinted with the node's record: a changed, added or deleted one re-runs the node.
+
+Once planned, the outputs of every node the run will remake are marked *unfinished* in the
+manifest, each unmarked when its node is recorded. A run that fails or is stopped leaves the
+outputs it did not remake marked, and a cut run (``--pipelines``, ``--nodes``, ``--from-nodes``)
+that reads one of them without making it is refused, naming the dataset and the node: the file
+on disk is an earlier run's, made from other inputs.
+
 A node that raises :class:`~night_pipeline.stages.StageSkipped` (its stage needs labels or poses
 the data lacks) is *left out*, not failed: the runner logs one INFO line with the reason, records the
 decision (a rerun with the same inputs leaves it out again without running it), and leaves out
@@ -263,6 +274,8 @@ class IncrementalRunner(SequentialRunner):
                     plan.reasons[producer.name] = f"makes in-memory '{name}' that '{node.name}' needs"
         plan.run = [n for n in nodes if n.name in needed and n.name not in plan.left_out]
         plan.skip = [n for n in nodes if n.name not in needed and n.name not in plan.left_out]
+        for node in plan.skip:  # up to date: what an earlier run left marked unfinished is current
+            self._manifest.settled(node.name)
         self.last_plan = plan
         return plan
 
@@ -278,12 +291,13 @@ class IncrementalRunner(SequentialRunner):
                     readers.setdefault(_dataset_of(name), []).append(node.name)
         if readers:
             what = "; ".join(
-                f"'{d}' (read by {', '.join(r)}): the last run of '{unfinished[d]}' failed or was stopped"
+                f"'{d}' (read by {', '.join(r)}): the last run that was to remake it failed or was "
+                f"stopped before '{unfinished[d]}' finished"
                 for d, r in readers.items()
             )
             raise RuntimeError(
                 f"This run reads outputs a node outside it did not finish making, so the files on disk "
-                f"are an earlier run's: {what}. Run `kedro run` (or `kedro run --to-outputs "
+                f"are an earlier run's, out of date: {what}. Run `kedro run` (or `kedro run --to-outputs "
                 f"{','.join(readers)}`) to make them first."
             )
 
@@ -306,8 +320,10 @@ class IncrementalRunner(SequentialRunner):
         for name in node.outputs:
             self._unavailable[_dataset_of(name)] = node.name
             self._manifest.left_out_outputs[_dataset_of(name)] = node.name
+        self._manifest.settled(node.name)  # read as absent from now on, not as unfinished
         if log:
             self._logger.info("Left out %s: %s", node.name, reason)
+            self._manifest.save()
 
     def _reason(  # noqa: PLR0911  (one return per reason)
         self, node: Node, inputs: dict[str, str | None], catalog: Any, dirty: set[str],
@@ -402,6 +418,9 @@ class IncrementalRunner(SequentialRunner):
         if not plan.run:
             self._logger.info("Nothing to run: every output is up to date (kedro run --full forces a run).")
             return {}
+        # out of date from now on, until each node is recorded: a run that fails or is stopped
+        # before reaching a node leaves its outputs marked (a cut run will not read them)
+        self._manifest.planned({_dataset_of(d): n.name for n in plan.run for d in n.outputs})
         return super().run(pipeline.only_nodes(*plan.run_names), catalog, hook_manager, run_id)
 
     def _record(self, node: Node, catalog: Any, left_out: str | None = None,
