@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import pandas as pd
 
+from night_pipeline.incremental import reads
 from night_pipeline.ingestion.config import IngestionConfig, check_cameras
 from night_pipeline.ingestion.index import (
     assign_conditions,
@@ -45,6 +47,8 @@ def list_frames(raw_traversals: pd.DataFrame, raw_metadata: dict, raw_frames: di
             files=raw_frames.keys(),
             allow_outside_root=config.allow_outside_root,
         )
+    _declare_frames_beside_the_catalog(config.root, frames.get("path", ()), raw_frames,
+                                       listings=config.format == "cambridge")
     return {
         "format": config.format,
         "root": str(config.root),
@@ -53,6 +57,17 @@ def list_frames(raw_traversals: pd.DataFrame, raw_metadata: dict, raw_frames: di
         "coercions": coercions,
         "splits": splits,
     }
+
+
+def _declare_frames_beside_the_catalog(root: Path, paths: Iterable[str], raw_frames: Mapping,
+                                       listings: bool) -> None:
+    """The frames ``raw_frames`` (the catalog's image files under raw_root) does not hold — under a
+    folder symlinked outside raw_root (``allow_outside_root``), or a Cambridge scene — and the
+    scene's listings, declared as read: the incremental runner fingerprints them with this node's
+    record, so an edited, added or deleted one re-runs ingestion as a frame under raw_root does."""
+    if listings:
+        reads.declare_glob(root / "dataset_*.txt")
+    reads.declare(*(root / p for p in paths if p not in raw_frames))
 
 
 def inspect_listed_frames(listing: dict, params: dict) -> dict:
