@@ -13,6 +13,7 @@ from night_pipeline.annotation.classmap import ClassMap
 from night_pipeline.annotation.importers import ParsedFile, load_partition, read_coco, read_labels
 from night_pipeline.annotation.split import split_by_place
 from night_pipeline.annotation.transfer import transfer_labels
+from night_pipeline.incremental import reads
 
 
 def _source_files(params: dict) -> list[tuple[str, Path]]:
@@ -24,6 +25,7 @@ def _source_files(params: dict) -> list[tuple[str, Path]]:
             raise ValueError(f"annotation.sources[{i}] needs 'format' and 'path', got {source!r}")
         pattern = Path(source["path"])
         pattern = pattern if pattern.is_absolute() else root / pattern
+        reads.declare_glob(pattern)  # the incremental runner re-runs this node when a match changes
         matches = sorted(glob.glob(str(pattern), recursive=True))
         if not matches:
             raise FileNotFoundError(f"annotation.sources[{i}]: no file matches {str(pattern)!r}")
