@@ -29,16 +29,23 @@ class Features:
     scale: float  # working image = original * scale
 
 
+# the shortest side of a working image: ingestion's floor (ingestion.min_side >= 16)
+MIN_WORK_SIDE = 16
+
+
 def normalise(
     img: np.ndarray, *, max_side: int = 640, clahe_clip: float = 3.0, clahe_tiles: int = 8
 ) -> tuple[np.ndarray, float]:
     """Grayscale, scaled so its longer side is at most ``max_side``, CLAHE-equalised.
 
-    Returns the working image and its scale relative to the original.
+    A very elongated frame keeps a shorter side of at least ``MIN_WORK_SIDE`` (its longer side
+    then exceeds ``max_side``): scaled to ``max_side`` a 16 x 20000 frame became 1 x 640, and ORB
+    failed on it inside OpenCV's resize. Returns the working image and its scale relative to the
+    original.
     """
     gray = to_gray8(img)
     h, w = gray.shape
-    scale = min(1.0, float(max_side) / max(h, w))
+    scale = min(1.0, max(float(max_side) / max(h, w), MIN_WORK_SIDE / min(h, w)))
     if scale < 1.0:
         gray = cv2.resize(gray, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_AREA)
     clahe = cv2.createCLAHE(clipLimit=float(clahe_clip), tileGridSize=(int(clahe_tiles), int(clahe_tiles)))
