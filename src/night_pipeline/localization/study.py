@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
+from night_pipeline.incremental import reads
 from night_pipeline.ingestion.sources import POSE_COLUMNS
 from night_pipeline.localization.baselines import global_descriptor, mean_pose, nearest_neighbour
 from night_pipeline.localization.errors import pose_errors, pose_targets
@@ -136,13 +137,16 @@ def train_pose_models(
     models = {}
     for backbone in params["backbones"]:
         torch.manual_seed(config.seed)
+        checkpoint = (params.get("checkpoints") or {}).get(backbone)
+        if checkpoint:  # replaced in place, it re-runs this node (the incremental runner fingerprints it)
+            reads.declare(checkpoint)
         model = build_pose_regressor(
             backbone,
             in_channels=dataset.channels,
             fc_units=int(m.get("fc_units", 2048)),
             dropout=float(m.get("dropout", 0.12)),
             bn_momentum=float(m.get("bn_momentum", 0.01)),
-            checkpoint=(params.get("checkpoints") or {}).get(backbone),
+            checkpoint=checkpoint,
             output_offset=offset,
             output_scale=scale,
         )

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
+from night_pipeline.incremental import reads
 from night_pipeline.segmentation import steps
 from night_pipeline.stages import require
 
@@ -29,6 +30,9 @@ def train_segmentation_model(
 ) -> nn.Module:
     """The model trained on the labelled train frames (or a COCO checkpoint used as it is)."""
     require(stage_plan, "segmentation")
+    weights = (params.get("model") or {}).get("pretrained_weights")
+    if weights:  # replaced in place, it re-runs this node (the incremental runner fingerprints it)
+        reads.declare(weights)
     frames = steps.LabelledFrames(frame_index, annotations, data_split)
     return steps.train_segmentation_model(frames, shared, params)
 
