@@ -1,0 +1,2 @@
+mapping:
+  traversal: db                  # the reference model's database images

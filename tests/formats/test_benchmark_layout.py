@@ -1,0 +1,226 @@
+"""Benchmark layouts: a fixture in exactly Aachen Day-Night v1.1's layout made from the synthetic
+drive reads back to its frames' poses and intrinsics; RobotCar Seasons' NVM layout; the raw
+layout's tables and the catalog dataset that gives them to ingestion."""
+
+from __future__ import annotations
+
+import copy
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from kedro.config import OmegaConfigLoader
+from kedro.framework.session import KedroSession
+from kedro.framework.startup import bootstrap_project
+from tests.conftest import PROJECT_ROOT, load_parameters
+
+from night_pipeline.datasets.benchmark_dataset import BenchmarkDataset
+from night_pipeline.formats.benchmark_layout import (
+    LAYOUTS,
+    names_match,
+    raw_tables,
+    read_benchmark,
+    write_aachen_fixture,
+)
+from night_pipeline.formats.poses_file import read_poses, world_to_camera
+from night_pipeline.mapping.evaluate import POSE
+from night_pipeline.pipelines.synthetic.nodes import (
+    build_synthetic_world,
+    describe_cameras,
+    plan_synthetic_traversals,
+    render_synthetic_frames,
+    validate_synthetic_parameters,
+)
+from night_pipeline.runners import IncrementalRunner
+from night_pipeline.settings import CONFIG_LOADER_ARGS
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory, test_parameters):
+    """The test profile's drive, day_1 and night_1 only (the frames as the raw layout holds them)."""
+    params = copy.deepcopy(test_parameters["synthetic"])
+    params["raw_root"] = str(tmp_path_factory.mktemp("bench_drive") / "raw")
+    params["world"]["route_length_m"] = 20.0
+    params["traversals"] = [t for t in params["traversals"] if t["name"] in ("day_1", "night_1")]
+    spec = validate_synthetic_parameters(params)
+    world = build_synthetic_world(spec)
+    _, metadata, _, _ = render_synthetic_frames(spec, world, plan_synthetic_traversals(spec, world))
+    tables = {t: m.rename(columns={"file": "path"}) for t, m in metadata.items()}
+    return Path(params["raw_root"]), tables, describe_cameras(params)
+
+
+@pytest.fixture(scope="module")
+def aachen(drive, tmp_path_factory):
+    root, tables, cameras = drive
+    base = tmp_path_factory.mktemp("aachen_fixture")
+    bench = write_aachen_fixture(
+        base / "aachen_v1.1",
+        root,
+        {"db": tables["day_1"], "night": tables["night_1"]},
+        cameras,
+        base / "truth" / "night.txt",
+    )
+    return base, bench
+
+
+def test_the_fixture_is_in_exactly_aachens_layout(aachen, drive):
+    base, _ = aachen
+    _, tables, _ = drive
+    root = base / "aachen_v1.1"
+    files = sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
+    day = [f"images/images_upright/db/{f}.png" for f in tables["day_1"]["frame_id"]]
+    night = [f"images/images_upright/query/night/nexus5x/{f}.png" for f in tables["night_1"]["frame_id"]]
+    model = [f"3D-models/aachen_v_1_1/{n}.bin" for n in ("cameras", "images", "points3D")]
+    lists = [
+        "3D-models/aachen_v_1_1/database_intrinsics_v1_1.txt",
+        "queries/night_time_queries_with_intrinsics.txt",
+    ]
+    assert files == sorted(day + night + model + lists)
+    assert not (root / "truth").exists() and (base / "truth" / "night.txt").is_file()  # truth aside
+    first = (root / lists[1]).read_text().splitlines()[0].split()
+    assert first[:4] == ["query/night/nexus5x/night_1_00000.png", "PINHOLE", "160", "128"]
+
+
+def test_the_fixtures_poses_and_intrinsics_read_back_exactly(aachen, drive):
+    _, bench = aachen
+    _, tables, cameras = drive
+    day, night = tables["day_1"], tables["night_1"]
+    poses = bench.poses.set_index("name")
+    assert list(poses.index) == [f"db/{f}.png" for f in day["frame_id"]]
+    np.testing.assert_allclose(poses[POSE].to_numpy(float), day[POSE].to_numpy(float), rtol=0, atol=1e-9)
+    cam = {k: (float(v) if k not in ("model", "width", "height") else v) for k, v in cameras["cam0"].items()}
+    assert bench.cameras == {"1": cam}
+    assert list(bench.queries) == ["night"]
+    queries = bench.queries["night"]
+    assert list(queries) == [f"query/night/nexus5x/{f}.png" for f in night["frame_id"]]
+    assert all(entry == cam for entry in queries.values())
+    # the truth kept aside: the submission file's world -> camera poses of the night frames
+    truth_file = aachen[0] / "truth" / "night.txt"
+    truth = read_poses(truth_file)
+    assert list(truth["name"]) == [f"{f}.png" for f in night["frame_id"]]
+    np.testing.assert_allclose(truth[POSE].to_numpy(float), night[POSE].to_numpy(float), rtol=0, atol=1e-9)
+    # the file itself holds world -> camera (qw qx qy qz tx ty tz), as the benchmark's server takes it
+    lines = [line.split() for line in truth_file.read_text().splitlines()]
+    got = np.array([[float(v) for v in fields[1:]] for fields in lines])
+    np.testing.assert_allclose(got, world_to_camera(night[POSE].to_numpy(float)), rtol=0, atol=1e-9)
+
+
+def test_the_raw_layout_tables_of_the_fixture(aachen, drive):
+    base, bench = aachen
+    _, tables, _ = drive
+    traversals, metadata, cameras = raw_tables(bench)
+    assert traversals[["traversal", "condition"]].values.tolist() == [["db", "day"], ["night", "night"]]
+    db, night = metadata["db"], metadata["night"]
+    assert list(db["frame_id"]) == [f"db__{f}" for f in tables["day_1"]["frame_id"]]
+    assert all((base / "aachen_v1.1" / f).is_file() for f in [*db["file"], *night["file"]])
+    np.testing.assert_allclose(db[POSE].to_numpy(float), tables["day_1"][POSE].to_numpy(float), atol=1e-9)
+    assert night[POSE].isna().all().all()  # the queries' truth is not in the layout
+    assert set(db["camera"]) == {"db_1"} and set(night["camera"]) == {"night_1"}
+    assert cameras["db_1"] == cameras["night_1"] == bench.cameras["1"]
+    # submission names: the file name alone, as Aachen's server takes them
+    assert names_match(bench, list(night["frame_id"]))[night["frame_id"].iloc[0]] == "night_1_00000.png"
+    # the catalog dataset gives ingestion the same tables
+    ds = BenchmarkDataset(str(base / "aachen_v1.1"), "aachen_v1_1", "metadata", ["night"])
+    pd.testing.assert_frame_equal(ds.load()["db"], db)
+    assert ds.exists() and not BenchmarkDataset(str(base), "aachen_v1_1", "cameras").exists()
+
+
+S = np.sqrt(0.5)
+ROBOTCAR_NVM = f"""NVM_V3
+
+3
+overcast-reference/rear/1417178903018872.jpg 400 {S} 0 0 {S} 1 2 3 0 0
+overcast-reference/left/1417178903018873.jpg 400 1 0 0 0 -4 0 0.5 0 0
+night/rear/1418235223450115.jpg 400 1 0 0 0 -4 0 0.7 0 0
+
+0
+
+0
+"""
+
+
+def test_robotcar_seasons_reads_the_nvm_with_its_cameras_intrinsics(tmp_path):
+    root = tmp_path / "RobotCar-Seasons"
+    (root / "3D-models" / "all-merged").mkdir(parents=True)
+    (root / "3D-models" / "all-merged" / "all.nvm").write_text(ROBOTCAR_NVM)
+    (root / "intrinsics").mkdir()
+    for side, fx in (("left", 400.0), ("rear", 401.5), ("right", 402.0)):
+        (root / "intrinsics" / f"{side}_intrinsics.txt").write_text(
+            f"fx {fx}\nfy {fx + 1}\ncx 508.2\ncy 498.9\nk1 0\n"
+        )
+    (root / "queries").mkdir()
+    (root / "queries" / "night_queries_with_intrinsics.txt").write_text(
+        "night/rear/1418235223450115.jpg PINHOLE 1024 1024 401.5 402.5 508.2 498.9\n"
+    )
+    bench = read_benchmark(root, "robotcar_seasons", ["night"])
+    # the reference traversal is overcast-reference; a query the merged model holds is left out
+    assert sorted(bench.poses["name"]) == [
+        "overcast-reference/left/1417178903018873.jpg",
+        "overcast-reference/rear/1417178903018872.jpg",
+    ]
+    rear = bench.poses.set_index("name").loc["overcast-reference/rear/1417178903018872.jpg"]
+    assert rear["camera"] == "rear"
+    np.testing.assert_allclose(rear[["x", "y", "z"]].to_numpy(float), [1, 2, 3])
+    # NVM's quaternion is R_cw (a quarter turn about z): the table holds its conjugate
+    np.testing.assert_allclose(rear[["qw", "qx", "qy", "qz"]].to_numpy(float), [S, 0, 0, -S], atol=1e-12)
+    assert bench.cameras["rear"] == {"model": "PINHOLE", "width": 1024, "height": 1024,
+                                     "fx": 401.5, "fy": 402.5, "cx": 508.2, "cy": 498.9}  # fmt: skip
+    assert bench.submission_name("night/rear/1418235223450115.jpg") == "rear/1418235223450115.jpg"
+    traversals, metadata, cameras = raw_tables(bench)
+    assert set(metadata["db"]["camera"]) == {"db_left", "db_rear"}
+    assert metadata["db"]["file"].iloc[0] == "images/overcast-reference/left/1417178903018873.jpg"
+    assert LAYOUTS["robotcar_seasons"].query_lists["night"] == "queries/night_queries_with_intrinsics.txt"
+    with pytest.raises(ValueError, match="query set 'rain' has no list"):
+        read_benchmark(root, "robotcar_seasons", ["rain"])
+
+
+@pytest.mark.parametrize("env", ["aachen_v1_1", "robotcar_seasons"])
+def test_the_benchmark_profiles_read_their_layout(env):
+    params = load_parameters(env)
+    assert params["mapping"]["traversal"] == "db"
+    assert params["map_localization"]["run"]["queries"]["day_traversals"] == []
+    args = {k: v for k, v in CONFIG_LOADER_ARGS.items() if k != "default_run_env"}
+    catalog = OmegaConfigLoader(conf_source=str(PROJECT_ROOT / "conf"), env=env, **args)["catalog"]
+    for name, part in (
+        ("raw_traversals", "traversals"),
+        ("raw_metadata", "metadata"),
+        ("raw_cameras", "cameras"),
+    ):
+        entry = catalog[name]
+        assert entry["type"] == "night_pipeline.datasets.benchmark_dataset.BenchmarkDataset"
+        assert (entry["layout"], entry["part"], entry["query_sets"]) == (env, part, ["night"])
+
+
+def test_kedro_ingests_the_aachen_fixture_through_the_profile(aachen, drive, tmp_path):
+    """``kedro run --env aachen_v1_1 --pipeline ingestion`` on the fixture: the frame index holds
+    the day frames at their poses and the night queries with their camera and no pose."""
+    base, _ = aachen
+    _, tables, _ = drive
+    project = tmp_path / "project"
+    (project / "src").mkdir(parents=True)
+    for name in ("pyproject.toml", ".telemetry"):
+        shutil.copy(PROJECT_ROOT / name, project)
+    shutil.copytree(PROJECT_ROOT / "conf", project / "conf", ignore=shutil.ignore_patterns("local"))
+    (project / "conf" / "local").mkdir()
+    (project / "conf" / "aachen_v1_1" / "globals.yml").write_text(
+        f"data_root: {tmp_path / 'data'}\nraw_root: {base / 'aachen_v1.1'}\n"
+    )
+    bootstrap_project(project)
+    cwd = os.getcwd()
+    os.chdir(project)
+    try:
+        with KedroSession.create(project_path=project, env="aachen_v1_1") as session:
+            session.run(pipeline_names=["ingestion"], runner=IncrementalRunner())
+    finally:
+        os.chdir(cwd)
+    index = pd.read_parquet(tmp_path / "data" / "02_intermediate" / "frame_index.parquet")
+    db = index[index["traversal"] == "db"].sort_values("frame_id")
+    night = index[index["traversal"] == "night"].sort_values("frame_id")
+    assert list(db["frame_id"]) == [f"db__{f}" for f in tables["day_1"]["frame_id"]]
+    np.testing.assert_allclose(db[POSE].to_numpy(float), tables["day_1"][POSE].to_numpy(float), atol=1e-9)
+    assert set(db["condition"]) == {"day"} and set(night["condition"]) == {"night"}
+    assert len(night) == len(tables["night_1"]) and night[POSE].isna().all().all()
+    assert set(night["camera"]) == {"night_1"}
