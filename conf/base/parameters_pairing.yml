@@ -19,4 +19,8 @@ pairing:
   descriptor_size: [128, 96]     # global descriptor: HOG of the frame resized to this (w, h)
   descriptor_cell: 8
   cache_size: 256                # day frames whose ORB features are kept
+  verify:
+    features: orb_clahe          # orb_clahe: ORB (n_features, max_side, clahe_*) on CLAHE frames; or a
+                                 # mapping.features configuration (extractor and matcher), e.g. aliked_lightglue:
+                                 # the real Aachen night frame, 7-9 inliers with ORB, 74-216 with it
   eval: {max_distance_m: 2.0, max_angle_deg: 10.0}

@@ -9,8 +9,10 @@ For one night frame:
 2. ranking: candidates ordered by global-descriptor similarity (HOG of the CLAHE-normalised
    frame, :mod:`night_pipeline.pairing.retrieval`); on the synthetic drive this tells
    neighbours one metre apart apart far better than local features do at night;
-3. verification: the best-ranked candidate is matched with ORB, the ratio test and a RANSAC
-   homography (day -> night); with at least ``min_inliers`` inliers it is kept (``verified``)
+3. verification: the best-ranked candidate is matched with ORB on the CLAHE frames and the ratio
+   test (or with the feature configuration ``verify.features`` names, as the maps are: ALIKED +
+   LightGlue verifies real night frames ORB cannot, :mod:`night_pipeline.pairing.verify`), and a
+   RANSAC homography is fitted (day -> night); with at least ``min_inliers`` inliers it is kept (``verified``)
    with its homography. Otherwise its ``neighbour_frames`` sequence neighbours in the day
    traversal (about a metre apart, so within the accuracy tolerance) are verified and the one
    with most inliers is kept. When none verifies, the best-ranked candidate is kept as
@@ -39,9 +41,16 @@ from tqdm.auto import tqdm
 
 from night_pipeline import checks
 from night_pipeline.pairing.candidates import GpsIndex, fixes_to_metres
-from night_pipeline.pairing.features import Features, extract
+from night_pipeline.pairing.features import Features
 from night_pipeline.pairing.retrieval import global_descriptor, top_k
-from night_pipeline.pairing.verify import NO_HOMOGRAPHY, RANSAC_METHODS, verify_pair
+from night_pipeline.pairing.verify import (
+    NO_HOMOGRAPHY,
+    ORB_CLAHE,
+    RANSAC_METHODS,
+    verification_conf,
+    verification_features,
+    verify_pair,
+)
 
 PAIR_COLUMNS = ["night_frame_id", "day_frame_id", "gps_distance_m", "inliers", "homography", "status"]
 
@@ -66,11 +75,22 @@ class PairingConfig:
     descriptor_size: tuple[int, int] = (128, 96)
     descriptor_cell: int = 8
     cache_size: int = 256
+    # the features a verification matches: ORB on the CLAHE frames, or a mapping.features
+    # configuration (``verify.features`` in parameters_pairing.yml)
+    verify_features: str | dict = ORB_CLAHE
 
     def __post_init__(self):
         checks.positive("pairing.radius_m", self.radius_m)
-        for name in ("max_candidates", "retrieval_k", "min_inliers", "n_features", "max_side", "clahe_tiles",
-                     "descriptor_cell", "cache_size"):
+        for name in (
+            "max_candidates",
+            "retrieval_k",
+            "min_inliers",
+            "n_features",
+            "max_side",
+            "clahe_tiles",
+            "descriptor_cell",
+            "cache_size",
+        ):
             checks.integer(f"pairing.{name}", getattr(self, name), 1)
         checks.integer("pairing.neighbour_frames", self.neighbour_frames, 0)
         if self.max_heading_diff_deg is not None:
@@ -84,13 +104,18 @@ class PairingConfig:
             checks.fail("pairing.descriptor_size", "[width, height]", size)
         for v in size:
             checks.integer("pairing.descriptor_size", v, self.descriptor_cell)
+        verification_conf(self.verify_features)  # an unknown configuration stops here
 
     @classmethod
     def from_params(cls, params: dict) -> PairingConfig:
         """The pairing's settings from ``params:pairing`` (the keys of other pairing steps,
-        ``raw_root``, ``reference_traversal``, ``camera``, ``eval``, are not its business)."""
-        known = set(cls.__dataclass_fields__)
+        ``raw_root``, ``reference_traversal``, ``camera``, ``eval``, are not its business);
+        ``verify.features`` is its ``verify_features``."""
+        known = set(cls.__dataclass_fields__) - {"verify_features"}
         values = {k: v for k, v in params.items() if k in known}
+        features = (params.get("verify") or {}).get("features")
+        if features is not None:
+            values["verify_features"] = features
         if "descriptor_size" in values:
             size = values["descriptor_size"]
             values["descriptor_size"] = tuple(size) if isinstance(size, list | tuple) else size
@@ -139,14 +164,21 @@ def _sequence_neighbours(day: pd.DataFrame, window: int) -> dict[int, list[int]]
     for _, group in day.groupby("camera", sort=False):
         rows = group.sort_values("seq", kind="stable").index.to_numpy()
         for k, r in enumerate(rows):
-            near = [rows[k + d] for step in range(1, window + 1) for d in (-step, step)
-                    if 0 <= k + d < len(rows)]
+            near = [
+                rows[k + d] for step in range(1, window + 1) for d in (-step, step) if 0 <= k + d < len(rows)
+            ]
             out[int(r)] = [int(v) for v in near]
     return out
 
 
-def pair_frames(night: pd.DataFrame, day: pd.DataFrame, load: Callable[[str], np.ndarray],
-                config: PairingConfig, *, progress: bool = True) -> pd.DataFrame:
+def pair_frames(
+    night: pd.DataFrame,
+    day: pd.DataFrame,
+    load: Callable[[str], np.ndarray],
+    config: PairingConfig,
+    *,
+    progress: bool = True,
+) -> pd.DataFrame:
     """Pair every night frame (rows of the ``frame_index``) with a day frame.
 
     ``load(path)`` returns the decoded image of a ``frame_index`` path. Returns the
@@ -155,29 +187,55 @@ def pair_frames(night: pd.DataFrame, day: pd.DataFrame, load: Callable[[str], np
     day = day.reset_index(drop=True)
     night = night.reset_index(drop=True)
     desc_kw = {"size": config.descriptor_size, "cells": config.descriptor_cell}
-    feat_kw = {"n_features": config.n_features, "max_side": config.max_side,
-               "clahe_clip": config.clahe_clip, "clahe_tiles": config.clahe_tiles}
-    day_desc = np.stack([global_descriptor(load(p), **desc_kw).astype(np.float16)
-                         for p in tqdm(day["path"], desc="day descriptors", unit="frame",
-                                       disable=not progress)]) if len(day) else np.empty((0, 0), np.float16)
+    feat_kw = {
+        "n_features": config.n_features,
+        "max_side": config.max_side,
+        "clahe_clip": config.clahe_clip,
+        "clahe_tiles": config.clahe_tiles,
+    }
+    features = verification_conf(config.verify_features)
+    day_desc = (
+        np.stack(
+            [
+                global_descriptor(load(p), **desc_kw).astype(np.float16)
+                for p in tqdm(day["path"], desc="day descriptors", unit="frame", disable=not progress)
+            ]
+        )
+        if len(day)
+        else np.empty((0, 0), np.float16)
+    )
     origin = gps_origin(day)
     valid_day = day["gps_valid"].to_numpy(bool)
     day_rows = np.flatnonzero(valid_day)
-    index = GpsIndex(_gps_xy(day.iloc[day_rows], origin), day["heading_deg"].to_numpy(float)[day_rows]) \
-        if origin is not None else None
+    index = (
+        GpsIndex(_gps_xy(day.iloc[day_rows], origin), day["heading_deg"].to_numpy(float)[day_rows])
+        if origin is not None
+        else None
+    )
     night_xy = _gps_xy(night, origin) if origin is not None else np.full((len(night), 2), np.nan)
     cache = _LRU(int(config.cache_size))
     day_xy = _gps_xy(day, origin) if origin is not None else None
     neighbours = _sequence_neighbours(day, int(config.neighbour_frames))
     rows = []
-    for i, frame in enumerate(tqdm(night.itertuples(index=False), total=len(night), desc="pairing",
-                                   unit="frame", disable=not progress)):
+    for i, frame in enumerate(
+        tqdm(
+            night.itertuples(index=False),
+            total=len(night),
+            desc="pairing",
+            unit="frame",
+            disable=not progress,
+        )
+    ):
         img = load(frame.path)
         query = global_descriptor(img, **desc_kw)
         if index is not None and bool(frame.gps_valid):
-            cand, _ = index.candidates(night_xy[i], float(frame.heading_deg), radius_m=config.radius_m,
-                                          max_candidates=config.max_candidates,
-                                          max_heading_diff_deg=config.max_heading_diff_deg)
+            cand, _ = index.candidates(
+                night_xy[i],
+                float(frame.heading_deg),
+                radius_m=config.radius_m,
+                max_candidates=config.max_candidates,
+                max_heading_diff_deg=config.max_heading_diff_deg,
+            )
             cand = day_rows[cand]
             if cand.size:
                 sims = day_desc[cand].astype(np.float32) @ query
@@ -188,31 +246,55 @@ def pair_frames(night: pd.DataFrame, day: pd.DataFrame, load: Callable[[str], np
         else:
             cand = np.empty(0, int)
         if cand.size == 0:
-            rows.append({"night_frame_id": frame.frame_id, "day_frame_id": None, "gps_distance_m": np.nan,
-                         "inliers": 0, "homography": list(NO_HOMOGRAPHY), "status": "unpaired"})
+            rows.append(
+                {
+                    "night_frame_id": frame.frame_id,
+                    "day_frame_id": None,
+                    "gps_distance_m": np.nan,
+                    "inliers": 0,
+                    "homography": list(NO_HOMOGRAPHY),
+                    "status": "unpaired",
+                }
+            )
             continue
-        night_feat: Features = extract(img, **feat_kw)
+        night_feat: Features = verification_features(img, features, **feat_kw)
         j0 = int(cand[0])
         best_j, best = j0, None
         for group in ([j0], neighbours.get(j0, [])):
             for j in group:
-                day_feat = cache.get(j, lambda j=j: extract(load(day.at[j, "path"]), **feat_kw))
-                v = verify_pair(night_feat, day_feat, ratio=config.ratio, ransac_px=config.ransac_px,
-                                method=config.ransac_method)
-                if v.inliers >= config.min_inliers and v.homography is not None and \
-                        (best is None or v.inliers > best.inliers):
+                day_feat = cache.get(
+                    j, lambda j=j: verification_features(load(day.at[j, "path"]), features, **feat_kw)
+                )
+                v = verify_pair(
+                    night_feat,
+                    day_feat,
+                    ratio=config.ratio,
+                    ransac_px=config.ransac_px,
+                    method=config.ransac_method,
+                )
+                if (
+                    v.inliers >= config.min_inliers
+                    and v.homography is not None
+                    and (best is None or v.inliers > best.inliers)
+                ):
                     best_j, best = j, v
             if best is not None:
                 break
-        gps_dist = float(np.linalg.norm(day_xy[best_j] - night_xy[i])) if origin is not None and \
-            bool(frame.gps_valid) and valid_day[best_j] else np.nan
-        rows.append({
-            "night_frame_id": frame.frame_id, "day_frame_id": str(day.at[best_j, "frame_id"]),
-            "gps_distance_m": gps_dist,
-            "inliers": int(best.inliers) if best else 0,
-            "homography": scale_homography(best.homography) if best else list(NO_HOMOGRAPHY),
-            "status": "verified" if best else "unverified",
-        })
+        gps_dist = (
+            float(np.linalg.norm(day_xy[best_j] - night_xy[i]))
+            if origin is not None and bool(frame.gps_valid) and valid_day[best_j]
+            else np.nan
+        )
+        rows.append(
+            {
+                "night_frame_id": frame.frame_id,
+                "day_frame_id": str(day.at[best_j, "frame_id"]),
+                "gps_distance_m": gps_dist,
+                "inliers": int(best.inliers) if best else 0,
+                "homography": scale_homography(best.homography) if best else list(NO_HOMOGRAPHY),
+                "status": "verified" if best else "unverified",
+            }
+        )
     return pd.DataFrame(rows, columns=PAIR_COLUMNS).astype({"inliers": "int64", "gps_distance_m": "float64"})
 
 
@@ -220,8 +302,9 @@ def gps_baseline(night: pd.DataFrame, day: pd.DataFrame) -> pd.DataFrame:
     """The GPS-only baseline: each night frame's nearest day fix, no verification."""
     day = day[day["gps_valid"]].reset_index(drop=True)
     night = night.reset_index(drop=True)
-    out = pd.DataFrame({"night_frame_id": night["frame_id"].astype(str), "day_frame_id": None,
-                        "gps_distance_m": np.nan})
+    out = pd.DataFrame(
+        {"night_frame_id": night["frame_id"].astype(str), "day_frame_id": None, "gps_distance_m": np.nan}
+    )
     origin = gps_origin(day)
     ok = night["gps_valid"].to_numpy(bool)
     if origin is None or not ok.any():

@@ -1,4 +1,12 @@
-"""Image verification of a day/night candidate pair: ratio test and a RANSAC homography.
+"""Image verification of a day/night candidate pair: matches, then a RANSAC homography.
+
+The matches are ORB's on the CLAHE working image with Lowe's ratio test (``orb_clahe``, the
+pairing's own features, :mod:`night_pipeline.pairing.features`), or those of a feature
+configuration of ``night_pipeline.mapping.features.CONFS`` (``pairing.verify.features``): its
+extractor and its matcher (LightGlue for ``aliked_lightglue`` and ``disk_lightglue``, mutual
+nearest neighbours with the ratio test otherwise), the same as the maps'. On the real Aachen
+sample (a night frame against three day frames of its shop front) ORB on CLAHE finds 7–9
+homography inliers and ALIKED + LightGlue 74–216 (``tests/pairing/test_pairing_verify_features.py``).
 
 Besides the inlier count, a verification measures how far the day frame's content has to
 move to land on the night frame: ``flow`` (median displacement of the inlier keypoints) and
@@ -18,6 +26,7 @@ import numpy as np
 
 from night_pipeline import checks
 from night_pipeline.pairing.features import Features
+from night_pipeline.pairing.features import extract as extract_orb
 
 NO_HOMOGRAPHY = [float("nan")] * 9
 
@@ -36,8 +45,56 @@ class Verification:
 FAILED = Verification(0, 0, None, float("inf"), float("inf"))
 
 
+# pairing's own verification features: ORB on the CLAHE-normalised working image
+ORB_CLAHE = "orb_clahe"
+
+
+@dataclass(frozen=True)
+class ConfFeatures(Features):
+    """Features of a ``mapping.features`` configuration (``conf``, resolved), in the frame's own
+    pixel coordinates; ``scale``: the configuration's working image over the frame (learned
+    extractors resize the frame to ``resize_max``), so that ``ransac_px`` means the same there."""
+
+    conf: Any = None
+
+
+def verification_conf(features: str | dict | None) -> str | dict:
+    """``pairing.verify.features`` checked: :data:`ORB_CLAHE` (also for null), or a configuration of
+    ``mapping.features`` (a name of ``CONFS`` or a dict with ``base``), resolved."""
+    if features is None or features == ORB_CLAHE:
+        return ORB_CLAHE
+    from night_pipeline.mapping.features import resolve_conf
+
+    try:
+        return resolve_conf(features)
+    except ValueError as exc:
+        raise ValueError(
+            f"pairing.verify.features: {exc} (or {ORB_CLAHE!r}: pairing's ORB on CLAHE frames)"
+        ) from exc
+
+
+def verification_features(img: np.ndarray, features: str | dict, **orb: Any) -> Features:
+    """The features a verification matches: pairing's ORB on the CLAHE working image
+    (``features`` = :data:`ORB_CLAHE`; ``orb``: the keys of ``ORB_DEFAULTS``), else those of the
+    configuration ``features`` (:func:`verification_conf`) on the frame as it is."""
+    if features == ORB_CLAHE:
+        return extract_orb(img, **orb)
+    from night_pipeline.mapping.features import extract
+
+    conf = verification_conf(features)
+    f = extract(img, conf)
+    h, w = np.asarray(img).shape[:2]
+    resize = conf.get("resize_max")
+    scale = min(1.0, float(resize) / max(h, w)) if resize else 1.0
+    return ConfFeatures(f.points, f.descriptors, int(w), int(h), scale, conf)
+
+
 def ratio_matches(night: Features, day: Features, ratio: float) -> tuple[np.ndarray, np.ndarray]:
-    """Day and night points of the matches that pass Lowe's ratio test (Hamming distance)."""
+    """Day and night points of the matches: Lowe's ratio test on Hamming distances (ORB), or the
+    matcher of the features' configuration (:class:`ConfFeatures`: LightGlue, or mutual nearest
+    neighbours with the ratio test)."""
+    if isinstance(night, ConfFeatures) or isinstance(day, ConfFeatures):
+        return _conf_matches(night, day, ratio)
     if len(night.descriptors) < 2 or len(day.descriptors) < 2:
         return np.empty((0, 2), np.float32), np.empty((0, 2), np.float32)
     matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
@@ -48,6 +105,18 @@ def ratio_matches(night: Features, day: Features, ratio: float) -> tuple[np.ndar
             qi.append(pair[0].queryIdx)
             ti.append(pair[0].trainIdx)
     return day.points[ti], night.points[qi]
+
+
+def _conf_matches(night: Features, day: Features, ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    from night_pipeline.mapping.features import LocalFeatures, check_matchable
+    from night_pipeline.mapping.matching import match_features
+
+    if not (isinstance(night, ConfFeatures) and isinstance(day, ConfFeatures)):
+        raise ValueError("pairing: ORB features cannot be matched with a feature configuration's")
+    check_matchable(night.conf, day.conf, "a pairing's night frame")
+    n, d = (LocalFeatures(f.points, f.descriptors, (f.width, f.height)) for f in (night, day))
+    m = match_features(n, d, night.conf, ratio=ratio, mutual=True)
+    return day.points[m[:, 1]], night.points[m[:, 0]]
 
 
 def _grid(width: int, height: int, n: int = 5) -> np.ndarray:
