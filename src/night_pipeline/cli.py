@@ -11,6 +11,9 @@ option of Kedro's ``run`` and adds one:
 - ``kedro run --runner <Runner>``: that runner, as in plain Kedro (e.g. ``SequentialRunner``
   for a run that neither reads nor writes the manifest, or
   ``night_pipeline.runners.DaskRunner``).
+
+A run refused because another run holds the data folder (``night_pipeline.run_lock``) ends with
+``Error: another run is using the data folder …`` naming the holder, exit status 1.
 """
 
 from __future__ import annotations
@@ -41,7 +44,12 @@ def _run(full: bool, **kwargs):
             kwargs["runner_params"]["force"] = True
     elif full:
         raise click.UsageError("--full applies to the default (incremental) runner only; drop --runner.")
-    return kedro_run.callback(**kwargs)
+    from night_pipeline.run_lock import RunLocked
+
+    try:
+        return kedro_run.callback(**kwargs)
+    except RunLocked as exc:  # another run holds the data folder: its holder in one line, no traceback
+        raise click.ClickException(str(exc)) from None
 
 
 run = click.Command(

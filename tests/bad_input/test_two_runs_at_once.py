@@ -112,7 +112,8 @@ def test_a_second_run_is_refused_naming_the_holder_and_touches_nothing(project, 
     second = _kedro_run(project)
     output = second.stdout + second.stderr
     assert second.returncode != 0, output[-3000:]
-    assert "another run is using the data folder data/test" in output, output[-3000:]
+    assert "Error: another run is using the data folder data/test: " in output, output[-3000:]
+    assert "Traceback" not in output, "one line naming the holder, not a traceback"
     assert f"pid {holder.pid}" in output and f"started {record['started']}" in output, output[-3000:]
     assert in_flight.read_text() == "half" and (data / SCRATCH / "night_pipeline_map_abc").is_dir()
     holder.communicate("go on\n")
