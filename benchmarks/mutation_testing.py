@@ -42,7 +42,12 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
     ),
     "stages_protocols": (
         [f"{PKG}/stages.py", f"{PKG}/protocols.py"],
-        ["tests/test_stages.py", "tests/test_known_stages.py", "tests/test_protocols.py"],
+        [
+            "tests/test_stages.py",
+            "tests/test_known_stages.py",
+            "tests/test_protocols.py",
+            "tests/test_known_protocols.py",
+        ],
     ),
     "mapping_evaluate": ([f"{PKG}/mapping/evaluate.py"], ["tests/mapping/test_map_localization.py"]),
     "mapping_localize": (
@@ -159,7 +164,8 @@ def main(argv: list[str] | None = None) -> None:
     )
     for name in args.places:
         print(f"mutation testing: {name} ...", flush=True)
-        report["places"][name] = run_place(name, args.workers, args.max_minutes, report["places"].get(name, {}))
+        last = report["places"].get(name, {})
+        report["places"][name] = run_place(name, args.workers, args.max_minutes, last)
         r = report["places"][name]
         print(f"  {r['mutants']} mutants in {r['wall_s']} s: {r['by_status']}", flush=True)
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
