@@ -305,7 +305,8 @@ def test_on_a_real_full_tmpfs(tmp_path):
 
 
 def test_atomic_datasets_travel_to_worker_processes(saved):
-    """The incremental runner's pool and the Dask runner pickle the datasets they send."""
+    """The incremental runner's pool pickles the whole catalog with a node, the Dask runner the
+    datasets it sends."""
     from night_pipeline.datasets.atomic_saves import (
         AtomicLocalFileSystem,
         AtomicPartitions,
@@ -317,3 +318,6 @@ def test_atomic_datasets_travel_to_worker_processes(saved):
     assert type(table._fs) is AtomicLocalFileSystem
     masks = pickle.loads(pickle.dumps(catalog.get("dynamic_masks")))
     assert type(masks) is SwappingPartitionedDataset and isinstance(masks._dataset_type, AtomicPartitions)
+    sent = pickle.loads(pickle.dumps(catalog))  # runners/_worker.run_pickled_node's payload
+    assert type(sent.get("ingestion_report")._fs) is AtomicLocalFileSystem
+    assert type(sent.get("dynamic_masks")) is SwappingPartitionedDataset
