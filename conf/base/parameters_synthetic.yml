@@ -53,3 +53,9 @@ synthetic:
     classes: [traffic_sign, street_lamp, car, person, bicycle]
     min_area_px: 16              # smaller visible parts are not annotated
   lighting: {}                   # overrides of night_pipeline.synthetic.render.Lighting
+  # Harder benchmarks as named blocks of overrides of the keys above (conf/quality: viewpoint,
+  # harsh_night, hard); `--params synthetic.named_set=<name>` renders one (in its own data_root:
+  # it replaces the drive in raw_root). Traversals may drive lateral_offset_m (|.| <= lane width)
+  # aside and look heading_offset_deg (|.| <= 30) off the road.
+  named_set: null
+  named_sets: null

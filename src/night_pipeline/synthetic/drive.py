@@ -33,6 +33,8 @@ def plan_traversal(
 
     Frame times jitter around ``frame_interval_s`` and the speed drifts slowly, so frames of
     different traversals never line up; the lateral position weaves a little inside the lane.
+    A traversal drives ``lateral_offset_m`` aside from the right lane's centre (a lane: about 3 m)
+    and looks ``heading_offset_deg`` off the road's direction (0 and 0: the default drive).
     """
     camera, gps = rig["camera"], rig["gps"]
     name, cam = trav["name"], camera["name"]
@@ -43,6 +45,7 @@ def plan_traversal(
     phase = rng.uniform(0, 2 * np.pi)
     rows = []
     lane_centre = -world.lane_width / 2 + float(trav.get("lateral_offset_m", 0.0))
+    heading_offset = np.radians(float(trav.get("heading_offset_deg", 0.0)))  # its own heading
     start = datetime.fromisoformat(str(trav.get("start_time", "2019-03-25T14:00:00")))
     gps_sigma = float(gps.get("noise_m", 3.0))
     rho = float(gps.get("noise_correlation", 0.9))
@@ -52,6 +55,7 @@ def plan_traversal(
         weave = 0.15 * np.sin(s / 23.0 + phase)
         ground, heading = world.route.at(s, lane_centre + weave)
         yaw = float(heading) + np.radians(rng.normal(0, 0.4)) + 0.15 * np.cos(s / 23.0 + phase) / 23.0
+        yaw += heading_offset
         pitch = np.radians(float(camera.get("pitch_deg", -2.0)) + rng.normal(0, 0.3))
         roll = np.radians(rng.normal(0, 0.3))
         centre = ground + np.array([0.0, 0.0, float(camera.get("height_m", 1.4))])

@@ -174,6 +174,13 @@ class Lighting:
     shot_noise: float = 0.015
     night_blur_px: float = 1.1
     day_noise: float = 0.006
+    # harsher nights (0: off, the default drive unchanged): a horizontal motion smear of this many
+    # pixels during the exposure (camera yaw and shake), and veiling glare, a wide halo of every
+    # bright source (lamps, lit windows, headlights) over the whole frame, as a dirty windscreen
+    # or the lens scatters it
+    night_motion_blur_px: float = 0.0
+    glare_gain: float = 0.0
+    glare_sigma_px: float = 60.0
 
 
 @dataclass(frozen=True)
@@ -210,7 +217,7 @@ def shade(
         px, py, pz = np.moveaxis(_world_points(gb, pose, intr), -1, 0)
         nx, ny, nz = np.moveaxis(n, -1, 0)
         irr = np.full((h, w), lighting.night_ambient, np.float32)
-        reach2 = np.float32(lighting.lamp_reach_m ** 2)
+        reach2 = np.float32(lighting.lamp_reach_m**2)
         near = np.linalg.norm(lamp_lights - pose.centre, axis=1) < 60.0 if len(lamp_lights) else []
         for lx, ly, lz in np.asarray(lamp_lights, np.float32)[near]:
             dx, dy, dz = lx - px, ly - py, lz - pz
@@ -237,13 +244,22 @@ def shade(
         bright = np.clip(img.max(-1) - 0.6, 0, None) + gb.emission
         glow = cv2.GaussianBlur(bright, (0, 0), lighting.glow_sigma_px)
         img += lighting.glow_gain * glow[..., None]
+        if lighting.glare_gain > 0:
+            veil = cv2.GaussianBlur(bright, (0, 0), lighting.glare_sigma_px)
+            img += lighting.glare_gain * veil[..., None]
         img = np.clip(img * lighting.night_exposure, 0, None)
         if lighting.night_blur_px > 0:
             img = cv2.GaussianBlur(img, (0, 0), lighting.night_blur_px)
             if img.ndim == 2:
                 img = img[..., None]
+        if lighting.night_motion_blur_px >= 1:
+            length = int(round(lighting.night_motion_blur_px))
+            kernel = np.full((1, length), 1.0 / length, np.float32)
+            img = cv2.filter2D(img, -1, kernel, borderType=cv2.BORDER_REFLECT)
+            if img.ndim == 2:
+                img = img[..., None]
         # signal-dependent (shot) noise plus read noise, then the camera's tone curve
-        sigma = np.sqrt(lighting.read_noise ** 2 + lighting.shot_noise * np.clip(img, 0, 1) / 10)
+        sigma = np.sqrt(lighting.read_noise**2 + lighting.shot_noise * np.clip(img, 0, 1) / 10)
         img = img + sigma * rng.standard_normal(img.shape).astype(np.float32)
         img = np.clip(img, 0, 1) ** lighting.night_gamma
     else:

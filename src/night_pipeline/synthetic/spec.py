@@ -19,7 +19,11 @@ IMAGE_FORMATS = ("png", "bmp", "tif", "jpg")
 # files the catalog writes beside the frames; every one is the generator's own
 CATALOG_FILES = re.compile(
     r"^(traversals\.csv|cameras\.json|synthetic_manifest\.json|truth/nearest_day\.csv|"
-    r"[^/]+/metadata\.csv|[^/]+/instances_coco\.json)$")
+    r"[^/]+/metadata\.csv|[^/]+/instances_coco\.json)$"
+)
+
+
+MAX_HEADING_OFFSET_DEG = 30.0  # a traversal's own heading: beyond this the day map shares no view
 
 
 class ParameterError(ValueError):
@@ -103,8 +107,17 @@ def validate(params: dict) -> dict:
         if not isinstance(start, int | float) or start < 0:
             _fail(f"{key}.start_offset_m", f"must be >= 0, got {start!r}")
         if start >= world["route_length_m"]:
-            _fail(f"{key}.start_offset_m",
-                  f"is {start} m, beyond the {world['route_length_m']} m route: zero frames")
+            _fail(
+                f"{key}.start_offset_m",
+                f"is {start} m, beyond the {world['route_length_m']} m route: zero frames",
+            )
+        for field, limit in (
+            ("lateral_offset_m", float(world.get("lane_width_m", 3.5))),
+            ("heading_offset_deg", MAX_HEADING_OFFSET_DEG),
+        ):
+            value = trav.get(field, 0.0)
+            if not isinstance(value, int | float) or isinstance(value, bool) or abs(value) > limit:
+                _fail(f"{key}.{field}", f"must be a number within +-{limit:g}, got {value!r}")
         if trav["speed_mps"] * trav["frame_interval_s"] * 1.1 > world["route_length_m"] - start:
             _fail(f"{key}", "yields fewer than two frames: lower speed_mps or frame_interval_s")
     conditions = {t["condition"] for t in travs}
@@ -129,6 +142,50 @@ def validate(params: dict) -> dict:
     return params
 
 
+def _merge(base: dict, override: dict, path: str, name: str) -> dict:
+    """``override`` over ``base``, mappings merged key by key, anything else (a list, such as the
+    traversals) replaced; a key ``base`` lacks is an error naming it."""
+    out = dict(base)
+    for key, value in override.items():
+        dotted = f"{path}.{key}" if path else str(key)
+        if key not in base:
+            _fail(
+                f"named_sets.{name}.{dotted}", f"is not a parameter of the drive; known here: {sorted(base)}"
+            )
+        if dotted == "lighting":  # fields of the renderer's Lighting, whatever conf/base sets
+            from dataclasses import fields
+
+            from night_pipeline.synthetic.render import Lighting
+
+            unknown = sorted(set(value or {}) - {f.name for f in fields(Lighting)})
+            if unknown:
+                _fail(f"named_sets.{name}.lighting", f"has unknown fields {unknown} of render.Lighting")
+            out[key] = {**(base[key] or {}), **(value or {})}
+        elif isinstance(value, dict) and isinstance(base[key], dict):
+            out[key] = _merge(base[key], value, dotted, name)
+        else:
+            out[key] = value
+    return out
+
+
+def apply_named_set(params: dict) -> dict:
+    """The drive's parameters with ``named_set`` (a key of ``named_sets``; null: none) merged over
+    them: the harder benchmarks of conf/quality (query traversals a lane aside with their own
+    headings, harsher nights) are named blocks of overrides, so the default drive and each hard one
+    come from one file. Returns the merged parameters without the two keys."""
+    name = params.get("named_set")
+    sets = params.get("named_sets") or {}
+    base = {k: v for k, v in params.items() if k not in ("named_set", "named_sets")}
+    if name is None:
+        return base
+    if name not in sets:
+        _fail("named_set", f"is {name!r}; named_sets has {sorted(sets)}")
+    override = sets[name] or {}
+    if not isinstance(override, dict):
+        _fail(f"named_sets.{name}", f"must be a mapping of overrides, got {override!r}")
+    return _merge(base, override, "", str(name))
+
+
 def check_output_root(root: Path) -> None:
     """Refuse to write where the generator would overwrite or mix with data it did not write.
 
@@ -143,14 +200,16 @@ def check_output_root(root: Path) -> None:
             raise ParameterError(
                 f"{root} holds data the synthetic generator did not write (no synthetic_manifest.json); "
                 "it never writes there. To run on that data: kedro run --pipeline from_ingestion; "
-                "to generate a drive, set raw_root in conf/<env>/globals.yml to an empty folder.")
+                "to generate a drive, set raw_root in conf/<env>/globals.yml to an empty folder."
+            )
         owned = set(json.loads(manifest_path.read_text()).get("frames", {}))
         for path in sorted(p for p in root.rglob("*") if p.is_file()):
             rel = path.relative_to(root).as_posix()
             if rel not in owned and not CATALOG_FILES.match(rel) and not path.name.startswith("."):
                 raise ParameterError(
                     f"{path} was not written by the synthetic generator; it never overwrites or "
-                    f"mixes with such files. Move it, or set raw_root to another folder.")
+                    f"mixes with such files. Move it, or set raw_root to another folder."
+                )
     probe = root
     while not probe.exists():
         probe = probe.parent

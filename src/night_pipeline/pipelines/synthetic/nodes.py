@@ -34,11 +34,13 @@ def _intrinsics(params: dict) -> Intrinsics:
 
 
 def validate_synthetic_parameters(params: dict) -> dict:
-    """Check the parameters and the output folder before any work; returns the parameters.
+    """Check the parameters and the output folder before any work; returns the parameters, with
+    ``named_set`` (a harder benchmark of ``named_sets``) merged in when one is named.
 
     Fails with a message naming the parameter, or naming a file in ``raw_root`` that the
     generator did not write (it never overwrites a user's data).
     """
+    params = spec.apply_named_set(params)
     spec.validate(params)
     spec.check_output_root(Path(params["raw_root"]))
     return params
