@@ -9,13 +9,14 @@ place. The true share (difference) is the model's marginal one. The numbers of p
 place and signs come from conf/base and conf/quality, so a profile that shrinks is checked at its
 new size.
 
-Measured with this model (2,000 replicates; the issue's 0.78 / 0.87-0.89 is the first row):
-the percentile bootstrap by place covers 0.55-0.85 at 4 places, 0.77-0.92 at 8; the CR1 t
-interval misses near 0 or 1 (0.56-0.93 at 4); the cluster Wilson interval (design effect,
-t_{G-1}) covers 0.95-1.00 everywhere, which is what the shares use. Paired shares at 4 places:
-percentile 0.75-0.88, t 0.89-0.97, MOVER 0.91-0.98, their hull (used) >= 0.94. Paired counts by
-sign (the matching table's paired_interval_clear_of_zero) at 10-21 signs with exponential per-sign
-spread: percentile 0.88-0.89, t 0.91, bootstrap-t (used) 0.94.
+Measured with this model (2,000 replicates; the issue's 0.78 / 0.87-0.89 is the first column):
+the percentile bootstrap by place covers 0.61-0.84 (mean 0.75) at 4 places, 0.78-0.92 at 8,
+0.86-0.94 at 24; the CR1 t interval misses near a share of 0.1 or 0.95 (0.63-0.96 at 4); the
+cluster Wilson interval (design effect, t_{G-1}), which the shares use, covers 0.97-1.00 at 4,
+0.95-0.99 at 8 and 0.94-0.96 at 24. Paired shares at 4 places: percentile 0.78-0.84, t 0.89-0.98,
+MOVER alone 0.91-1.00, their hull (used) 0.96-0.99 (>= 0.95 at 8 and 24). Paired counts by sign
+(the matching table's paired_interval_clear_of_zero) at 10-21 signs with per-sign differences as
+skewed as an exponential's: percentile 0.88-0.89, t 0.91, bootstrap-t (used) 0.94.
 """
 
 from __future__ import annotations

@@ -1,6 +1,11 @@
-"""Intervals and tests that respect how the test patches were drawn: a few physical signs,
-each seen in several frames. Resampling patches as if independent would make intervals too
-narrow, so the bootstrap resamples *signs* (groups) with replacement."""
+"""Intervals and tests that respect how the test patches were drawn: a few physical signs (or
+places), each seen in several frames. Resampling patches as if independent would make intervals
+too narrow, so the bootstrap resamples *signs* (groups) with replacement; with as few groups as
+the profiles have (4 to 24 places, 10 to 63 signs) a percentile bootstrap is still too narrow, so
+shares use a cluster Wilson interval, paired shares the hull of a cluster t and a MOVER interval,
+and paired means a studentized bootstrap, each checked by simulation at the profiles' sizes
+(``tests/evaluation/test_interval_coverage.py``). The comparisons a table makes are fixed in
+advance (:func:`planned_comparisons`)."""
 
 from __future__ import annotations
 
@@ -171,8 +176,8 @@ def cluster_wilson_interval(
     cluster-robust variance (CR1) over the binomial one, with Student's t at G - 1 degrees of
     freedom for the normal quantile. It stays inside [0, 1] and does not collapse at a share of
     0 or 1 as a bootstrap does; NaN below 2 groups. Simulated coverage of place-clustered
-    successes at 4, 8 and 24 places: at least 0.95 where the percentile bootstrap by place gets
-    0.55-0.85 at 4 places (``tests/evaluation/test_interval_coverage.py``)."""
+    successes: 0.97-1.00 at 4 places, 0.95-0.99 at 8, 0.94-0.96 at 24, where the percentile
+    bootstrap by place gets 0.61-0.84 at 4 (``tests/evaluation/test_interval_coverage.py``)."""
     if len(successes) == 0:
         return float("nan"), float("nan"), float("nan")
     share, lo, hi = cluster_wilson_from_sums(*group_sums(successes, groups), level)
