@@ -135,3 +135,38 @@ def test_declaring_outside_a_run_is_a_no_op():
     with reads.collecting() as read:
         reads.declare("relative/weights.pth")
     assert read == {os.path.abspath("relative/weights.pth")}
+
+
+def test_list_frames_declares_the_frames_the_catalog_does_not_hold(tmp_path):
+    """A Cambridge scene (not under raw_root): its listing and every frame; a raw layout: only the
+    frames under a folder symlinked outside raw_root, not those of ``raw_frames``."""
+    import cv2
+    from tests.support import frame_image, ingestion_params, raw_layout
+
+    from night_pipeline.pipelines.ingestion.nodes import list_frames
+
+    scene = tmp_path / "KingsCollege"
+    (scene / "seq1").mkdir(parents=True)
+    for i in range(2):
+        cv2.imwrite(str(scene / f"seq1/frame{i:05d}.png"), frame_image(120))
+    header = "Visual Landmark Dataset V1\nImageFile, Camera Position [X Y Z W P Q R]\n\n"
+    (scene / "dataset_train.txt").write_text(
+        header + "seq1/frame00000.png 0 0 0 1 0 0 0\nseq1/frame00001.png 1 0 0 1 0 0 0\n"
+    )
+    params = ingestion_params(tmp_path / "raw", format="cambridge", cambridge_root=str(scene))
+    with reads.collecting() as read:
+        list_frames(None, None, {}, params)
+    assert read == {
+        reads.GLOB + str(scene / "dataset_*.txt"),
+        str(scene / "seq1/frame00000.png"),
+        str(scene / "seq1/frame00001.png"),
+    }
+
+    root = tmp_path / "raw"
+    traversals, tables = raw_layout(root, n=2)
+    (root / "t1" / "cam0").rename(tmp_path / "t1_cam0")
+    (root / "t1" / "cam0").symlink_to(tmp_path / "t1_cam0", target_is_directory=True)
+    raw_frames = {"t0/cam0/t0_000.png": None, "t0/cam0/t0_001.png": None}  # FrameFolderDataset's keys
+    with reads.collecting() as read:
+        list_frames(traversals, tables, raw_frames, ingestion_params(root, allow_outside_root=True))
+    assert read == {str(root / "t1/cam0/t1_000.png"), str(root / "t1/cam0/t1_001.png")}
