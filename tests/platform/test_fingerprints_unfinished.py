@@ -101,3 +101,14 @@ def test_a_mark_left_on_a_node_found_up_to_date_is_cleared(tiny):
     assert tiny.run() == []  # nothing changed since split and report were recorded: current after all
     assert json.loads(tiny.manifest.read_text())["unfinished_outputs"] == {}
     assert _run_cut(tiny, "report").last_plan.run_names == []
+
+
+def test_a_node_failing_in_a_worker_process_leaves_its_outputs_marked(tiny):
+    tiny.run(workers=2)
+    tiny.params["b"] = {"factor": 3, "explode_at": 1}
+    with pytest.raises(Exception, match="crash while saving"):
+        tiny.run(workers=2)
+    unfinished = json.loads(tiny.manifest.read_text())["unfinished_outputs"]
+    assert unfinished == {"parts": "split", "report": "report"}  # side, beside it, finished
+    with pytest.raises(RuntimeError, match=r"'parts' \(read by report\)"):
+        _run_cut(tiny, "report")
