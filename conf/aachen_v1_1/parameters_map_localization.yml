@@ -1,4 +1,4 @@
 map_localization:
   run:
     queries:
-      day_traversals: []         # Aachen's day queries are a query set of their own (query_sets: [night, day])
+      day_traversals: [day]      # Aachen's day queries (day_time_queries_with_intrinsics.txt): the day control

@@ -25,8 +25,14 @@ from night_pipeline.formats.benchmark_layout import (
     read_benchmark,
     write_aachen_fixture,
 )
-from night_pipeline.formats.poses_file import read_poses, world_to_camera
+from night_pipeline.formats.poses_file import evaluate_poses, read_poses, world_to_camera, write_poses
+from night_pipeline.frames import read_frame
+from night_pipeline.geometry import Intrinsics
 from night_pipeline.mapping.evaluate import POSE
+from night_pipeline.mapping.features import extract
+from night_pipeline.mapping.localize import localize, retrieve
+from night_pipeline.mapping.sfm_map import SfMMap, build_map
+from night_pipeline.pairing.retrieval import global_descriptor
 from night_pipeline.pipelines.synthetic.nodes import (
     build_synthetic_world,
     describe_cameras,
@@ -40,11 +46,10 @@ from night_pipeline.settings import CONFIG_LOADER_ARGS
 
 @pytest.fixture(scope="module")
 def drive(tmp_path_factory, test_parameters):
-    """The test profile's drive, day_1 and night_1 only (the frames as the raw layout holds them)."""
+    """The test profile's drive, day_1, day_2 and night_1 (the frames as the raw layout holds them)."""
     params = copy.deepcopy(test_parameters["synthetic"])
     params["raw_root"] = str(tmp_path_factory.mktemp("bench_drive") / "raw")
-    params["world"]["route_length_m"] = 20.0
-    params["traversals"] = [t for t in params["traversals"] if t["name"] in ("day_1", "night_1")]
+    params["traversals"] = [t for t in params["traversals"] if t["name"] in ("day_1", "day_2", "night_1")]
     spec = validate_synthetic_parameters(params)
     world = build_synthetic_world(spec)
     _, metadata, _, _ = render_synthetic_frames(spec, world, plan_synthetic_traversals(spec, world))
@@ -59,9 +64,9 @@ def aachen(drive, tmp_path_factory):
     bench = write_aachen_fixture(
         base / "aachen_v1.1",
         root,
-        {"db": tables["day_1"], "night": tables["night_1"]},
+        {"db": tables["day_1"], "night": tables["night_1"], "day": tables["day_2"]},
         cameras,
-        base / "truth" / "night.txt",
+        base / "truth",
     )
     return base, bench
 
@@ -73,13 +78,19 @@ def test_the_fixture_is_in_exactly_aachens_layout(aachen, drive):
     files = sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
     day = [f"images/images_upright/db/{f}.png" for f in tables["day_1"]["frame_id"]]
     night = [f"images/images_upright/query/night/nexus5x/{f}.png" for f in tables["night_1"]["frame_id"]]
+    night += [f"images/images_upright/query/day/milestone/{f}.png" for f in tables["day_2"]["frame_id"]]
     model = [f"3D-models/aachen_v_1_1/{n}.bin" for n in ("cameras", "images", "points3D")]
     lists = [
         "3D-models/aachen_v_1_1/database_intrinsics_v1_1.txt",
         "queries/night_time_queries_with_intrinsics.txt",
+        "queries/day_time_queries_with_intrinsics.txt",
     ]
     assert files == sorted(day + night + model + lists)
-    assert not (root / "truth").exists() and (base / "truth" / "night.txt").is_file()  # truth aside
+    # the truth aside, one submission file per query set
+    assert sorted(p.name for p in (base / "truth").iterdir()) == [
+        "day_time_queries_poses.txt",
+        "night_time_queries_poses.txt",
+    ]
     first = (root / lists[1]).read_text().splitlines()[0].split()
     assert first[:4] == ["query/night/nexus5x/night_1_00000.png", "PINHOLE", "160", "128"]
 
@@ -93,12 +104,13 @@ def test_the_fixtures_poses_and_intrinsics_read_back_exactly(aachen, drive):
     np.testing.assert_allclose(poses[POSE].to_numpy(float), day[POSE].to_numpy(float), rtol=0, atol=1e-9)
     cam = {k: (float(v) if k not in ("model", "width", "height") else v) for k, v in cameras["cam0"].items()}
     assert bench.cameras == {"1": cam}
-    assert list(bench.queries) == ["night"]
+    assert list(bench.queries) == ["night", "day"]
     queries = bench.queries["night"]
     assert list(queries) == [f"query/night/nexus5x/{f}.png" for f in night["frame_id"]]
-    assert all(entry == cam for entry in queries.values())
+    assert list(bench.queries["day"]) == [f"query/day/milestone/{f}.png" for f in tables["day_2"]["frame_id"]]
+    assert all(entry == cam for entry in [*queries.values(), *bench.queries["day"].values()])
     # the truth kept aside: the submission file's world -> camera poses of the night frames
-    truth_file = aachen[0] / "truth" / "night.txt"
+    truth_file = aachen[0] / "truth" / "night_time_queries_poses.txt"
     truth = read_poses(truth_file)
     assert list(truth["name"]) == [f"{f}.png" for f in night["frame_id"]]
     np.testing.assert_allclose(truth[POSE].to_numpy(float), night[POSE].to_numpy(float), rtol=0, atol=1e-9)
@@ -112,7 +124,11 @@ def test_the_raw_layout_tables_of_the_fixture(aachen, drive):
     base, bench = aachen
     _, tables, _ = drive
     traversals, metadata, cameras = raw_tables(bench)
-    assert traversals[["traversal", "condition"]].values.tolist() == [["db", "day"], ["night", "night"]]
+    assert traversals[["traversal", "condition"]].values.tolist() == [
+        ["db", "day"],
+        ["night", "night"],
+        ["day", "day"],
+    ]
     db, night = metadata["db"], metadata["night"]
     assert list(db["frame_id"]) == [f"db__{f}" for f in tables["day_1"]["frame_id"]]
     assert all((base / "aachen_v1.1" / f).is_file() for f in [*db["file"], *night["file"]])
@@ -181,7 +197,8 @@ def test_robotcar_seasons_reads_the_nvm_with_its_cameras_intrinsics(tmp_path):
 def test_the_benchmark_profiles_read_their_layout(env):
     params = load_parameters(env)
     assert params["mapping"]["traversal"] == "db"
-    assert params["map_localization"]["run"]["queries"]["day_traversals"] == []
+    day = ["day"] if env == "aachen_v1_1" else []
+    assert params["map_localization"]["run"]["queries"]["day_traversals"] == day
     args = {k: v for k, v in CONFIG_LOADER_ARGS.items() if k != "default_run_env"}
     catalog = OmegaConfigLoader(conf_source=str(PROJECT_ROOT / "conf"), env=env, **args)["catalog"]
     for name, part in (
@@ -191,14 +208,16 @@ def test_the_benchmark_profiles_read_their_layout(env):
     ):
         entry = catalog[name]
         assert entry["type"] == "night_pipeline.datasets.benchmark_dataset.BenchmarkDataset"
-        assert (entry["layout"], entry["part"], entry["query_sets"]) == (env, part, ["night"])
+        sets = ["night", "day"] if env == "aachen_v1_1" else ["night"]
+        assert (entry["layout"], entry["part"], entry["query_sets"]) == (env, part, sets)
 
 
-def test_kedro_ingests_the_aachen_fixture_through_the_profile(aachen, drive, tmp_path):
-    """``kedro run --env aachen_v1_1 --pipeline ingestion`` on the fixture: the frame index holds
-    the day frames at their poses and the night queries with their camera and no pose."""
+@pytest.fixture(scope="module")
+def aachen_index(aachen, tmp_path_factory) -> pd.DataFrame:
+    """``kedro run --env aachen_v1_1 --pipeline ingestion`` on the fixture (a temporary copy of the
+    project whose profile's raw_root is the fixture): the frame index."""
     base, _ = aachen
-    _, tables, _ = drive
+    tmp_path = tmp_path_factory.mktemp("aachen_run")
     project = tmp_path / "project"
     (project / "src").mkdir(parents=True)
     for name in ("pyproject.toml", ".telemetry"):
@@ -216,7 +235,14 @@ def test_kedro_ingests_the_aachen_fixture_through_the_profile(aachen, drive, tmp
             session.run(pipeline_names=["ingestion"], runner=IncrementalRunner())
     finally:
         os.chdir(cwd)
-    index = pd.read_parquet(tmp_path / "data" / "02_intermediate" / "frame_index.parquet")
+    return pd.read_parquet(tmp_path / "data" / "02_intermediate" / "frame_index.parquet")
+
+
+def test_kedro_ingests_the_aachen_fixture_through_the_profile(aachen_index, drive):
+    """The frame index holds the day frames at their poses and the night queries with their
+    camera and no pose."""
+    _, tables, _ = drive
+    index = aachen_index
     db = index[index["traversal"] == "db"].sort_values("frame_id")
     night = index[index["traversal"] == "night"].sort_values("frame_id")
     assert list(db["frame_id"]) == [f"db__{f}" for f in tables["day_1"]["frame_id"]]
@@ -224,3 +250,52 @@ def test_kedro_ingests_the_aachen_fixture_through_the_profile(aachen, drive, tmp
     assert set(db["condition"]) == {"day"} and set(night["condition"]) == {"night"}
     assert len(night) == len(tables["night_1"]) and night[POSE].isna().all().all()
     assert set(night["camera"]) == {"night_1"}
+
+
+def _localize_night(frames: pd.DataFrame, night: pd.DataFrame, root: Path, camera: dict, out: Path):
+    """The map of ``frames`` (mapping.sfm_map) and the pose of each ``night`` frame against it (global
+    retrieval: no GPS, no truth), as a camera -> world table by frame_id (NaN: not localized)."""
+    intrinsics = Intrinsics(*(camera[k] for k in ("width", "height", "fx", "fy", "cx", "cy")))
+    build_map(frames, root, intrinsics, out, features="sift", min_points=20, progress=False, name="db")
+    sfm = SfMMap(out)
+    rows = []
+    for fid, rel in zip(night["frame_id"], night["path"], strict=True):
+        image = read_frame(root / rel)
+        found = retrieve(sfm, global_descriptor(image, **sfm.info["retrieval"]), 5)
+        res = localize(extract(image, sfm.info["features"]), sfm, found, max_error_px=8.0, min_matches=8,
+                       min_inliers=8)  # fmt: skip
+        rows.append({"frame_id": fid, **dict(zip(POSE, res.pose, strict=True))})
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("case", [("day", "day_2"), ("night", "night_1")])
+def test_the_fixtures_submission_scores_as_the_raw_layout_run(aachen, aachen_index, drive, tmp_path, case):
+    """The same frames localized from the raw layout (scored against its metadata's poses) and
+    from the Aachen layout (the submission file, named as Aachen's server names queries, scored
+    against the truth kept aside) give the same shares."""
+    query_set, traversal = case
+    base, bench = aachen
+    root, tables, cameras = drive
+    raw = _localize_night(tables["day_1"], tables[traversal], root, cameras["cam0"], tmp_path / "raw_map")
+    raw = raw.rename(columns={"frame_id": "name"})
+    _, raw_summary = evaluate_poses(raw, tables[traversal], name_column="frame_id")
+
+    index = aachen_index.sort_values("frame_id")
+    _, _, bench_cameras = raw_tables(bench)
+    db, queries = index[index["traversal"] == "db"], index[index["traversal"] == query_set]
+    predicted = _localize_night(db, queries, base / "aachen_v1.1", bench_cameras["db_1"], tmp_path / "db_map")
+    names = names_match(bench, list(queries["frame_id"]))
+    submission = tmp_path / "aachen_v1_1" / query_set / "poses.txt"
+    submission.parent.mkdir(parents=True)
+    written = write_poses(submission, predicted.assign(name=predicted["frame_id"].map(names)))
+    _, summary = evaluate_poses(submission, base / "truth" / f"{query_set}_time_queries_poses.txt")
+    assert summary["queries"] == raw_summary["queries"] == len(tables[traversal]) and summary["unknown"] == 0
+    assert written == summary["localized"] == raw_summary["localized"]
+    shares = [k for k in summary if k.startswith("within")]
+    assert len(shares) == 3
+    # measured: day_2 20 of 29 localized, shares 0.586 / 0.655 / 0.690 in both runs; night_1 none
+    # (SIFT on 160 x 128 night frames against a day map: the project's premise), 0 in both
+    if query_set == "day":
+        assert summary["localized"] >= 15 and summary[shares[0]] > 0.5
+    for key in shares:
+        assert abs(summary[key] - raw_summary[key]) <= 0.01, (key, summary[key], raw_summary[key])

@@ -229,24 +229,30 @@ def raw_tables(bench: Benchmark) -> tuple[pd.DataFrame, dict[str, pd.DataFrame],
     return traversals, metadata, cameras
 
 
+QUERY_FOLDERS = {"night": "query/night/nexus5x", "day": "query/day/milestone"}  # as Aachen's own
+
+
 def write_aachen_fixture(
     out: str | os.PathLike,
     source_root: str | os.PathLike,
     frames: Mapping[str, pd.DataFrame],
     cameras: Mapping[str, Mapping],
-    truth_path: str | os.PathLike,
+    truth_dir: str | os.PathLike,
 ) -> Benchmark:
     """Write frames of known pose in exactly Aachen Day-Night v1.1's layout under ``out``:
     ``frames["db"]`` (``frame_id, camera, path`` relative to ``source_root``, pose columns) as
     database images and the reference model (``cameras.bin``, ``images.bin``, ``points3D.bin``
-    as published: no rigs or frames files), ``frames["night"]`` (same columns) as night query
-    images with their intrinsics list (``cameras``: camera name → entry), their true poses as a
-    submission file at ``truth_path`` (outside ``out``: the benchmark's server keeps them).
-    Images are copied byte for byte (their suffix kept), so a run of the fixture reads the very
-    pixels a run of the raw layout reads. Returns the fixture read back (:func:`read_benchmark`)."""
+    as published: no rigs or frames files), ``frames["night"]`` (and ``frames["day"]``, if
+    given; same columns) as night (day) query images with their intrinsics list (``cameras``:
+    camera name → entry), their true poses as submission files
+    ``<truth_dir>/<set>_time_queries_poses.txt`` (outside ``out``: the benchmark's server keeps
+    them). Images are copied byte for byte (their suffix kept), so a run of the fixture reads the
+    very pixels a run of the raw layout reads. Returns the fixture read back
+    (:func:`read_benchmark`)."""
     layout, out, source_root = LAYOUTS["aachen_v1_1"], Path(out), Path(source_root)
     images = out / layout.images
-    reference, queries = frames[REFERENCE], frames["night"]
+    reference = frames[REFERENCE]
+    query_sets = [q for q in QUERY_FOLDERS if q in frames]
 
     def place(table: pd.DataFrame, folder: str) -> list[str]:
         names = []
@@ -265,16 +271,18 @@ def write_aachen_fixture(
         (out / layout.model / extra).unlink(missing_ok=True)
     db_cameras = dict(zip(ref["name"], (cameras[c] for c in reference["camera"]), strict=True))
     write_query_list(out / layout.database_intrinsics, db_cameras)
-    names = place(queries, "query/night/nexus5x")
-    write_query_list(
-        out / layout.query_lists["night"],
-        dict(zip(names, (cameras[c] for c in queries["camera"]), strict=True)),
-    )
-    truth = pd.DataFrame({"name": [n.split("/")[-1] for n in names]})
-    truth[POSE] = queries[POSE].to_numpy(float)
-    Path(truth_path).parent.mkdir(parents=True, exist_ok=True)
-    write_poses(truth_path, truth)
-    return read_benchmark(out, layout, ("night",))
+    for query_set in query_sets:
+        queries = frames[query_set]
+        names = place(queries, QUERY_FOLDERS[query_set])
+        write_query_list(
+            out / layout.query_lists[query_set],
+            dict(zip(names, (cameras[c] for c in queries["camera"]), strict=True)),
+        )
+        truth = pd.DataFrame({"name": [n.split("/")[-1] for n in names]})
+        truth[POSE] = queries[POSE].to_numpy(float)
+        Path(truth_dir).mkdir(parents=True, exist_ok=True)
+        write_poses(Path(truth_dir) / f"{query_set}_time_queries_poses.txt", truth)
+    return read_benchmark(out, layout, query_sets)
 
 
 def names_match(bench: Benchmark, frame_ids: Sequence[str]) -> dict[str, str]:
