@@ -99,8 +99,13 @@ def _mutmut(cwd: Path, *args: str, timeout: float | None = None) -> subprocess.C
     )
 
 
-def run_place(name: str, workers: int, max_minutes: float, previous: dict) -> dict:
+def run_place(
+    name: str, workers: int, max_minutes: float, previous: dict, only_survivors: bool = False
+) -> dict:
+    """One place's run. ``only_survivors``: rerun only the last report's survivors (after adding the
+    tests that pin them); the mutants killed last time count as killed (same commit's source)."""
     files, tests = PLACES[name]
+    names = [s["mutant"] for s in previous.get("survivors", [])] if only_survivors else []
     with tempfile.TemporaryDirectory(prefix=f"mutmut_{name}_") as tmp:
         work = Path(tmp)
         commit = export_tree(work)
@@ -110,13 +115,15 @@ def run_place(name: str, workers: int, max_minutes: float, previous: dict) -> di
         pyproject.write_text(_BLOCK.sub(block, text) if _BLOCK.search(text) else text + "\n" + block)
         started = time.perf_counter()
         try:
-            run = _mutmut(work, "run", "--max-children", str(workers), timeout=max_minutes * 60)
+            run = _mutmut(work, "run", "--max-children", str(workers), *names, timeout=max_minutes * 60)
             finished = True
         except subprocess.TimeoutExpired as exc:
             run, finished = exc, False
         wall = time.perf_counter() - started
         listed = _mutmut(work, "results", "--all", "true").stdout
         status = dict(re.findall(r"^\s+(\S+): (.+)$", listed, re.M))
+        if names:  # the others were killed in the last full run
+            status = {m: (s if m in names else "killed") for m, s in status.items()}
         counts: dict[str, int] = {}
         for s in status.values():
             counts[s] = counts.get(s, 0) + 1
@@ -138,6 +145,10 @@ def run_place(name: str, workers: int, max_minutes: float, previous: dict) -> di
         "tests": tests,
         "workers": workers,
         "wall_s": round(wall, 1),
+        "rerun_of_survivors_only": bool(names),
+        "full_run_wall_s": previous.get("full_run_wall_s", previous.get("wall_s"))
+        if names
+        else round(wall, 1),
         "finished": finished,
         "mutants": len(status),
         "by_status": dict(sorted(counts.items())),
@@ -150,6 +161,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("places", nargs="*", help=f"of {list(PLACES)} (default: all)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--max-minutes", type=float, default=20.0, help="stop a place's run after this long")
+    ap.add_argument("--only-survivors", action="store_true", help="rerun only the last report's survivors")
+    ap.add_argument(
+        "--out", type=Path, default=RESULTS, help="the report to update (default: the committed one)"
+    )
     args = ap.parse_args(argv)
     args.places = args.places or list(PLACES)
     unknown = [p for p in args.places if p not in PLACES]
@@ -157,7 +172,8 @@ def main(argv: list[str] | None = None) -> None:
         ap.error(f"unknown place(s) {unknown}; known: {list(PLACES)}")
     if shutil.which("git") is None:
         raise SystemExit("mutation_testing: needs git (the committed tree is what is tested)")
-    report = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {"places": {}}
+    out = args.out
+    report = json.loads(out.read_text()) if out.is_file() else {"places": {}}
     report["about"] = (
         "mutmut 3.10 survivors per place (benchmarks/mutation_testing.py); each survivor either "
         "changes no committed figure (its 'why') or is pinned by a known-answer test and gone"
@@ -165,13 +181,16 @@ def main(argv: list[str] | None = None) -> None:
     for name in args.places:
         print(f"mutation testing: {name} ...", flush=True)
         last = report["places"].get(name, {})
-        report["places"][name] = run_place(name, args.workers, args.max_minutes, last)
+        report["places"][name] = run_place(name, args.workers, args.max_minutes, last, args.only_survivors)
         r = report["places"][name]
         print(f"  {r['mutants']} mutants in {r['wall_s']} s: {r['by_status']}", flush=True)
-        RESULTS.parent.mkdir(parents=True, exist_ok=True)
-        tmp = RESULTS.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(report, indent=1, ensure_ascii=False) + "\n")
-        tmp.replace(RESULTS)
+        # read again before writing: another place's run may have finished meanwhile
+        latest = json.loads(out.read_text()) if out.is_file() else {"places": {}}
+        latest["about"], latest.setdefault("places", {})[name] = report["about"], r
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(latest, indent=1, ensure_ascii=False) + "\n")
+        tmp.replace(out)
 
 
 if __name__ == "__main__":
