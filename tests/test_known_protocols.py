@@ -191,3 +191,35 @@ def test_poses_count_by_value_whatever_the_columns_types_and_the_index():
     assert (
         mapping["runs"] is False and "map traversal 'day_1' has a camera pose (0 of 2)" in mapping["reason"]
     )
+
+
+def test_the_day_targets_join_into_one_table_and_the_protocols_stack():
+    from night_pipeline.stages import StageSkipped
+
+    table = pd.DataFrame({"method": ["a", "b"], "verified": [3.0, 1.0]})
+    control = pd.DataFrame({"method": ["a", "b"], "verified": [2.0, 0.5]})
+    joined, verdict = prot.join_day_targets(table, {"wins": True}, control, {"wins": False})
+    assert joined.columns.tolist() == ["target", "method", "verified"]
+    assert joined["target"].tolist() == ["map_day", "map_day", "control_day", "control_day"]
+    assert joined.index.tolist() == [0, 1, 2, 3]
+    assert verdict == {"wins": True, "control_day": {"wins": False}}
+    for missing in [(None, {"wins": True}), (table, None)]:
+        with pytest.raises(StageSkipped) as skipped:
+            prot.join_day_targets(*missing, None, None)
+        assert skipped.value.gate == "patch matching"
+        assert skipped.value.reason == "no test patch was scored against the map's day drive"
+    stacked = prot.stack({"unseen_places": table, "known_map": None, "other": control})
+    assert stacked.index.tolist() == [0, 1, 2, 3] and stacked["verified"].tolist() == [3.0, 1.0, 2.0, 0.5]
+    with pytest.raises(StageSkipped) as skipped:
+        prot.stack({"unseen_places": None, "known_map": None})
+    assert (skipped.value.gate, skipped.value.reason) == (
+        "protocols",
+        "no protocol made this table (unseen_places, known_map all left out)",
+    )
+    assert prot.collect({"a": {"x": 1}, "b": None}) == {"a": {"x": 1}}
+    with pytest.raises(StageSkipped) as skipped:
+        prot.collect({"a": None, "b": None})
+    assert (skipped.value.gate, skipped.value.reason) == (
+        "protocols",
+        "no protocol made this result (a, b all left out)",
+    )
