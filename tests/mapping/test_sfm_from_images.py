@@ -220,3 +220,29 @@ def test_the_aachen_sample_shop_front_and_its_night_frame(tmp_path, capsys):
     refused = register_queries(out, {"query.jpg": AACHEN / "query.jpg"}, pose={"min_matches": 400})
     assert refused.loc[0, "status"] == "refused" and refused.loc[0, "reason"] == TOO_FEW_MATCHES
     assert set(refused["reason"]) <= set(FAILURE_REASONS)
+
+
+def test_frame_positions_take_poses_else_gps_fixes_in_metres():
+    from night_pipeline.geometry import EARTH_RADIUS_M
+    from night_pipeline.mapping.sfm_from_images import frame_positions
+
+    frames = pd.DataFrame(
+        {
+            "path": ["a.png", "b.png", "c.png", "d.png"],
+            "x": [0.0, 1.0, 2.0, 3.0], "y": 0.0, "z": 1.5,
+            "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0,
+            "latitude": [44.0, 44.0, 44.0 + 1e-5, np.nan], "longitude": [-96.0, -96.0 + 1e-5, -96.0, np.nan],
+            "altitude": 500.0, "gps_valid": [True, True, True, False],
+        }
+    )  # fmt: skip
+    positions, source = frame_positions(frames)
+    assert source == "poses" and np.allclose(positions["c.png"], [2.0, 0.0, 1.5])
+    no_poses = frames.assign(x=np.nan)
+    positions, source = frame_positions(no_poses)
+    assert source == "gps" and sorted(positions) == ["a.png", "b.png", "c.png"]  # d has no valid fix
+    # c is 1e-5 degrees north of a: 1.11 m; b 1e-5 degrees east of it: 1.11 m times cos(latitude)
+    north = np.radians(1e-5) * EARTH_RADIUS_M
+    assert positions["c.png"][1] - positions["a.png"][1] == pytest.approx(north, rel=1e-6)
+    east = positions["b.png"][0] - positions["a.png"][0]
+    assert east == pytest.approx(north * np.cos(np.radians(44.0)), rel=1e-4)
+    assert frame_positions(no_poses.assign(gps_valid=False)) == ({}, "none")

@@ -73,6 +73,9 @@ SFM_DEFAULTS: dict[str, Any] = {
     "verification": {"max_error_px": 4.0, "min_inliers": 15},  # pycolmap's two-view geometry
     "mapper": {},  # pycolmap.IncrementalPipelineOptions (and .mapper) attributes, e.g. min_model_size
     "retrieval": {},  # mapping.pairing.retrieval.global_descriptor settings
+    # None: positions are exact (truth): Umeyama's least squares; metres: they are noisy (GPS),
+    # pycolmap's RANSAC over it with this inlier distance
+    "align_max_error_m": None,
     "min_registered": 2,  # fewer registered images: the reconstruction failed (ValueError)
     "num_threads": 1,  # COLMAP's threads; 1 with a fixed seed: the same model every run
     "seed": 0,
@@ -289,9 +292,10 @@ def reconstruct(
     """Reconstruct the images ``names`` (paths relative to ``image_dir``; default: every image
     under it) into the map folder ``out`` (see the module's docstring) and return its statistics.
 
-    ``positions``: known camera centres by name (metres: GPS in a local frame, or truth). With
-    three or more of them registered, the model is carried onto them by :func:`align` (Umeyama
-    by least squares) before it is written, and the statistics hold the aligned camera errors;
+    ``positions``: known camera centres by name (metres: GPS in a local frame, or truth;
+    :func:`frame_positions` of a frame table). With three or more of them registered, the model
+    is carried onto them by :func:`align` (Umeyama by least squares, or RANSAC with
+    ``align_max_error_m``) before it is written, and the statistics hold the aligned camera errors;
     without, it is written as reconstructed, ``scale_free``. ``conf``: the keys of
     :data:`SFM_DEFAULTS`. Raises ``ValueError`` naming the image set when fewer than
     ``min_registered`` images register.
@@ -367,9 +371,8 @@ def reconstruct(
         if positions is not None:
             known = [n for n in reg_names if n in positions and np.isfinite(positions[n]).all()]
             stats["aligned_to"] = len(known)
-            if len(known) >= 3:
-                source = np.array([rec.images[_image_id(rec, n)].projection_center() for n in known])
-                alignment = umeyama(source, np.array([positions[n] for n in known], float))
+            alignment = align(rec, positions, max_error_m=c["align_max_error_m"])
+            if alignment is not None:
                 rec.transform(alignment.to_pycolmap())
                 errors = camera_errors(rec, positions)
                 stats["aligned_median_error_m"] = float(errors["error_m"].median())
@@ -420,6 +423,29 @@ def _write_map_folder(
     table = pd.DataFrame(rows, columns=["frame_id", "features_file", *POSE, "keypoints"])
     table.to_parquet(out / "frames.parquet", index=False)
     np.save(out / "retrieval.npy", descriptors[[order[n] for n in reg_names]])
+
+
+def frame_positions(frames: pd.DataFrame) -> tuple[dict[str, np.ndarray], str]:
+    """Known camera positions of a frame table by its ``path``, and where they come from:
+    the pose columns' centres (``"poses"``, the truth or a reference model) where every frame has
+    them; else the valid GPS fixes (``gps_valid``) as east, north and altitude metres about their
+    mean fix (``"gps"``, noisy: align with ``align_max_error_m``); else none (``"none"``)."""
+    from night_pipeline.geometry import geodetic_to_enu
+
+    paths = frames["path"].astype(str).to_numpy()
+    if all(c in frames.columns for c in POSE):
+        centres = frames[["x", "y", "z"]].to_numpy(float)
+        if len(centres) and np.isfinite(centres).all():
+            return dict(zip(paths, centres, strict=True)), "poses"
+    if "gps_valid" in frames.columns:
+        valid = frames["gps_valid"].fillna(False).astype(bool).to_numpy()
+        if valid.sum() >= 3:
+            lat, lon = (frames[c].to_numpy(float)[valid] for c in ("latitude", "longitude"))
+            east, north = geodetic_to_enu(lat, lon, float(lat.mean()), float(lon.mean()))
+            alt = frames["altitude"].to_numpy(float)[valid] if "altitude" in frames.columns else None
+            up = np.zeros(len(lat)) if alt is None or not np.isfinite(alt).all() else alt - alt.mean()
+            return dict(zip(paths[valid], np.stack([east, north, up], axis=1), strict=True)), "gps"
+    return {}, "none"
 
 
 def camera_errors(rec, positions: Mapping[str, Sequence[float]]) -> pd.DataFrame:
