@@ -5,6 +5,7 @@ layout's tables and the catalog dataset that gives them to ingestion."""
 from __future__ import annotations
 
 import copy
+import json
 import os
 import shutil
 from pathlib import Path
@@ -299,3 +300,25 @@ def test_the_fixtures_submission_scores_as_the_raw_layout_run(aachen, aachen_ind
         assert summary["localized"] >= 15 and summary[shares[0]] > 0.5
     for key in shares:
         assert abs(summary[key] - raw_summary[key]) <= 0.01, (key, summary[key], raw_summary[key])
+
+
+def test_the_fixture_command_writes_the_same_layout_from_a_raw_layout(aachen, drive, tmp_path, capsys):
+    from night_pipeline.formats.benchmark_layout import main
+
+    base, bench = aachen
+    root, tables, cameras = drive
+    raw = tmp_path / "raw"
+    for trav in ("day_1", "day_2", "night_1"):  # the raw layout's tables beside links to its frames
+        (raw / trav).mkdir(parents=True)
+        tables[trav].rename(columns={"path": "file"}).to_csv(raw / trav / "metadata.csv", index=False)
+        (raw / trav / "cam0").symlink_to(root / trav / "cam0")
+    (raw / "cameras.json").write_text(
+        json.dumps({"cam0": {k: v if isinstance(v, str) else float(v) for k, v in cameras["cam0"].items()}})
+    )
+    assert main([str(raw), str(tmp_path / "aachen"), str(tmp_path / "truth"), "--day", "day_2"]) == 0
+    again = read_benchmark(tmp_path / "aachen", "aachen_v1_1", ["night", "day"])
+    pd.testing.assert_frame_equal(again.poses, bench.poses, check_exact=False, atol=1e-12, rtol=0)
+    assert again.queries == bench.queries
+    for name in ("night_time_queries_poses.txt", "day_time_queries_poses.txt"):
+        assert (tmp_path / "truth" / name).read_text() == (base / "truth" / name).read_text()
+    assert "31 database images" in capsys.readouterr().out

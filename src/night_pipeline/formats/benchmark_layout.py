@@ -296,3 +296,34 @@ def names_match(bench: Benchmark, frame_ids: Sequence[str]) -> dict[str, str]:
             if fid in wanted:
                 out[fid] = bench.submission_name(name)
     return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m night_pipeline.formats.benchmark_layout <raw_root> <out> <truth_dir> [--db day_1]
+    [--night night_1] [--day day_2]``: a dataset in Aachen v1.1's layout from a raw layout's
+    traversals (their frames, ``metadata.csv`` poses and ``cameras.json``), the truth aside."""
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(prog="python -m night_pipeline.formats.benchmark_layout")
+    parser.add_argument("raw_root", type=Path, help="a dataset in the raw layout")
+    parser.add_argument("out", type=Path, help="where to write the Aachen-layout dataset")
+    parser.add_argument("truth_dir", type=Path, help="where to keep the queries' true poses")
+    parser.add_argument("--db", default="day_1", help="the reference traversal (database images)")
+    parser.add_argument("--night", default="night_1", help="the night query traversal")
+    parser.add_argument("--day", default=None, help="a day query traversal (optional)")
+    args = parser.parse_args(argv)
+    chosen = {REFERENCE: args.db, "night": args.night, **({"day": args.day} if args.day else {})}
+    frames = {
+        role: pd.read_csv(args.raw_root / trav / "metadata.csv").rename(columns={"file": "path"})
+        for role, trav in chosen.items()
+    }
+    cameras = json.loads((args.raw_root / "cameras.json").read_text())
+    bench = write_aachen_fixture(args.out, args.raw_root, frames, cameras, args.truth_dir)
+    sets = {q: len(v) for q, v in bench.queries.items()}
+    print(f"{args.out}: {len(bench.poses)} database images, queries {sets}; truth in {args.truth_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
