@@ -17,3 +17,13 @@ mapping:
     min_points: 500              # fewer 3-D points stop the run
     workers: 2                   # processes for features and matching
     progress: true
+  sfm:                           # a map traversal whose frames lack poses: a map from its images alone
+    enabled: true                # false: mapping is left out for such a drive (the stage plan says why)
+    pairs: {method: exhaustive, overlap: 5, num: 10}  # exhaustive | sequential (next overlap) | retrieval (num nearest)
+    verification: {max_error_px: 4.0, min_inliers: 15}  # pycolmap's two-view geometry
+    refine_intrinsics: false     # cameras.json's camera kept as given
+    align_max_error_m: 10.0      # GPS fixes: RANSAC's inlier distance (frames' own poses: least squares)
+    min_registered: 3            # fewer registered frames: mapping left out, saying how many
+    mapper: null                 # pycolmap.IncrementalPipelineOptions (or .mapper) attributes, e.g. {min_model_size: 3}
+    num_threads: 1               # COLMAP's; 1 with the seed: the same map every run
+    seed: 0
