@@ -36,8 +36,14 @@ PKG = "src/night_pipeline"
 # place: (files mutated, tests run against each mutant). The mapping package is split by module:
 # its tests build pycolmap maps, so one place per module keeps a run within minutes on 2 cores.
 PLACES: dict[str, tuple[list[str], list[str]]] = {
-    "evaluation": (
-        [f"{PKG}/evaluation/statistics.py", f"{PKG}/evaluation/scoring.py", f"{PKG}/evaluation/matching.py"],
+    # evaluation/ by module: all three at once are 2,152 mutants, over 30 minutes on 2 shared cores
+    "evaluation_statistics": ([f"{PKG}/evaluation/statistics.py"], ["tests/evaluation"]),
+    "evaluation_matching": (
+        [f"{PKG}/evaluation/matching.py"],
+        ["tests/evaluation", "tests/pipelines/evaluation"],
+    ),
+    "evaluation_scoring": (
+        [f"{PKG}/evaluation/scoring.py"],
         ["tests/evaluation", "tests/pipelines/evaluation"],
     ),
     "stages_protocols": (
