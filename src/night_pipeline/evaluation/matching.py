@@ -9,6 +9,10 @@ unrelated patches already give many matches. Three counts are reported side by s
 * ``aligned_matches`` — matches consistent with the known alignment: the pairs are
   pixel-aligned, so a true match lands within ``tolerance_px`` of the same position;
 * ``ransac_inliers`` — inliers of a RANSAC homography among the raw matches.
+
+:func:`count_local_matches` gives the same three counts for a ``mapping.features``
+configuration (ALIKED or DISK + LightGlue, SIFT, ...) with its own extractor and matcher, so the
+learned features' counts sit beside the thesis's ORB counts, verified the same way.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import cv2
 import numpy as np
 
 from night_pipeline import checks
+from night_pipeline.mapping.features import LocalFeatures
 
 # OpenCV's ORB defaults: a 31-px border and 31-px patch leave only the centre of a 128-px patch
 OPENCV_DEFAULT_ORB = {
@@ -84,12 +89,54 @@ def count_feature_matches(
         return MatchCounts(nq, nr, 0, 0, 0)
     pq = pq_all[[m.queryIdx for m in matches]]
     pr = pr_all[[m.trainIdx for m in matches]]
+    return MatchCounts(nq, nr, len(matches), *_verified(pq, pr, tolerance_px, ransac_threshold_px, offset))
+
+
+def _verified(
+    pq: np.ndarray, pr: np.ndarray, tolerance_px: float, ransac_threshold_px: float, offset=(0.0, 0.0)
+) -> tuple[int, int]:
+    """Of matched positions ``pq`` -> ``pr``: how many land within ``tolerance_px`` of the same
+    position (after ``offset``), and how many are inliers of a RANSAC homography."""
     aligned = int((np.linalg.norm(pq + np.float32(offset) - pr, axis=1) <= tolerance_px).sum())
     inliers = 0
-    if len(matches) >= 4:
+    if len(pq) >= 4:
         _, mask = cv2.findHomography(pq, pr, cv2.RANSAC, ransac_threshold_px)
         inliers = int(mask.sum()) if mask is not None else 0
-    return MatchCounts(nq, nr, len(matches), aligned, inliers)
+    return aligned, inliers
+
+
+def count_local_matches(
+    fq: LocalFeatures,
+    fr: LocalFeatures,
+    conf: str | dict,
+    tolerance_px: float = 3.0,
+    ransac_threshold_px: float = 3.0,
+) -> MatchCounts:
+    """:func:`count_feature_matches` of pixel-aligned images for features of a
+    ``mapping.features`` configuration ``conf`` (``mapping.features.extract``), matched by the
+    matcher it names (``mapping.matching.match_features``: LightGlue for the learned ones):
+    ``thesis_matches`` is then the matcher's own output, verified by alignment and by a RANSAC
+    homography as ORB's is."""
+    from night_pipeline.mapping.matching import match_features
+
+    nq, nr = len(fq), len(fr)
+    if nq == 0 or nr == 0:
+        return MatchCounts(nq, nr, 0, 0, 0)
+    m = match_features(fq, fr, conf)
+    pq = np.asarray(fq.points, np.float32)[m[:, 0]].reshape(-1, 2)
+    pr = np.asarray(fr.points, np.float32)[m[:, 1]].reshape(-1, 2)
+    return MatchCounts(nq, nr, len(m), *_verified(pq, pr, tolerance_px, ransac_threshold_px))
+
+
+def keep_inside(features: LocalFeatures, mask: np.ndarray) -> LocalFeatures:
+    """The features whose keypoint (rounded to its pixel) lies where ``mask`` is true."""
+    if not len(features):
+        return features
+    h, w = mask.shape
+    x = np.clip(np.rint(features.points[:, 0]).astype(int), 0, w - 1)
+    y = np.clip(np.rint(features.points[:, 1]).astype(int), 0, h - 1)
+    keep = mask[y, x]
+    return LocalFeatures(features.points[keep], features.descriptors[keep], features.image_size)
 
 
 def count_matches(

@@ -1,7 +1,16 @@
 """The thesis's Table 3 counted honestly: ORB counts of every method's converted test patch (and
 whole test frame) against the true day patch, the chance floor, image quality, and the tables with
 intervals resampled by physical sign and the plain verdict. Tables and dicts in, tables out (no
-Kedro): the ``evaluation`` pipeline's nodes call these, and so can a notebook or a study script."""
+Kedro): the ``evaluation`` pipeline's nodes call these, and so can a notebook or a study script.
+
+Beside the thesis's ORB counts (their columns unprefixed), each ``mapping.features``
+configuration named in ``evaluation.features`` other than ``orb`` (e.g. ``aliked_lightglue``) is
+scored with its own extractor and matcher: columns ``<name>_matches`` (the matcher's output),
+``<name>_aligned_matches`` (within the tolerance of the same position), ``<name>_ransac_inliers``
+(RANSAC homography inliers), ``<name>_keypoints_query`` and, for patches, the chance floor
+``<name>_chance_aligned_matches`` / ``<name>_chance_ransac_inliers`` against the same other sign's
+day patch as ORB's. ``evaluation.feature_overrides.patches`` / ``.frames`` override settings of
+every listed configuration there (fewer keypoints on a 128-px patch)."""
 
 from __future__ import annotations
 
@@ -15,19 +24,64 @@ from night_pipeline import checks
 from night_pipeline.evaluation.matching import (
     OPENCV_DEFAULT_ORB,
     count_feature_matches,
+    count_local_matches,
     count_matches,
     detect,
     image_quality,
+    keep_inside,
     make_orb,
 )
 from night_pipeline.evaluation.statistics import Resampling, grouped_bootstrap_ci, paired_comparison
 from night_pipeline.frames import read_frame
+from night_pipeline.mapping.features import CONFS, extract, resolve_conf
 from night_pipeline.parallel import ordered_map
 from night_pipeline.stages import StageSkipped
 from night_pipeline.translation.compose import by_method
 
 NIGHT_INPUT = "night_input"
 COUNTS = ["thesis_matches", "aligned_matches", "ransac_inliers", "keypoints_query"]
+ORB = "orb"  # in evaluation.features: the thesis's ORB counts (evaluation.orb / frame_orb), unprefixed
+SCALES = ("patches", "frames")
+# the per-configuration counts of the tables (frames have no chance floor)
+FEATURE_COUNTS = ["ransac_inliers", "aligned_matches", "matches", "keypoints_query"]
+CHANCE_COUNTS = ["chance_ransac_inliers", "chance_aligned_matches"]
+
+
+def feature_confs(params: dict, scale: str) -> dict[str, dict]:
+    """``{name: configuration}`` of the ``mapping.features`` configurations scored beside the
+    thesis's ORB (``evaluation.features`` less ``orb``), each with ``feature_overrides[scale]``
+    applied over it."""
+    names = params.get("features", [ORB])
+    if isinstance(names, str) or not isinstance(names, list | tuple):
+        raise ValueError(f"evaluation.features must be a list of feature configuration names, got {names!r}")
+    if ORB not in names:
+        raise ValueError(
+            f"evaluation.features {list(names)} lacks {ORB!r}: the thesis's ORB counts are always scored "
+            "and listed first"
+        )
+    unknown = [n for n in names if n != ORB and n not in CONFS]
+    if unknown or len(set(names)) != len(names):
+        raise ValueError(
+            f"evaluation.features {list(names)}: each name once, {ORB!r} or one of mapping.features.CONFS "
+            f"{sorted(CONFS)}" + (f" (unknown: {unknown})" if unknown else "")
+        )
+    overrides = dict((params.get("feature_overrides") or {}).get(scale) or {})
+    confs = {}
+    for name in names:
+        if name != ORB:
+            confs[name] = resolve_conf({"base": name, **overrides})  # raises on a bad override
+    return confs
+
+
+def _local_scores(name: str, c, prefix: str = "") -> dict:
+    """A configuration's counts as its columns (``prefix`` "chance_": against the chance floor)."""
+    out = {
+        f"{name}_{prefix}ransac_inliers": c.ransac_inliers,
+        f"{name}_{prefix}aligned_matches": c.aligned_matches,
+    }
+    if not prefix:
+        out.update({f"{name}_matches": c.thesis_matches, f"{name}_keypoints_query": c.keypoints_query})
+    return out
 
 
 def as_gray(partition) -> np.ndarray:
@@ -90,8 +144,9 @@ def score_patches(
             yield patch_id, object_id, true_object, chance_id, pair, chance, queries
 
     bar = {"total": len(jobs), "desc": "scoring patches", "unit": "patch"}
-    per_patch = ordered_map(partial(_score_patch, params=params), inputs(), workers=_workers(params),
-                            chunksize=4, progress=bar)
+    per_patch = ordered_map(
+        partial(_score_patch, params=params), inputs(), workers=_workers(params), chunksize=4, progress=bar
+    )
     return pd.DataFrame([r for patch_rows in per_patch for r in patch_rows])
 
 
@@ -103,6 +158,9 @@ def _score_patch(job: tuple, params: dict) -> list[dict]:
     night, day = pair[:, :size], pair[:, size:]
     chance_day = {"tuned": detect(chance_pair[:, size:], orbs["tuned"])}
     day_features = {name: detect(day, orb) for name, orb in orbs.items()}
+    local = feature_confs(params, "patches")
+    local_day = {name: extract(day, conf) for name, conf in local.items()}
+    local_chance = {name: extract(chance_pair[:, size:], conf) for name, conf in local.items()}
     return [
         {
             "patch_id": patch_id,
@@ -114,9 +172,21 @@ def _score_patch(job: tuple, params: dict) -> list[dict]:
             "chance_patch_id": chance_id,
             **_scores(query, day_features, chance_day, orbs, params),
             **image_quality(query, day),
+            **_local_patch_scores(query, local, local_day, local_chance, params),
         }
         for method, query in {NIGHT_INPUT: night, **queries}.items()
     ]
+
+
+def _local_patch_scores(query, confs: dict, day: dict, chance_day: dict, params: dict) -> dict:
+    """Each configuration's counts of ``query`` against the day patch and the chance floor's."""
+    tol, thr = float(params["tolerance_px"]), float(params["ransac_threshold_px"])
+    out = {}
+    for name, conf in confs.items():
+        fq = extract(query, conf)
+        out.update(_local_scores(name, count_local_matches(fq, day[name], conf, tol, thr)))
+        out.update(_local_scores(name, count_local_matches(fq, chance_day[name], conf, tol, thr), "chance_"))
+    return out
 
 
 def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
@@ -151,10 +221,18 @@ def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
             row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
         true = s[s["true_object"]]
         row["true_object_patches"] = int(len(true))
-        mean, lo, hi = (grouped_bootstrap_ci(true["aligned_matches"].to_numpy(), true[group_col].to_numpy(),
-                                             resampling) if len(true) else (np.nan,) * 3)
-        row.update({"true_object_aligned_matches": mean, "true_object_aligned_matches_ci_low": lo,
-                    "true_object_aligned_matches_ci_high": hi})
+        mean, lo, hi = (
+            grouped_bootstrap_ci(true["aligned_matches"].to_numpy(), true[group_col].to_numpy(), resampling)
+            if len(true)
+            else (np.nan,) * 3
+        )
+        row.update(
+            {
+                "true_object_aligned_matches": mean,
+                "true_object_aligned_matches_ci_low": lo,
+                "true_object_aligned_matches_ci_high": hi,
+            }
+        )
         row["thesis_reported_matches"] = reported.get(method)
         if base is not None and method != proposed:
             other = s.set_index("patch_id").loc[base.index]
@@ -162,8 +240,31 @@ def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
                 base["aligned_matches"], other["aligned_matches"], base[group_col], resampling
             )
             row.update({f"proposed_minus_this_{k}": v for k, v in test.items()})
+        row.update(_feature_intervals(s, group_col, resampling, chance=True))
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _feature_columns(scores: pd.DataFrame) -> list[str]:
+    """The configurations scored beside ORB, in the order of their columns."""
+    return [
+        c[: -len("_ransac_inliers")]
+        for c in scores.columns
+        if c.endswith("_ransac_inliers")
+        and not c.startswith(("chance_", "default_orb_"))
+        and "_chance_" not in c
+    ]
+
+
+def _feature_intervals(s: pd.DataFrame, group_col: str, resampling: Resampling, chance: bool) -> dict:
+    """Each configuration's counts (means with intervals resampled by ``group_col``)."""
+    row = {}
+    for name in _feature_columns(s):
+        for m in FEATURE_COUNTS + (CHANCE_COUNTS if chance else []):
+            col = f"{name}_{m}"
+            mean, lo, hi = grouped_bootstrap_ci(s[col].to_numpy(), s[group_col].to_numpy(), resampling)
+            row.update({col: mean, f"{col}_ci_low": lo, f"{col}_ci_high": hi})
+    return row
 
 
 def _markdown(table: pd.DataFrame, title: str, proposed: str) -> str:
@@ -202,7 +303,31 @@ def _markdown(table: pd.DataFrame, title: str, proposed: str) -> str:
             f"{reported} | {ci(r, 'chance_aligned_matches')} | {ci(r, 'chance_thesis_matches')} | "
             f"{r['keypoints_query']:.1f} | {ci(r, 'ssim', '{:.3f}')} | {r['psnr']:.1f} | {cmp} |"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + _features_markdown(table, ci)) + "\n"
+
+
+def _features_markdown(table: pd.DataFrame, ci) -> list[str]:
+    """A table per configuration scored beside ORB (none when only ORB was)."""
+    lines = []
+    for name in _feature_columns(table):
+        lines += [
+            "",
+            f"## {name} (beside the thesis's ORB)",
+            "",
+            f"The same patches matched with `{name}`'s own extractor and matcher "
+            "(`mapping.features`): `matcher` = its matches, `verified` and `RANSAC inliers` as above.",
+            "",
+            "| method | RANSAC inliers | verified | matcher | chance RANSAC inliers | chance verified "
+            "| keypoints |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for _, r in table.iterrows():
+            lines.append(
+                f"| {r['method']} | {ci(r, f'{name}_ransac_inliers')} | {ci(r, f'{name}_aligned_matches')} | "
+                f"{ci(r, f'{name}_matches')} | {ci(r, f'{name}_chance_ransac_inliers')} | "
+                f"{ci(r, f'{name}_chance_aligned_matches')} | {r[f'{name}_keypoints_query']:.1f} |"
+            )
+    return lines
 
 
 def verdict(table: pd.DataFrame, proposed: str) -> dict:
@@ -242,7 +367,9 @@ def _paired_with(other: pd.Series | None) -> dict:
     low, high = float(other["proposed_minus_this_ci_low"]), float(other["proposed_minus_this_ci_high"])
     return {
         "proposed_minus_best_other": {
-            "mean": float(other["proposed_minus_this_mean_difference"]), "ci_low": low, "ci_high": high,
+            "mean": float(other["proposed_minus_this_mean_difference"]),
+            "ci_low": low,
+            "ci_high": high,
         },
         "paired_interval_clear_of_zero": bool(low > 0 or high < 0),
     }
@@ -258,12 +385,16 @@ def summarise_patch_scores(patch_scores: pd.DataFrame, params: dict) -> tuple[pd
         if v["proposed_beats_every_other_method"]:
             md += "\nThe proposed method has the highest mean verified count.\n"
         elif v["best_other_verified_mean"] == v["proposed_verified_mean"]:
-            md += (f"\nNo method wins: the proposed method ties with {v['best_other_method']} at "
-                   f"{v['proposed_verified_mean']:.1f} verified matches.\n")
+            md += (
+                f"\nNo method wins: the proposed method ties with {v['best_other_method']} at "
+                f"{v['proposed_verified_mean']:.1f} verified matches.\n"
+            )
         else:
-            md += (f"\n**A baseline wins**: {v['best_other_method']} has a higher mean verified count "
-                   f"({v['best_other_verified_mean']:.1f}) than the proposed method "
-                   f"({v['proposed_verified_mean']:.1f}).\n")
+            md += (
+                f"\n**A baseline wins**: {v['best_other_method']} has a higher mean verified count "
+                f"({v['best_other_verified_mean']:.1f}) than the proposed method "
+                f"({v['proposed_verified_mean']:.1f}).\n"
+            )
     return table, md, v
 
 
@@ -288,14 +419,19 @@ def score_frames(
             "night frames verified by pairing; see pairing_metrics.json)",
         )
     jobs = (
-        (fid, str(root / paths[fid]), str(root / paths[pairs.loc[fid, "day_frame_id"]]),
-         np.asarray(pairs.loc[fid, "homography"], float).reshape(3, 3),
-         {m: as_gray(v[fid]) for m, v in methods.items()})
+        (
+            fid,
+            str(root / paths[fid]),
+            str(root / paths[pairs.loc[fid, "day_frame_id"]]),
+            np.asarray(pairs.loc[fid, "homography"], float).reshape(3, 3),
+            {m: as_gray(v[fid]) for m, v in methods.items()},
+        )
         for fid in frame_ids
     )
     bar = {"total": len(frame_ids), "desc": "scoring frames", "unit": "frame"}
-    per_frame = ordered_map(partial(_score_frame, params=params), jobs, workers=_workers(params),
-                            chunksize=2, progress=bar)
+    per_frame = ordered_map(
+        partial(_score_frame, params=params), jobs, workers=_workers(params), chunksize=2, progress=bar
+    )
     return pd.DataFrame([r for frame_rows in per_frame for r in frame_rows])
 
 
@@ -304,16 +440,25 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
     day frame warped onto it (outside the warped day frame, both are blanked)."""
     fid, night_path, day_path, h, converted = job
     orb = make_orb(params["frame_orb"])
+    local = feature_confs(params, "frames")
     night, day = read_frame(night_path, "gray8"), read_frame(day_path, "gray8")
     aligned_day = cv2.warpPerspective(day, h, night.shape[::-1])
     valid = cv2.warpPerspective(np.ones_like(day), h, night.shape[::-1]) > 0
     ys, xs = np.nonzero(valid)
     crop = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+    # learned keypoints are kept away from the blanked border, an edge both images share
+    border = int(params.get("frame_feature_border_px", 8))
+    kernel = np.ones((2 * border + 1,) * 2, np.uint8)
+    inside = cv2.erode(valid.astype(np.uint8), kernel) > 0 if border else valid
+    local_day = {name: keep_inside(extract(aligned_day, conf), inside) for name, conf in local.items()}
     rows = []
     for method, query in {NIGHT_INPUT: night, **converted}.items():
         q = np.where(valid, query, 0).astype(np.uint8)
         c = count_matches(
-            q, aligned_day, orb, tolerance_px=float(params["frame_tolerance_px"]),
+            q,
+            aligned_day,
+            orb,
+            tolerance_px=float(params["frame_tolerance_px"]),
             ransac_threshold_px=float(params["ransac_threshold_px"]),
         )
         rows.append(
@@ -325,9 +470,19 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
                 "aligned_matches": c.aligned_matches,
                 "ransac_inliers": c.ransac_inliers,
                 **image_quality(q[crop], aligned_day[crop]),
+                **_local_frame_scores(q, local, local_day, inside, params),
             }
         )
     return rows
+
+
+def _local_frame_scores(q, confs: dict, day: dict, inside: np.ndarray, params: dict) -> dict:
+    tol, thr = float(params["frame_tolerance_px"]), float(params["ransac_threshold_px"])
+    out = {}
+    for name, conf in confs.items():
+        fq = keep_inside(extract(q, conf), inside)
+        out.update(_local_scores(name, count_local_matches(fq, day[name], conf, tol, thr)))
+    return out
 
 
 def summarise_frame_scores(frame_scores: pd.DataFrame, params: dict) -> pd.DataFrame:
@@ -338,6 +493,7 @@ def summarise_frame_scores(frame_scores: pd.DataFrame, params: dict) -> pd.DataF
         for m in ["aligned_matches", "ransac_inliers", "thesis_matches", "ssim", "psnr", "mae"]:
             mean, lo, hi = grouped_bootstrap_ci(s[m].to_numpy(), s["frame_id"].to_numpy(), resampling)
             row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
+        row.update(_feature_intervals(s, "frame_id", resampling, chance=False))
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -104,8 +104,10 @@ def test_the_table_has_a_row_per_method_with_grouped_intervals_and_a_verdict(dat
     best = table.set_index("method").loc[verdict["best_other_method"]]
     paired = verdict["proposed_minus_best_other"]
     assert (paired["mean"], paired["ci_low"], paired["ci_high"]) == (
-        best["proposed_minus_this_mean_difference"], best["proposed_minus_this_ci_low"],
-        best["proposed_minus_this_ci_high"])
+        best["proposed_minus_this_mean_difference"],
+        best["proposed_minus_this_ci_low"],
+        best["proposed_minus_this_ci_high"],
+    )
     assert verdict["paired_interval_clear_of_zero"] == (paired["ci_low"] > 0 or paired["ci_high"] < 0)
 
 
@@ -159,3 +161,108 @@ def test_figures_are_drawn(data):
         plt.close(fig)
     grid = plot_patch_grid(scores, converted, pairs, PARAMS)
     assert len(grid.axes) == 2 * 4  # night | clahe | proposed | day, two rows
+
+
+# ALIKED + LightGlue beside the thesis's ORB, with fewer keypoints on the 128-px patches (cheap)
+LEARNED = {
+    **PARAMS,
+    "features": ["orb", "aliked_lightglue"],
+    "feature_overrides": {"patches": {"max_keypoints": 128}, "frames": {"max_keypoints": 256}},
+}
+ALIKED_COLUMNS = {
+    f"aliked_lightglue_{c}"
+    for c in [
+        "ransac_inliers",
+        "aligned_matches",
+        "matches",
+        "keypoints_query",
+        "chance_ransac_inliers",
+        "chance_aligned_matches",
+    ]
+}
+
+
+@pytest.fixture(scope="module")
+def learned_scores(data):
+    pairs, patches, converted, _ = data
+    return score_patches(converted, pairs, patches, LEARNED)
+
+
+def test_learned_feature_counts_sit_beside_the_unchanged_orb_columns(data, learned_scores):
+    _, _, _, scores = data
+    assert set(learned_scores.columns) - set(scores.columns) == ALIKED_COLUMNS
+    pd.testing.assert_frame_equal(learned_scores[list(scores.columns)], scores)  # ORB's figures stay
+    s = learned_scores.set_index("method")
+    perfect, night = s.loc["patch_pix2pix"], s.loc["night_input"]
+    assert (perfect["aliked_lightglue_keypoints_query"] == 128).all()
+    # a perfect conversion: (nearly) every learned keypoint matched in place; another sign's: ~none
+    assert (perfect["aliked_lightglue_ransac_inliers"] >= 0.9 * 128).all()
+    assert (perfect["aliked_lightglue_aligned_matches"] >= 0.9 * 128).all()
+    assert (s["aliked_lightglue_chance_aligned_matches"] <= 3).all()
+    assert (s["aliked_lightglue_chance_ransac_inliers"] <= 12).all()
+    assert perfect["aliked_lightglue_ransac_inliers"].mean() > night["aliked_lightglue_ransac_inliers"].mean()
+
+
+def test_two_worker_processes_score_learned_features_as_one(data, learned_scores):
+    pairs, patches, converted, _ = data
+    two = score_patches(converted, pairs, patches, {**LEARNED, "workers": 2})
+    pd.testing.assert_frame_equal(two, learned_scores)
+
+
+def test_the_table_gains_learned_columns_and_the_orb_table_and_verdict_stay(data, learned_scores):
+    _, _, _, scores = data
+    table, md, verdict = summarise_patch_scores(scores, PARAMS)
+    ltable, lmd, lverdict = summarise_patch_scores(learned_scores, LEARNED)
+    pd.testing.assert_frame_equal(ltable[list(table.columns)], table)
+    assert lverdict == verdict and lmd.startswith(md.split("\n\nThe proposed")[0])
+    added = set(ltable.columns) - set(table.columns)
+    assert added == {f"{c}{end}" for c in ALIKED_COLUMNS for end in ["", "_ci_low", "_ci_high"]}
+    row = ltable.set_index("method").loc["patch_pix2pix"]
+    expected = learned_scores.loc[
+        learned_scores["method"] == "patch_pix2pix", "aliked_lightglue_ransac_inliers"
+    ]
+    assert row["aliked_lightglue_ransac_inliers"] == pytest.approx(expected.mean())
+    assert (
+        row["aliked_lightglue_ransac_inliers_ci_low"]
+        <= row["aliked_lightglue_ransac_inliers"]
+        <= row["aliked_lightglue_ransac_inliers_ci_high"]
+    )
+    assert "## aliked_lightglue (beside the thesis's ORB)" in lmd and "## aliked_lightglue" not in md
+    assert f"| patch_pix2pix | {row['aliked_lightglue_ransac_inliers']:.1f} [" in lmd
+
+
+def test_whole_frames_gain_learned_counts_away_from_the_blanked_border(tmp_path):
+    day = _texture(11, 160)
+    h = np.array([[1.0, 0, 4.0], [0, 1.0, -3.0], [0, 0, 1]])  # day -> night
+    night = cv2.warpPerspective(day, h, (160, 160))
+    cv2.imwrite(str(tmp_path / "d.png"), day)
+    cv2.imwrite(str(tmp_path / "n.png"), night // 5)
+    fi = pd.DataFrame({"frame_id": ["n", "d"], "path": ["n.png", "d.png"]})
+    pairs = pd.DataFrame([{"night_frame_id": "n", "day_frame_id": "d", "homography": h.ravel().tolist()}])
+    shuffled = np.random.default_rng(0).permutation(night.ravel()).reshape(night.shape)
+    converted = {"patch_pix2pix/n": lambda: night, "clahe/n": lambda: shuffled}
+    params = {**LEARNED, "raw_root": str(tmp_path)}
+    orb_only = score_frames(converted, pairs, fi, {**PARAMS, "raw_root": str(tmp_path)})
+    scores = score_frames(converted, pairs, fi, params)
+    pd.testing.assert_frame_equal(scores[list(orb_only.columns)], orb_only)
+    s = scores.set_index("method")
+    perfect = s.loc["patch_pix2pix"]
+    # the 8-px band beside the blanked border (3 rows, 4 columns here) holds no learned keypoint
+    unfiltered = score_frames(converted, pairs, fi, {**params, "frame_feature_border_px": 0})
+    kept = perfect["aliked_lightglue_keypoints_query"]
+    assert (
+        kept < unfiltered.set_index("method").loc["patch_pix2pix", "aliked_lightglue_keypoints_query"] <= 256
+    )
+    assert perfect["aliked_lightglue_ransac_inliers"] >= 0.9 * perfect["aliked_lightglue_keypoints_query"]
+    assert s.loc["clahe", "aliked_lightglue_ransac_inliers"] <= 10  # pixels shuffled: chance
+    assert (
+        s.loc["night_input", "aliked_lightglue_ransac_inliers"]
+        > s.loc["clahe", "aliked_lightglue_ransac_inliers"]
+    )
+    table = summarise_frame_scores(scores, params)
+    assert {"aliked_lightglue_ransac_inliers_ci_low", "aliked_lightglue_matches"} <= set(table.columns)
+    assert not any("chance" in c for c in table.columns)
+    pd.testing.assert_frame_equal(
+        table[list(summarise_frame_scores(orb_only, PARAMS).columns)],
+        summarise_frame_scores(orb_only, PARAMS),
+    )
