@@ -70,3 +70,17 @@ def test_a_misnamed_map_traversal_is_not_left_out_but_fails_in_mapping():
 def test_require_names_an_unknown_gate():
     with pytest.raises(KeyError, match="no gate 'patches'"):
         require(plan_stages(FRAMES, _labels("d1"), SPLIT, map_traversal="day"), "patches")
+
+
+def test_map_from_images_runs_the_map_of_an_unposed_traversal_and_says_how():
+    night_posed = FRAMES.assign(x=[np.nan, np.nan, 0.0, 1.0])
+    plan = plan_stages(night_posed, _labels("d1", "d2"), SPLIT, map_traversal="day", map_from_images=True)
+    assert left_out(plan) == {}
+    assert plan["mapping"]["method"] == "sfm_from_images"
+    assert plan["mapping"]["how"] == "SfM from images (scale-free: no camera pose or GPS fix on 'day')"
+    with_gps = night_posed.assign(gps_valid=True, traversal=["day", "day", "day", "night"])
+    plan = plan_stages(with_gps, _labels("d1"), SPLIT, map_traversal="day", map_from_images=True)
+    # d1, d2 without a pose, n1 (now a day frame) with one: fewer than 3 poses, 3 GPS fixes
+    assert plan["mapping"]["how"] == "SfM from images (aligned to the GPS fixes of 3 of 3 frames)"
+    posed = plan_stages(FRAMES, _labels("d1"), SPLIT, map_traversal="day", map_from_images=True)
+    assert posed["mapping"]["method"] == "triangulation"  # every map frame posed: known poses

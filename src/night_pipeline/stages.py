@@ -68,7 +68,7 @@ def _labelled_frames(annotations: dict) -> set[str]:
     return {by_image[a["image_id"]] for a in annotations.get("annotations", []) if a["image_id"] in by_image}
 
 
-def _posed(frame_index: pd.DataFrame) -> pd.Series:
+def posed(frame_index: pd.DataFrame) -> pd.Series:
     """Per frame: every pose column present and finite."""
     if not set(POSE_COLUMNS) <= set(frame_index.columns):
         return pd.Series(False, index=frame_index.index)
@@ -96,14 +96,23 @@ def plan_stages(
             absent).
         annotations: the canonical label set (possibly without any annotation).
         data_split: ``frame_id`` -> ``split`` (train / val / test).
-        map_traversal: the traversal the map is built from (its frames need poses).
+        map_traversal: the traversal the map is built from (from its known poses; see
+            ``map_from_images``).
+        map_from_images: where the map traversal's frames lack poses (all or some), build its map
+            from the images alone (SfM: ``mapping.sfm_from_images``) instead of leaving mapping
+            out (``mapping.sfm.enabled``; off when not given). The mapping gate's ``method`` says
+            which (``triangulation`` | ``sfm_from_images``) and ``how``, in words, e.g. "SfM from
+            images (aligned to the GPS fixes of 31 of 31 frames)" or "SfM from images (scale-free:
+            ...)".
         segmentation_models: ``segmentation.models``; a model whose ``model`` block names a local
             ``pretrained_weights`` with ``pretrained_label_set: coco`` needs no labels (inference only).
         protocols: the ``protocols`` block; a protocol naming a night traversal the drive lacks is
             left out.
     """
     s = checks.with_defaults(
-        {"map_traversal": None, "segmentation_models": None, "protocols": None}, settings, "the stage plan"
+        {"map_traversal": None, "segmentation_models": None, "protocols": None, "map_from_images": False},
+        settings,
+        "the stage plan",
     )
     map_traversal, segmentation_models = s["map_traversal"], s["segmentation_models"]
     protocols = s["protocols"]
@@ -113,8 +122,8 @@ def plan_stages(
     test_labelled = sum(split.get(f) == "test" for f in labelled)
     models = segmentation_models or {}
     checkpoints = bool(models) and all(_inference_ready(m.get("model") or {}) for m in models.values())
-    posed = _posed(frame_index)
-    n_posed = int(posed.sum())
+    has_pose = posed(frame_index)
+    n_posed = int(has_pose.sum())
 
     def no(why: str, add: str) -> tuple[bool, str]:
         return False, f"{why}; add {add}"
@@ -134,9 +143,16 @@ def plan_stages(
         else no(f"no frame has a camera pose (0 of {len(frame_index)})", ADD_POSES),
     }
     in_map = frame_index["traversal"] == map_traversal
-    if not n_posed:
+    method = {"method": "triangulation", "how": "triangulation of the known poses"}
+    if s["map_from_images"] and in_map.any() and not (has_pose | ~in_map).all():
+        decisions["mapping"] = (True, None)
+        method = {
+            "method": "sfm_from_images",
+            "how": map_from_images_said(frame_index[in_map], map_traversal),
+        }
+    elif not n_posed:
         decisions["mapping"] = no(f"no frame has a camera pose (0 of {len(frame_index)})", ADD_POSES)
-    elif in_map.any() and not (posed & in_map).any():
+    elif in_map.any() and not (has_pose & in_map).any():
         decisions["mapping"] = no(
             f"no frame of the map traversal {map_traversal!r} has a camera pose (0 of {int(in_map.sum())})",
             ADD_POSES,
@@ -147,7 +163,25 @@ def plan_stages(
         gate: {"runs": bool(runs), "needs": GATES[gate], "reason": reason}
         for gate, (runs, reason) in decisions.items()
     }
+    if plan["mapping"]["runs"]:
+        plan["mapping"].update(method)
     return {**plan, **_protocol_gates(frame_index, protocols or {})}
+
+
+def map_from_images_said(frames: pd.DataFrame, traversal: str | None) -> str:
+    """How a map from the images of ``frames`` will be placed (``sfm_from_images.positions_said``):
+    onto their poses where three or more have one, else onto their valid GPS fixes, else
+    scale-free."""
+    from night_pipeline.mapping.sfm_from_images import positions_said
+
+    n_posed = int(posed(frames).sum())
+    if n_posed >= 3:
+        return positions_said("poses", n_posed, len(frames))
+    valid = frames["gps_valid"].fillna(False).astype(bool) if "gps_valid" in frames.columns else None
+    n_gps = int(valid.sum()) if valid is not None else 0
+    if n_gps >= 3:
+        return positions_said("gps", n_gps, len(frames))
+    return positions_said("none", 0, len(frames), repr(traversal))
 
 
 def _protocol_gates(frame_index: pd.DataFrame, blocks: dict) -> dict[str, dict]:

@@ -287,6 +287,7 @@ def reconstruct(
     out: str | os.PathLike,
     names: Iterable[str] | None = None,
     positions: Mapping[str, Sequence[float]] | None = None,
+    frame_ids: Mapping[str, str] | None = None,
     **conf: Any,
 ) -> dict:
     """Reconstruct the images ``names`` (paths relative to ``image_dir``; default: every image
@@ -297,8 +298,10 @@ def reconstruct(
     is carried onto them by :func:`align` (Umeyama by least squares, or RANSAC with
     ``align_max_error_m``) before it is written, and the statistics hold the aligned camera errors;
     without, it is written as reconstructed, ``scale_free``. ``conf``: the keys of
-    :data:`SFM_DEFAULTS`. Raises ``ValueError`` naming the image set when fewer than
-    ``min_registered`` images register.
+    :data:`SFM_DEFAULTS`. ``frame_ids``: the name each image takes in the map (its model,
+    ``frames.parquet`` and the statistics), e.g. a frame table's ``frame_id`` by ``path``; default
+    its path. Raises ``ValueError`` naming the image set when fewer than ``min_registered`` images
+    register.
     """
     import pycolmap
 
@@ -306,6 +309,9 @@ def reconstruct(
     started = time.perf_counter()
     image_dir, out = Path(image_dir), Path(out)
     names = sorted(names) if names is not None else image_names(image_dir)
+    rename = {n: str((frame_ids or {}).get(n, n)) for n in names}
+    if len(set(rename.values())) != len(rename):
+        raise ValueError(f"sfm_from_images: {c['name']}: frame_ids give two images the same name")
     if len(names) < 2:
         raise ValueError(f"sfm_from_images: {c['name']} has {len(names)} image(s); SfM needs at least 2")
     feature_conf = resolve_conf(c["features"])
@@ -348,7 +354,7 @@ def reconstruct(
             rec = max(models.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
         registered = 0 if rec is None else int(rec.num_reg_images())
         if registered < int(c["min_registered"]):
-            raise ValueError(
+            raise TooFewRegistered(
                 f"sfm_from_images: {c['name']}: {registered} of {len(names)} images registered "
                 f"(min_registered={c['min_registered']}); {verified} of {len(pairs)} pairs passed "
                 f"geometric verification with {n_matches} raw matches — more overlap between the "
@@ -358,7 +364,7 @@ def reconstruct(
         stats = {
             "name": c["name"],
             "images": len(names),
-            "unregistered": sorted(set(names) - set(reg_names)),
+            "unregistered": sorted(rename[n] for n in set(names) - set(reg_names)),
             "models": len(models),
             "pairs": len(pairs),
             "pairs_verified": verified,
@@ -377,12 +383,14 @@ def reconstruct(
                 errors = camera_errors(rec, positions)
                 stats["aligned_median_error_m"] = float(errors["error_m"].median())
                 stats["aligned_max_error_m"] = float(errors["error_m"].max())
+        _write_map_folder(out, rec, features, dict(zip(names, descriptors, strict=True)), rename=rename)
+        for image in rec.images.values():  # the map's names (database.db keeps the paths)
+            image.name = rename.get(image.name, image.name)
         (out / "model").mkdir(exist_ok=True)
         rec.write_binary(str(out / "model"))
         shutil.copyfile(db_path, out / "database.db")
         shutil.copyfile(pairs_path, out / "pairs.txt")
 
-    _write_map_folder(out, rec, names, features, descriptors)
     info = {
         "camera": _camera_entry(rec),
         "features": feature_conf,
@@ -407,36 +415,42 @@ def _image_id(rec, name: str) -> int:
 
 
 def _write_map_folder(
-    out: Path, rec, names: list[str], features: Mapping[str, LocalFeatures], descriptors: np.ndarray
+    out: Path,
+    rec,
+    features: Mapping[str, LocalFeatures],
+    descriptors: Mapping[str, np.ndarray],
+    *,
+    rename: Mapping[str, str],
 ) -> None:
-    """The registered images' features, pose table and global descriptors (rows of
-    ``descriptors`` in ``names``' order) in the layout of :mod:`night_pipeline.mapping.sfm_map`."""
+    """The registered images' features, pose table (``frame_id``: ``rename`` of the image name)
+    and global descriptors (by image name) in the layout of :mod:`night_pipeline.mapping.sfm_map`."""
     reg_names = sorted(image.name for image in rec.images.values() if image.has_pose)
     (out / "features").mkdir(exist_ok=True)
     rows = []
-    order = {n: i for i, n in enumerate(names)}
     for i, name in enumerate(reg_names):
         file = f"{i:06d}.npz"
         save_features(out / "features" / file, features[name])
         image = rec.images[_image_id(rec, name)]
-        rows.append([name, file, *_pose_row(image), len(features[name])])
+        rows.append([rename[name], file, *_pose_row(image), len(features[name])])
     table = pd.DataFrame(rows, columns=["frame_id", "features_file", *POSE, "keypoints"])
     table.to_parquet(out / "frames.parquet", index=False)
-    np.save(out / "retrieval.npy", descriptors[[order[n] for n in reg_names]])
+    np.save(out / "retrieval.npy", np.stack([descriptors[n] for n in reg_names]))
 
 
 def frame_positions(frames: pd.DataFrame) -> tuple[dict[str, np.ndarray], str]:
     """Known camera positions of a frame table by its ``path``, and where they come from:
-    the pose columns' centres (``"poses"``, the truth or a reference model) where every frame has
-    them; else the valid GPS fixes (``gps_valid``) as east, north and altitude metres about their
-    mean fix (``"gps"``, noisy: align with ``align_max_error_m``); else none (``"none"``)."""
+    the pose columns' centres of the frames that have a pose (``"poses"``: the truth or a
+    reference model; at least three frames, and a frame without one has no position); else the
+    valid GPS fixes (``gps_valid``) as east, north and altitude metres about their mean fix
+    (``"gps"``, noisy: align with ``align_max_error_m``); else none (``"none"``)."""
     from night_pipeline.geometry import geodetic_to_enu
 
     paths = frames["path"].astype(str).to_numpy()
     if all(c in frames.columns for c in POSE):
-        centres = frames[["x", "y", "z"]].to_numpy(float)
-        if len(centres) and np.isfinite(centres).all():
-            return dict(zip(paths, centres, strict=True)), "poses"
+        values = frames[POSE].apply(pd.to_numeric, errors="coerce").to_numpy(float)
+        posed = np.isfinite(values).all(axis=1)
+        if posed.sum() >= 3:
+            return dict(zip(paths[posed], values[posed, :3], strict=True)), "poses"
     if "gps_valid" in frames.columns:
         valid = frames["gps_valid"].fillna(False).astype(bool).to_numpy()
         if valid.sum() >= 3:
@@ -446,6 +460,77 @@ def frame_positions(frames: pd.DataFrame) -> tuple[dict[str, np.ndarray], str]:
             up = np.zeros(len(lat)) if alt is None or not np.isfinite(alt).all() else alt - alt.mean()
             return dict(zip(paths[valid], np.stack([east, north, up], axis=1), strict=True)), "gps"
     return {}, "none"
+
+
+class TooFewRegistered(ValueError):
+    """A reconstruction registered fewer than ``min_registered`` images (the photos cannot make
+    a map with these settings)."""
+
+
+def positions_said(source: str, known: int, frames: int, name: str = "the frames") -> str:
+    """How a map from images is placed, in words (the stage plan's and the map report's):
+    ``SfM from images (aligned to ...)`` or ``SfM from images (scale-free: ...)``."""
+    if source == "poses":
+        return f"SfM from images (aligned to the camera poses of {known} of {frames} frames)"
+    if source == "gps":
+        return f"SfM from images (aligned to the GPS fixes of {known} of {frames} frames)"
+    return f"SfM from images (scale-free: no camera pose or GPS fix on {name})"
+
+
+def reconstruct_maps(
+    frames: pd.DataFrame,
+    root: str | os.PathLike,
+    out: str | os.PathLike,
+    features: str | list | dict,
+    camera: Mapping | None = None,
+    **conf: Any,
+) -> dict[str, dict]:
+    """The maps of a frame table without (all its) poses, one per feature configuration of
+    ``features`` (``mapping.sfm_map.feature_confs``), as :func:`mapping.sfm_map.build_maps` makes
+    them from known poses: each reconstructed by :func:`reconstruct` into ``out/<name>`` from the
+    frames' images (``path`` relative to ``root``), its images named by ``frame_id``, then the
+    maps' index — so the folder loads as ``SfMMaps``.
+
+    Each map is carried onto the frames' known positions (:func:`frame_positions`): their poses
+    where three or more frames have one (least squares), else their GPS fixes (RANSAC with
+    ``align_max_error_m``, east/north/up metres about the mean fix), else it stays scale-free.
+    ``camera``: one camera entry for every frame (kept as given unless ``refine_intrinsics``);
+    ``conf``: the other keys of :data:`SFM_DEFAULTS`. Returns each map's statistics by name, with
+    ``method``, ``placed`` (:func:`positions_said`), ``positions`` (the source) and
+    ``registered_share``. Raises :class:`TooFewRegistered` when a map registers fewer than
+    ``min_registered`` frames.
+    """
+    from night_pipeline.mapping.sfm_map import MAPS_INDEX, feature_confs
+
+    out = Path(out)
+    confs = feature_confs(features)
+    frames = frames.sort_values("frame_id").reset_index(drop=True)
+    paths = frames["path"].astype(str).tolist()
+    positions, source = frame_positions(frames)
+    label = str(conf.pop("name", "map"))
+    options = {**conf, "camera": camera}
+    if source != "gps":
+        options["align_max_error_m"] = None  # poses are exact: least squares
+    placed = positions_said(source, len(positions), len(frames), repr(label))
+    reports = {}
+    for name, feature_conf in confs.items():
+        stats = reconstruct(
+            root,
+            out / name,
+            paths,
+            positions=positions or None,
+            frame_ids=dict(zip(paths, frames["frame_id"].astype(str), strict=True)),
+            **{**options, "features": feature_conf, "name": f"{label} ({name})"},
+        )
+        reports[name] = {
+            "method": "sfm_from_images",
+            "placed": placed,
+            "positions": source,
+            "registered_share": stats["registered_frames"] / stats["images"],
+            **stats,
+        }
+    (out / MAPS_INDEX).write_text(json.dumps({"maps": list(confs), "method": "sfm_from_images"}, indent=1))
+    return reports
 
 
 def camera_errors(rec, positions: Mapping[str, Sequence[float]]) -> pd.DataFrame:

@@ -81,12 +81,14 @@ def transfer_day_labels(annotations: dict, frame_pairs: pd.DataFrame, params: di
 
 def plan_stages(
     frame_index: pd.DataFrame, annotations: dict, data_split: pd.DataFrame, map_traversal: str,
-    segmentation_models: dict, protocols: dict,
+    segmentation_models: dict, protocols: dict, map_sfm: dict | None = None,
 ) -> dict:
     """``stage_plan.json``: which label- and pose-dependent stages and which evaluation protocols
-    this drive can feed, and why not."""
+    this drive can feed, and why not; ``map_sfm`` (``mapping.sfm``): with ``enabled``, a map
+    traversal without poses gets a map from its images instead of none."""
     return stages.plan_stages(frame_index, annotations, data_split, map_traversal=map_traversal,
-                              segmentation_models=segmentation_models, protocols=protocols)
+                              segmentation_models=segmentation_models, protocols=protocols,
+                              map_from_images=bool((map_sfm or {}).get("enabled", False)))
 
 
 def report_annotations(import_report: dict, split_summary: dict, transfer_report: dict) -> dict:

@@ -41,6 +41,7 @@ def create_pipeline(**kwargs) -> Pipeline:
                     "params:mapping.traversal",
                     "params:segmentation.models",
                     "params:protocols",
+                    "params:mapping.sfm",
                 ],
                 "stage_plan",
                 name="plan_stages",
