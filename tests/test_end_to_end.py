@@ -94,14 +94,16 @@ def test_the_day_map_localizes_the_day_control_and_compares_every_night_input(te
     assert report["traversal"] == "day_1" and report["registered_frames"] > 20 and report["points3D"] >= 50
     table = pd.read_csv(reporting / "map_localization.csv")
     assert set(table["protocol"]) == {"unseen_places", "known_map"}
-    table = table[table["protocol"] == "unseen_places"].set_index(["traversal", "retrieval", "input"])
-    for retrieval in ("global", "oracle"):
-        assert table.loc[("day_2", retrieval, "day as is"), "within_0.5m_5deg"] >= 0.7
+    keys = ["features", "traversal", "retrieval", "input"]  # one map per feature configuration
+    table = table[table["protocol"] == "unseen_places"].set_index(keys)
+    for features in table.index.unique("features"):
+        for retrieval in ("global", "oracle"):
+            assert table.loc[(features, "day_2", retrieval, "day as is"), "within_0.5m_5deg"] >= 0.7, features
     errors = pd.read_parquet(test_run / "data" / "test" / "07_model_output" / "unseen_places"
                              / "map_localization_errors.parquet")
     day_control = errors[(errors["traversal"] == "day_2") & (errors["input"] == "day as is")]
     _each_retrieval_retrieves_what_its_name_says(test_run / "data" / "test", day_control)
-    night = table.loc["night_1"].reset_index()
+    night = table.xs("night_1", level="traversal").reset_index()
     converted = pd.read_csv(reporting / "matching_table.csv")["method"]
     expected = {"night as is", "night as is, sift_dark", "night → clahe + patch_pix2pix signs"} | {
         f"night → {m}" for m in converted if m != "night_input"}
