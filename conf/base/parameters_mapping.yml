@@ -19,7 +19,11 @@ mapping:
     progress: true
   sfm:                           # a map traversal whose frames lack poses: a map from its images alone
     enabled: true                # false: mapping is left out for such a drive (the stage plan says why)
-    pairs: {method: exhaustive, overlap: 5, num: 10}  # exhaustive | sequential (next overlap) | retrieval (num nearest)
+    # exhaustive (n^2 pairs) | sequential (each frame with the next `overlap` by name) | retrieval
+    # (its `num` nearest by global descriptor). Synthetic day drive: retrieval 10 registers 41 of 41
+    # frames over 40 m (0.09 m median error), 20 of 20 over 20 m (0.03 m); retrieval 5: 23 of 41;
+    # sequential 10: 0.04 m on the 40 m, but 1.2 m on the 20 m stretch (it breaks at the turn)
+    pairs: {method: retrieval, overlap: 10, num: 10}
     verification: {max_error_px: 4.0, min_inliers: 15}  # pycolmap's two-view geometry
     refine_intrinsics: false     # cameras.json's camera kept as given
     align_max_error_m: 10.0      # GPS fixes: RANSAC's inlier distance (frames' own poses: least squares)
