@@ -52,7 +52,7 @@ def unposed_drive(tmp_path_factory, test_parameters):
 def sfm_params(test_parameters, unposed_drive):
     params = copy.deepcopy(test_parameters["mapping"])
     params["raw_root"] = unposed_drive[0]
-    params["features"] = ["sift_dark"]  # SIFT on CLAHE frames: a few seconds for 190 pairs
+    params["features"] = ["sift_dark"]  # SIFT on CLAHE frames: a few seconds for 120 pairs
     return params
 
 
@@ -85,7 +85,7 @@ def test_a_day_traversal_without_poses_gets_a_map_from_its_images(unposed_drive,
     assert report["images"] == 20 and report["registered_frames"] == 20 and report["registered_share"] == 1.0
     assert report["aligned_to"] == 20 and report["maps"]["sift_dark"]["registered_share"] == 1.0
     # aligned to fixes 3 m off (correlated noise): the error against the fixes is about that
-    # (measured 2.3 m median, 4.1 m at most)
+    # (measured 2.2 m median, 4.1 m at most)
     assert 0.3 < report["aligned_median_error_m"] < 10.0
     sfm = maps["sift_dark"]
     assert sorted(sfm.frames["frame_id"]) == sorted(frame_index["frame_id"])  # named by frame_id
@@ -94,7 +94,8 @@ def test_a_day_traversal_without_poses_gets_a_map_from_its_images(unposed_drive,
         for k, v in cameras["cam0"].items()
         if k in ("model", "width", "height", "fx", "fy", "cx", "cy")
     }  # cameras.json's camera, kept as given
-    # the similarity-aligned camera error against the truth: measured 0.025 m median, 0.049 m max
+    # the similarity-aligned camera error against the truth: measured 0.029 m median, 0.054 m max
+    # (conf/base's retrieval pairs, 10 a frame: 120 pairs)
     errors = _similarity_errors(sfm, truth)
     assert np.median(errors) < 0.5 and errors.max() < 1.0
 
@@ -128,7 +129,7 @@ def test_some_poses_align_the_map_to_them_and_none_leave_it_scale_free(unposed_d
     frames = maps["sift_dark"].frames.set_index("frame_id")
     true = truth.set_index("frame_id").loc[frames.index, ["x", "y", "z"]].to_numpy(float)
     errors = np.linalg.norm(frames[["x", "y", "z"]].to_numpy(float) - true, axis=1)
-    # measured 0.024 m median on the posed frames, 0.03 m on every frame
+    # a few centimetres on the posed frames and on every frame
     assert report["aligned_median_error_m"] < 0.2 and np.median(errors) < 0.2
 
     # no pose and no valid fix: scale-free
