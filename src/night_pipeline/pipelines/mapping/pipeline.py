@@ -1,6 +1,8 @@
 """The ``mapping`` pipeline: 3-D maps of the reference day traversal, one per feature configuration
 of ``mapping.features`` (features, pairs from the known poses, the configuration's matches verified
-against the known epipolar geometry, points triangulated by pycolmap), each saved as a COLMAP model."""
+against the known epipolar geometry, points triangulated by pycolmap), each saved as a COLMAP model;
+for a traversal without poses, pycolmap's incremental mapping from its images alone (``mapping.sfm``),
+aligned to its GPS fixes where it has them, else scale-free."""
 
 from kedro.pipeline import Node, Pipeline
 
