@@ -3,8 +3,11 @@ mapping:
   raw_root: ${globals:raw_root}  # where the frame index's paths are
   traversal: day_1               # the reference traversal the map is built from
   stride: 1                      # every n-th frame of it
-  features: [sift, aliked_lightglue]  # one map per configuration: names in night_pipeline.mapping.features.CONFS
-                                      # (or {folder name: a CONFS name or a dict with base and overrides})
+  features: [sift, aliked_nn_fast]    # one map per configuration: names in night_pipeline.mapping.features.CONFS
+                                      # (or {folder name: a CONFS name or a dict with base and overrides});
+                                      # aliked_nn_fast: ALIKED at 320 px, 512 keypoints, nearest neighbours, about
+                                      # 2.6 min wall over SIFT's map and queries on 2 cores (aliked_lightglue, in
+                                      # conf/quality: 15+; benchmarks/results/feature_cost.json "variants")
   build:
     matcher: {ratio: 0.8, mutual: true}
     pairs:                       # map pairs from the known poses

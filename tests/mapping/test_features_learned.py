@@ -54,8 +54,8 @@ def test_rootsift_is_the_square_root_of_the_l1_normalised_descriptor():
 def test_a_configuration_pairs_learned_detectors_with_lightglue_only():
     with pytest.raises(ValueError, match="LightGlue matches the learned"):
         F.resolve_conf({"base": "sift", "matcher": {"name": "lightglue", "features": "aliked"}})
-    with pytest.raises(ValueError, match="LightGlue matches the learned"):
-        F.resolve_conf({"base": "aliked_lightglue", "matcher": {"name": "nn"}})
+    # learned descriptors may be matched by nearest neighbours (hloc's NN-mutual) instead
+    assert F.matcher_of({"base": "aliked_lightglue", "matcher": {"name": "nn"}}) == {"name": "nn"}
     assert F.matcher_of("sift") == {"name": "nn"}
     assert F.matcher_of("disk_lightglue")["features"] == "disk"
     assert F.conf_name({"base": "aliked_lightglue"}) == "aliked_lightglue"

@@ -96,3 +96,24 @@ def test_feature_confs_names_each_configuration_and_refuses_bad_lists():
         feature_confs({"a/b": "sift"})
     with pytest.raises(ValueError, match="names no feature configuration"):
         feature_confs([])
+
+
+def test_a_configuration_names_its_own_map_pairs(wall_scene, wall, tmp_path):
+    # map_pairs in a feature configuration updates mapping.build.pairs for that map only
+    few = {**wall.FAST_SIFT, "map_pairs": {"max_pairs_per_frame": 1}}
+    reports = build_maps(
+        wall_scene["frames"],
+        wall_scene["root"],
+        wall.INTRINSICS,
+        tmp_path / "maps",
+        {"all": wall.FAST_SIFT, "few": few},
+        pairs={"max_pairs_per_frame": 4},
+        min_points=10,
+        progress=False,
+    )
+    maps = SfMMaps(tmp_path / "maps")
+    assert maps["all"].info["pairs"]["max_pairs_per_frame"] == 4
+    assert maps["few"].info["pairs"]["max_pairs_per_frame"] == 1
+    assert reports["few"]["pairs"] < reports["all"]["pairs"]
+    assert reports["few"]["registered_frames"] == reports["all"]["registered_frames"] == 9
+    assert "aliked_nn_fast" in feature_confs(["sift", "aliked_nn_fast"])

@@ -225,7 +225,9 @@ def build_map(
     out, root = Path(out), Path(root)
     conf = resolve_conf(c["features"])
     matcher = {**BUILD_DEFAULTS["matcher"], **(c["matcher"] or {})}
-    pairs = {**BUILD_DEFAULTS["pairs"], **(c["pairs"] or {})}
+    # a feature configuration may name its own map pairs (``map_pairs``, e.g. fewer a frame for a
+    # learned one, whose matcher costs the most), over mapping.build.pairs
+    pairs = {**BUILD_DEFAULTS["pairs"], **(c["pairs"] or {}), **(conf.get("map_pairs") or {})}
     retrieval, max_epipolar_px = dict(c["retrieval"] or {}), c["max_epipolar_px"]
     frames = frames.sort_values("frame_id").reset_index(drop=True)
     if len(frames) < 2:
