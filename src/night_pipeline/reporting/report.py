@@ -277,18 +277,36 @@ def _matching_section(on: str, r: StageResults, frames_part: str) -> str:
     )
 
 
+def _map_description(name: str, stats: dict) -> str:
+    return (
+        f"{name}: {stats.get('registered_frames')} frames, {stats.get('points3D')} points, mean track "
+        f"length {_fmt(stats.get('mean_track_length'))}, reprojection error "
+        f"{_fmt(stats.get('mean_reprojection_error_px'))} px"
+    )
+
+
 def _map_section(on, map_report, map_localization, map_localization_figure) -> str:
     map_columns = [c for c in map_localization.columns
                    if c in MAP_COLUMNS or c.startswith(("within_", "vs_"))]
+    # one map per feature configuration (mapping.features) under "maps"; the first one's statistics
+    # also at the top level (a report of one map has only those)
+    maps = map_report.get("maps") or {map_report.get("features", "sift"): map_report}
+    described = "; ".join(_map_description(str(name), stats) for name, stats in maps.items())
+    retrievals = (
+        sorted(map_localization["retrieval"].astype(str).unique())
+        if "retrieval" in map_localization.columns
+        else []
+    )
     return section(
         "Map localization",
-        f"map localization ran {on}: structure-based localization against a 3-D map of "
-        f"{map_report.get('traversal')} "
-        f"({map_report.get('registered_frames')} frames, {map_report.get('points3D')} points, mean track "
-        f"length {_fmt(map_report.get('mean_track_length'))}, reprojection error "
-        f"{_fmt(map_report.get('mean_reprojection_error_px'))} px): SIFT 2-D–3-D matches and "
-        "pycolmap's LO-RANSAC PnP; global retrieval over the whole map, and oracle retrieval (the map "
-        "frames nearest the true position) beside it.",
+        f"map localization ran {on}: structure-based localization against "
+        f"{'one 3-D map' if len(maps) == 1 else f'{len(maps)} 3-D maps'} of "
+        f"{map_report.get('traversal')}, one per feature configuration ({described}). Each query's "
+        "2-D–3-D matches come from the map's own features and matcher (nearest neighbours with the "
+        "ratio test for SIFT, LightGlue for the learned ALIKED and DISK features; the table's "
+        "features column names the map), its pose from pycolmap's LO-RANSAC PnP; retrieval: "
+        f"{', '.join(retrievals) if retrievals else '?'} (oracle: the map frames nearest the true "
+        "position, retrieval's share of the failures).",
         frame_table(map_localization, map_columns, max_rows=400)
         + image_tag(map_localization_figure, "cumulative errors"),
     )

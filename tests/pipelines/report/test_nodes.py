@@ -287,3 +287,21 @@ def test_the_pipeline_feeds_every_stage_result_the_report_reads_and_nothing_else
         assert "pairing_metric" in str(exc)
     else:
         raise AssertionError("a misspelt stage result must fail naming it")
+
+
+def test_the_map_section_describes_every_map_and_its_own_features():
+    inputs = _inputs()
+    sift = inputs["map_report"]
+    learned = {**sift, "registered_frames": 153, "points3D": 4321, "features": "aliked_nn_fast"}
+    inputs["map_report"] = {**sift, "maps": {"sift": sift, "aliked_nn_fast": learned}}
+    page = build_report(**inputs)
+    ran = page.split("<h2>Map localization</h2>")[1].split("</p>")[0]
+    assert "2 3-D maps of day_1" in ran
+    assert "sift: 305 frames, 9539 points" in ran
+    assert "aliked_nn_fast: 153 frames, 4321 points" in ran
+    assert "LightGlue" in ran and "SIFT 2-D" not in ran
+    assert "retrieval: global" in ran
+    # a report of one map (no "maps") still describes it
+    inputs["map_report"] = sift
+    ran = build_report(**inputs).split("<h2>Map localization</h2>")[1].split("</p>")[0]
+    assert "one 3-D map of day_1" in ran and "9539 points" in ran
