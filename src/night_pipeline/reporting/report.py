@@ -302,8 +302,8 @@ def _map_section(on, map_report, map_localization, map_localization_figure) -> s
         f"map localization ran {on}: structure-based localization against "
         f"{'one 3-D map' if len(maps) == 1 else f'{len(maps)} 3-D maps'} of "
         f"{map_report.get('traversal')}, one per feature configuration ({described}). Each query's "
-        "2-D–3-D matches come from the map's own features and matcher (nearest neighbours with the "
-        "ratio test for SIFT, LightGlue for the learned ALIKED and DISK features; the table's "
+        "2-D–3-D matches come from the map's own feature configuration and its matcher (nearest "
+        "neighbours with the ratio test, or LightGlue where the configuration names it; the table's "
         "features column names the map), its pose from pycolmap's LO-RANSAC PnP; retrieval: "
         f"{', '.join(retrievals) if retrievals else '?'} (oracle: the map frames nearest the true "
         "position, retrieval's share of the failures).",
