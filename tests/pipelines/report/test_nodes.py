@@ -299,7 +299,7 @@ def test_the_map_section_describes_every_map_and_its_own_features():
     assert "2 3-D maps of day_1" in ran
     assert "sift: 305 frames, 9539 points" in ran
     assert "aliked_nn_fast: 153 frames, 4321 points" in ran
-    assert "map's own feature configuration and its matcher" in ran and "SIFT 2-D" not in ran
+    assert "own feature configuration and its matcher (nearest neighbours" in ran and "SIFT 2-D" not in ran
     assert "retrieval: global" in ran
     # a report of one map (no "maps") still describes it
     inputs["map_report"] = sift
