@@ -215,7 +215,7 @@ def orb_map(wall_scene, wall, tmp_path_factory):
 
 
 def test_every_input_is_localized_against_every_map_with_the_maps_features(
-    wall_map, orb_map, scene, run_params
+    wall_map, orb_map, scene, run_params, tmp_path
 ):
     """A SIFT and an ORB map: each input is queried against both with the map's own features (the
     features column names the map); the SIFT baseline only against the SIFT map; one pose file
@@ -255,7 +255,7 @@ def test_every_input_is_localized_against_every_map_with_the_maps_features(
     )
     assert (kp["orb"] != kp["sift"]).all()
     files = map_localization_poses(per_frame)
-    assert sorted(files) == [
+    named = [
         "orb/day_as_is/oracle/poses",
         "orb/night_as_is/oracle/poses",
         "orb/night_clahe/oracle/poses",
@@ -264,7 +264,24 @@ def test_every_input_is_localized_against_every_map_with_the_maps_features(
         "sift/night_as_is_sift_dark/oracle/poses",
         "sift/night_clahe/oracle/poses",
     ]
+    assert sorted(files) == sorted(named + [f"{k}_with_fallback" for k in named])
     assert len(files["orb/day_as_is/oracle/poses"].splitlines()) == 4
+    # the near-black night frames fail: no line in the plain file, hloc's fallback pose in the other
+    lines = [line for line in files["sift/night_as_is/oracle/poses"].splitlines() if not line.startswith("#")]
+    assert lines == []
+    from night_pipeline.formats.poses_file import read_poses
+
+    path = tmp_path / "fallback.txt"
+    path.write_text(files["sift/night_as_is/oracle/poses_with_fallback"])
+    fallback = read_poses(path).set_index("name")
+    failed = per_frame[(per_frame["features"] == "sift") & (per_frame["input"] == "night as is")]
+    assert sorted(fallback.index) == sorted(failed["frame_id"])
+    top = failed.set_index("frame_id")["retrieved"].str.split().str[0]
+    map_frames = sfm.frames.set_index("frame_id")
+    for fid, first in top.items():
+        assert fallback.loc[fid, ["x", "y", "z"]].to_numpy(float) == pytest.approx(
+            map_frames.loc[first, ["x", "y", "z"]].to_numpy(float), abs=1e-6
+        )
 
 
 def test_the_reports_finding_names_the_map_of_the_best_input_and_its_own_as_is_share():

@@ -9,7 +9,7 @@ import pandas as pd
 
 from night_pipeline.formats.poses_file import submission_files
 from night_pipeline.mapping.evaluate import cumulative_error_figure, per_frame_errors, summarise_localization
-from night_pipeline.mapping.localize import RETRIEVALS, localize_queries
+from night_pipeline.mapping.localize import POSE, RETRIEVALS, localize_queries
 from night_pipeline.mapping.queries import QuerySources, build_queries, map_gps_positions, plan_queries
 from night_pipeline.mapping.sfm_map import SfMMap
 
@@ -39,14 +39,23 @@ def localize_on_map(
 
 
 def map_localization_poses(map_localization_errors: pd.DataFrame) -> dict[str, str]:
-    """The benchmark's submission file (world → camera) of every map, input and retrieval,
-    keyed ``<features>/<input>/<retrieval>/poses``
-    (:func:`~night_pipeline.formats.poses_file.submission_files` per map's configuration)."""
-    return {
-        f"{features}/{key}": text
-        for features, g in map_localization_errors.groupby("features", sort=True)
-        for key, text in submission_files(g).items()
-    }
+    """The benchmark's submission files (world → camera) of every map, input and retrieval
+    (:func:`~night_pipeline.formats.poses_file.submission_files` per map's configuration): keyed
+    ``<features>/<input>/<retrieval>/poses`` with the localized queries only, and
+    ``.../poses_with_fallback`` with every query, a failed one at hloc's fallback pose (its top
+    retrieved map frame's), as hloc's ``localize_sfm`` writes its results for the benchmarks."""
+    pred, fallback = [f"pred_{c}" for c in POSE], [f"fallback_{c}" for c in POSE]
+    errors = map_localization_errors
+    filled = errors.copy()
+    if set(fallback) <= set(errors.columns):
+        failed = errors[pred].isna().any(axis=1).to_numpy()
+        filled.loc[failed, pred] = errors.loc[failed, fallback].to_numpy()
+    files = {}
+    for features, g in errors.groupby("features", sort=True):
+        files.update({f"{features}/{key}": text for key, text in submission_files(g).items()})
+        with_fallback = submission_files(filled.loc[g.index])
+        files.update({f"{features}/{key}_with_fallback": text for key, text in with_fallback.items()})
+    return files
 
 
 def summarise_map_localization(
