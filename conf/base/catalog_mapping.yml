@@ -46,7 +46,7 @@ map_localization:   # every protocol's rows, with a protocol column
     filepath: ${globals:data_root}/08_reporting/{protocol}/map_localization_cdf.png
   metadata: {kedro-viz: {layer: 08_reporting}}
 
-"{protocol}.map_localization_poses":   # the benchmark's submission file (world → camera), per input and retrieval
+"{protocol}.map_localization_poses":   # submission files (world → camera): <features>/<input>/<retrieval>/poses[_with_fallback].txt
   type: partitions.PartitionedDataset
   path: ${globals:data_root}/08_reporting/{protocol}/poses
   dataset: text.TextDataset
