@@ -99,3 +99,27 @@ def test_gps_fixes_become_metres_at_the_origin_and_a_frame_without_one_gets_none
     assert xy[:2] == pytest.approx(np.array([[0.0, 0.0], [30.0, -4.0]]), abs=0.01)
     assert np.isnan(xy[2]).all()
     assert np.isnan(gps_metres(rows, None)).all()
+
+
+def test_map_frames_fixes_are_metres_at_the_maps_origin_and_a_drive_without_gps_gives_none(caplog):
+    from types import SimpleNamespace
+
+    from night_pipeline.geometry import enu_to_geodetic
+    from night_pipeline.mapping.queries import map_gps_positions
+
+    lat, lon = enu_to_geodetic(np.array([-10.0, 10.0, 0.0, 50.0]), np.zeros(4), 48.0, 11.0)[:2]
+    index = pd.DataFrame(
+        {"frame_id": ["m0", "m1", "m2", "q"], "latitude": lat, "longitude": lon, "gps_valid": [1, 1, 0, 1]}
+    )
+    maps = {
+        "sift": SimpleNamespace(frames=pd.DataFrame({"frame_id": ["m1", "m0", "m2"]})),
+        "orb": SimpleNamespace(frames=pd.DataFrame({"frame_id": ["m0"]})),
+    }
+    xy = map_gps_positions(index.astype({"gps_valid": bool}), maps)
+    # the origin is the mean valid fix of the maps' frames (m0, m1): x = 0 there, rows in map order
+    assert xy["sift"][:2] == pytest.approx(np.array([[10.0, 0.0], [-10.0, 0.0]]), abs=0.01)
+    assert np.isnan(xy["sift"][2]).all() and xy["orb"] == pytest.approx(np.array([[-10.0, 0.0]]), abs=0.01)
+    assert map_gps_positions(index, maps, retrievals=["global", "oracle"]) is None
+    with caplog.at_level("WARNING"):
+        assert map_gps_positions(index[["frame_id"]], maps) is None
+    assert "every query fails it (no_gps_fix)" in caplog.text

@@ -337,18 +337,19 @@ def map_gps_positions(
 ) -> dict[str, np.ndarray] | None:
     """Each map's frames' own fixes (``{name: (N, 2)}``, one map or ``{name: map}``) in metres at
     :func:`map_gps_origin`, in the rows of its ``frames`` (NaN without a valid fix), for GPS-prior
-    retrieval; ``None`` when ``retrievals`` does not ask for it. Maps none of whose frames has a
-    valid fix cannot be retrieved by GPS: a clear error."""
+    retrieval; ``None`` when ``retrievals`` does not ask for it, or when no map frame has a valid
+    fix (a WARNING line: then every query fails GPS-prior retrieval with ``no_gps_fix``, as a
+    drive without GPS would, e.g. Aachen's)."""
     if "gps_prior" not in retrievals:
         return None
     maps = as_maps(sfm)
     origin = map_gps_origin(frame_index, maps)
     if origin is None:
-        name = next(iter(maps.values())).info.get("statistics", {}).get("name", "its traversal")
-        raise ValueError(
-            f"map_localization.localize.retrievals names gps_prior, but no frame of the maps "
-            f"({name}) has a valid GPS fix in frame_index"
+        log.warning(
+            "map_localization: retrievals names gps_prior, but no frame of the maps has a valid GPS "
+            "fix in frame_index: every query fails it (no_gps_fix)"
         )
+        return None
     out = {}
     for name, m in maps.items():
         rows = m.frames[["frame_id"]].merge(frame_index, on="frame_id", how="left", validate="one_to_one")
