@@ -9,6 +9,19 @@ evaluation:
   # most of the patch. OpenCV's defaults are scored too (default_orb_* columns).
   orb: {nfeatures: 500, scaleFactor: 1.2, nlevels: 4, edgeThreshold: 12, patchSize: 12, fastThreshold: 10}
   frame_orb: {nfeatures: 2000, scaleFactor: 1.2, nlevels: 8, edgeThreshold: 19, patchSize: 19, fastThreshold: 10}
+  # Local features counted beside the thesis's ORB (whose columns stay as they are): `orb`, always
+  # listed, then names of mapping.features.CONFS, each matched with its own extractor and matcher
+  # and verified as ORB's are (columns <name>_ransac_inliers, _aligned_matches, _matches,
+  # _keypoints_query, and for patches the chance floor <name>_chance_*). Not free on 2 cores
+  # (benchmarks/evaluation_feature_cost.py, CPU-s): aliked_lightglue adds 1.9 a test patch at 256
+  # keypoints (ORB's own: 0.46) and 14.0 a 640x512 frame at 1,024 (ORB's: 0.7) - about 1,700 on
+  # conf/base (199 patch scorings, 94 frames) beside the evaluation's 141 today, so conf/base keeps
+  # ORB alone; conf/quality adds aliked_lightglue (about 9,100: 1,144 patch scorings, 491 frames).
+  features: [orb]
+  feature_overrides:             # settings over every listed configuration, per scale
+    patches: {max_keypoints: 256}  # a 128-px patch: one per 64 px², 5x a 640x512 frame's 1,024
+    frames: null                 # none: mapping.features.CONFS's own (1,024 for the learned ones)
+  frame_feature_border_px: 8     # learned keypoints this near the blanked border are dropped
   tolerance_px: 3.0              # a verified patch match lands within this of the same position
   frame_tolerance_px: 4.0
   ransac_threshold_px: 3.0
