@@ -24,7 +24,7 @@ from night_pipeline.geometry import rotation_to_quaternion
 from night_pipeline.mapping.features import LocalFeatures, check_matchable, conf_name, extract, to_colmap
 from night_pipeline.mapping.matching import match_features
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
-from night_pipeline.mapping.triangulation import colmap_camera
+from night_pipeline.mapping.triangulation import colmap_camera as pinhole_camera
 from night_pipeline.pairing.retrieval import global_descriptor, top_k
 from night_pipeline.parallel import ordered_map
 
@@ -107,9 +107,37 @@ def matches_2d3d(
     return to_colmap(query.points[q_idx]), sfm.xyz(p_ids)
 
 
-def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, **pose: Any) -> QueryResult:
-    """Absolute pose of the map's camera from 2-D–3-D correspondences (pycolmap LO-RANSAC);
-    ``pose``: the keys of :data:`POSE_DEFAULTS`."""
+def query_camera(camera: Mapping | None, sfm: SfMMap, where: str = "query"):
+    """The ``pycolmap.Camera`` a query is localized in: its own ``camera`` entry (cameras.json's
+    or the query list's; any COLMAP model, e.g. SIMPLE_RADIAL or OPENCV with distortion), else
+    the map's PINHOLE camera."""
+    from night_pipeline.formats.colmap_model import colmap_camera
+
+    if camera is None:
+        return pinhole_camera(sfm.intrinsics)
+    return colmap_camera(camera, where=where)
+
+
+def check_query_size(image: np.ndarray, camera: Mapping | None, sfm: SfMMap, what: str) -> None:
+    """Stop when a query image's size is not its camera's (its own, else the map's)."""
+    if camera is None:
+        check_size(image, sfm.intrinsics, what)
+        return
+    h, w = image.shape[:2]
+    if (w, h) != (int(camera["width"]), int(camera["height"])):
+        raise ValueError(
+            f"mapping: {what} is {w}x{h} px, its camera ({camera.get('model', 'PINHOLE')}) is "
+            f"{int(camera['width'])}x{int(camera['height'])} px: the wrong camera for this image"
+        )
+
+
+def estimate_pose(
+    points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, camera: Mapping | None = None, **pose: Any
+) -> QueryResult:
+    """Absolute pose from 2-D–3-D correspondences (pycolmap LO-RANSAC and refinement, the camera
+    fixed) in the query's own ``camera`` entry (any COLMAP model: pycolmap applies its
+    distortion), else the map's camera (:func:`query_camera`); ``pose``: the keys of
+    :data:`POSE_DEFAULTS`."""
     import pycolmap
 
     pose = checks.with_defaults(POSE_DEFAULTS, pose, "map_localization.localize.pose")
@@ -124,7 +152,7 @@ def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, **pos
     ret = pycolmap.estimate_and_refine_absolute_pose(
         np.ascontiguousarray(points2d, np.float64),
         np.ascontiguousarray(points3d, np.float64),
-        colmap_camera(sfm.intrinsics),
+        query_camera(camera, sfm),
         options,
     )
     if ret is None:
@@ -139,13 +167,20 @@ def estimate_pose(points2d: np.ndarray, points3d: np.ndarray, sfm: SfMMap, **pos
 
 
 def localize(
-    query: LocalFeatures, sfm: SfMMap, map_frames: list[str], cache: dict | None = None, **options: Any
+    query: LocalFeatures,
+    sfm: SfMMap,
+    map_frames: list[str],
+    cache: dict | None = None,
+    camera: Mapping | None = None,
+    **options: Any,
 ) -> QueryResult:
-    """The pose of one query from its features and its retrieved map frames; ``options``: keys of
-    :data:`MATCH_DEFAULTS` and of :data:`POSE_DEFAULTS`."""
+    """The pose of one query from its features and its retrieved map frames, in its own
+    ``camera`` entry (``None``: the map's); ``options``: keys of :data:`MATCH_DEFAULTS` and of
+    :data:`POSE_DEFAULTS`."""
     match = {k: v for k, v in options.items() if k in MATCH_DEFAULTS}
     p2d, p3d = matches_2d3d(query, sfm, map_frames, cache, **match)
-    return estimate_pose(p2d, p3d, sfm, **{k: v for k, v in options.items() if k not in MATCH_DEFAULTS})
+    rest = {k: v for k, v in options.items() if k not in MATCH_DEFAULTS}
+    return estimate_pose(p2d, p3d, sfm, camera, **rest)
 
 
 @dataclass(frozen=True)
@@ -155,7 +190,8 @@ class Query:
     retrieval only) and its own GPS fix in metres at the maps' GPS origin (``None``: no valid fix).
     ``maps``: the names of the maps to localize it against (``None``: every one given).
     ``not_converted``: the input has no image of this frame (why, in words); the query then fails
-    without any work."""
+    without any work. ``camera``: its own camera entry (cameras.json's camera of its frame, or the
+    query list's intrinsics; any COLMAP model, distortion included); ``None``: each map's camera."""
 
     frame_id: str
     input: str
@@ -166,6 +202,7 @@ class Query:
     gps: tuple[float, float] | None = None
     not_converted: str | None = None
     maps: tuple[str, ...] | None = None
+    camera: Mapping | None = None
 
 
 def check_retrievals(retrievals: Iterable[str]) -> list[str]:
@@ -234,7 +271,7 @@ def localize_query(
         conf = m.info["features"] if query.features is None else query.features
         feats = None
         if image is not None:
-            check_size(image, m.intrinsics, what)
+            check_query_size(image, query.camera, m, what)
             check_matchable(conf, m.info["features"], what)
             if _key(conf) not in extracted:
                 extracted[_key(conf)] = extract(image, conf)
@@ -261,7 +298,7 @@ def localize_query(
             else:
                 frames = retrieved(how)
                 res = (
-                    localize(feats, m, frames, cache=cache, **(match or {}), **(pose or {}))
+                    localize(feats, m, frames, cache, query.camera, **(match or {}), **(pose or {}))
                     if frames
                     else QueryResult("failed", NO_GPS_FIX)
                 )

@@ -140,12 +140,14 @@ def _value(item):
 class QuerySources:
     """Where query images come from: raw frames under ``raw_root``; converted frames
     (``<method>/<frame_id>``); for composites, converted patches (``<method>/<patch_id>``) and the
-    patches index that places them."""
+    patches index that places them; ``cameras``: the raw layout's ``cameras.json`` (name → camera
+    entry): each query is localized in its frame's own camera (``None``: in each map's)."""
 
     raw_root: str | Path
     converted_frames: Mapping
     converted_patches: Mapping | None = None
     patches: pd.DataFrame | None = None
+    cameras: Mapping | None = None
 
 
 def build_queries(frames: pd.DataFrame, inputs: list[tuple], sources: QuerySources) -> Iterator[Query]:
@@ -159,7 +161,11 @@ def build_queries(frames: pd.DataFrame, inputs: list[tuple], sources: QuerySourc
         r = rows.loc[fid]
         centre = (float(r["x"]), float(r["y"]), float(r["z"]))
         gps = (float(r["gps_east"]), float(r["gps_north"])) if "gps_east" in r else (np.nan, np.nan)
-        at = {"gps": gps if np.isfinite(gps).all() else None, "maps": tuple(on[0]) if on else None}
+        at = {
+            "gps": gps if np.isfinite(gps).all() else None,
+            "maps": tuple(on[0]) if on else None,
+            "camera": _frame_camera(r, sources.cameras, fid),
+        }
         feats = None if conf is None else resolve_conf(conf)
         if isinstance(source, NotConverted):
             yield Query(fid, name, feats, centre, not_converted=source.why, **at)
@@ -172,6 +178,19 @@ def build_queries(frames: pd.DataFrame, inputs: list[tuple], sources: QuerySourc
             base = np.asarray(_value(converted_frames[f"{source['frame']}/{fid}"]))
             image = paste_converted_patches(base, fid, source["patches"], converted_patches or {}, patches)
             yield Query(fid, name, feats, centre, image=image, **at)
+
+
+def _frame_camera(row: pd.Series, cameras: Mapping | None, frame_id: str) -> dict | None:
+    """A frame's own camera entry from ``cameras`` by its ``camera`` column (``None`` without)."""
+    if cameras is None or "camera" not in row or pd.isna(row["camera"]):
+        return None
+    name = str(row["camera"])
+    if name not in cameras:
+        raise ValueError(
+            f"map_localization: camera {name!r} of query {frame_id} is missing from cameras.json "
+            f"(it has {sorted(cameras)})"
+        )
+    return dict(cameras[name])
 
 
 def paste_converted_patches(
