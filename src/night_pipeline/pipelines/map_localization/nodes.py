@@ -25,13 +25,16 @@ def localize_on_map(
     converted_patches: Mapping,
     patches: pd.DataFrame,
     params: dict,
+    raw_cameras: dict | None = None,
 ) -> pd.DataFrame:
     """The day control and every night test frame, as it is, with each feature-level baseline and
     as each translation method (and composite) converted it, localized against each day map (one
     per feature configuration, queries with the map's configuration); one row per frame, map,
-    input and retrieval, with its errors."""
+    input and retrieval, with its errors. Each query is localized in its frame's own camera from
+    ``raw_cameras`` (cameras.json, or a benchmark's query list: any COLMAP model); without them,
+    in each map's camera."""
     frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_maps, **params["queries"])
-    sources = QuerySources(params["raw_root"], converted_frames, converted_patches, patches)
+    sources = QuerySources(params["raw_root"], converted_frames, converted_patches, patches, raw_cameras)
     queries = build_queries(frames, inputs, sources)
     map_gps = map_gps_positions(frame_index, sfm_maps, params["localize"].get("retrievals", RETRIEVALS))
     records = localize_queries(queries, sfm_maps, total=len(inputs), map_gps=map_gps, **params["localize"])

@@ -14,7 +14,7 @@ from night_pipeline.pipelines.map_localization.nodes import (
 from night_pipeline.pipelines.protocol_namespaces import per_protocol, stack_node
 from night_pipeline.protocols import PROTOCOLS
 
-SHARED_INPUTS = {"sfm_maps", "frame_index"}
+SHARED_INPUTS = {"sfm_maps", "frame_index", "raw_cameras"}
 PARAMETERS = {"params:map_localization.run", "params:map_localization.evaluation"}
 
 
@@ -31,6 +31,7 @@ def protocol_pipeline() -> Pipeline:
                     "converted_patches",
                     "patches",
                     "params:map_localization.run",
+                    "raw_cameras",
                 ],
                 "map_localization_errors",
                 name="localize_on_map",
