@@ -73,6 +73,18 @@ def test_a_query_is_localized_in_its_own_camera(entry):
     assert mapped.status != "localized" or _error(mapped, centre, R_wc)[0] > 0.05
 
 
+def test_a_map_from_photos_with_a_distorted_camera_localizes_in_it():
+    """A map from photos alone keeps COLMAP's refined SIMPLE_RADIAL camera in map.json: a query
+    without a camera of its own is localized in it."""
+    uv, world, centre, R_wc = _scene(SIMPLE_RADIAL, seed=1)
+    sfm = SimpleNamespace(info={"camera": SIMPLE_RADIAL})
+    res = estimate_pose(uv, world, sfm)
+    assert res.status == "localized" and _error(res, centre, R_wc)[0] < 1e-6
+    check_query_size(np.zeros((480, 640)), None, sfm, "query q")
+    with pytest.raises(ValueError, match=r"its camera \(SIMPLE_RADIAL\) is 640x480 px"):
+        check_query_size(np.zeros((240, 320)), None, sfm, "query q")
+
+
 def test_fx_and_fy_are_not_swapped():
     uv, world, centre, _ = _scene(NON_SQUARE, seed=2)
     swapped = {**NON_SQUARE, "fx": NON_SQUARE["fy"], "fy": NON_SQUARE["fx"]}

@@ -110,19 +110,32 @@ def matches_2d3d(
 def query_camera(camera: Mapping | None, sfm: SfMMap, where: str = "query"):
     """The ``pycolmap.Camera`` a query is localized in: its own ``camera`` entry (cameras.json's
     or the query list's; any COLMAP model, e.g. SIMPLE_RADIAL or OPENCV with distortion), else
-    the map's PINHOLE camera."""
+    the map's camera (a map from photos alone may have a SIMPLE_RADIAL one)."""
     from night_pipeline.formats.colmap_model import colmap_camera
 
     if camera is None:
-        return pinhole_camera(sfm.intrinsics)
+        camera = _map_camera_entry(sfm)
+        if camera is None:
+            return pinhole_camera(sfm.intrinsics)
     return colmap_camera(camera, where=where)
+
+
+def _map_camera_entry(sfm: SfMMap) -> dict | None:
+    """The map's camera entry where it is not PINHOLE (``None``: its pinhole ``intrinsics``)."""
+    info = getattr(sfm, "info", None)
+    entry = (info or {}).get("camera")
+    if entry is None or str(entry.get("model", "PINHOLE")).upper() == "PINHOLE":
+        return None
+    return dict(entry)
 
 
 def check_query_size(image: np.ndarray, camera: Mapping | None, sfm: SfMMap, what: str) -> None:
     """Stop when a query image's size is not its camera's (its own, else the map's)."""
     if camera is None:
-        check_size(image, sfm.intrinsics, what)
-        return
+        camera = _map_camera_entry(sfm)
+        if camera is None:
+            check_size(image, sfm.intrinsics, what)
+            return
     h, w = image.shape[:2]
     if (w, h) != (int(camera["width"]), int(camera["height"])):
         raise ValueError(
