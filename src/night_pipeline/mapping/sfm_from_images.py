@@ -11,9 +11,11 @@ The output folder is a map folder as :mod:`night_pipeline.mapping.sfm_map` write
 ``features/``, ``frames.parquet`` of the registered images, ``retrieval.npy``, ``map.json``), plus
 COLMAP's ``database.db`` and the ``pairs.txt`` matched (hloc's layout), so that
 :mod:`night_pipeline.mapping.localize` localizes queries against it like against a map of known
-poses (where its camera is PINHOLE, the one model ``localize`` takes today), and
+poses (in the map's camera, of any COLMAP model, or each query's own), and
 :func:`register_queries` registers queries of any camera model, each registered or refused with
 its reason. ``map.json`` says ``"scale_free": true`` until a similarity to metres is applied.
+:func:`reconstruct_maps` makes the mapping pipeline's ``sfm_maps`` this way for a map traversal
+without poses (one map per feature configuration, aligned to the frames' poses or GPS fixes).
 
 Run it on a folder of photos::
 
