@@ -410,7 +410,10 @@ def score_frames(
     paths = frame_index.set_index("frame_id")["path"]
     pairs = frame_pairs.set_index("night_frame_id")
     methods = by_method(converted_frames, "converted_frames", "frame_id")
-    frame_ids = sorted(set.intersection(*[set(v) for v in methods.values()])) if methods else []
+    # only frames with a verified day pair are scored: the frame methods also convert the queried
+    # night frames pairing verified no day frame for (map_localization's), with nothing to score against
+    paired = set(frame_pairs.loc[frame_pairs["status"] == "verified", "night_frame_id"])
+    frame_ids = sorted(set.intersection(*[set(v) for v in methods.values()]) & paired) if methods else []
     if not frame_ids:  # the data's answer, not a fault: the report says so
         verified = int((frame_pairs["status"] == "verified").sum())
         raise StageSkipped(

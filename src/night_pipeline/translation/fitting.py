@@ -166,14 +166,36 @@ def fit_translators(
     return translators, losses
 
 
+def query_frame_ids(frame_index: pd.DataFrame, data_split: pd.DataFrame, queries: dict | None) -> list[str]:
+    """The night frames map_localization queries (``mapping.queries.select_query_frames`` with its
+    ``stride`` and ``split``, default every night frame of the test split), paired or not."""
+    from night_pipeline.mapping.queries import select_query_frames
+
+    q = dict(queries or {})
+    if "place_id" not in data_split:  # the selection carries it along; not needed here
+        data_split = data_split.assign(place_id=None)
+    frames = select_query_frames(
+        frame_index, data_split, day_traversals=[], stride=q.get("stride", 1), split=q.get("split", "test")
+    )
+    return sorted(frames.loc[frames["condition"] == "night", "frame_id"])
+
+
 def convert_test_set(
-    translators: dict[str, Translator], run: TranslationData, params: dict
+    translators: dict[str, Translator], run: TranslationData, params: dict, queries: dict | None = None
 ) -> tuple[dict, dict]:
     """Convert the test patches and the night test frames with every fitted method.
 
     Whole-frame methods convert the frame and the test patches are cut from it, so every method
     is compared on identical pixels; patch methods convert the patches, and their converted frame
     is the night frame with each traffic-sign patch replaced by its converted patch.
+
+    Frames: every method converts the frames with test patches and up to ``data.max_test_frames``
+    other night test frames with a verified day pair (the frame matching table scores these).
+    A method that maps a night frame by itself (every method but the patch paste: CLAHE, gamma +
+    CLAHE, histogram matching, global pix2pix, ToDayGAN) also converts every night frame that
+    map_localization queries (:func:`query_frame_ids` with ``queries``, its
+    ``map_localization.run.queries``: ``stride``, ``split``), whether or not pairing verified a
+    day frame for it, so none of them fails a query as ``input_not_converted``.
     """
     from night_pipeline.translation.registry import configured_method, get_translator_class
 
@@ -193,13 +215,15 @@ def convert_test_set(
         if f not in set(with_patches)
     ]
     frames = sorted(set(with_patches) | set(_spread(others, params.get("data", {}).get("max_test_frames"))))
+    whole_frames = sorted(set(frames) | set(query_frame_ids(frame_index, data_split, queries)))
     night_patches, _ = _halves(patch_pairs, test["patch_id"])
     converted_patches, converted_frames = {}, {}
     for name, translator in translators.items():
         cls = get_translator_class(configured_method(name, params["methods"])[0])
+        pastes = cls.fits_on == ("patch_pairs",)
         if cls.converts_frames():
             out_frames = {}
-            for fid in frames:
+            for fid in whole_frames:
                 out_frames[fid] = translator.convert([_gray(root / paths[fid])])[0]
             for r in test.itertuples(index=False):
                 x0, y0, s = int(r.patch_x0), int(r.patch_y0), int(r.size)
@@ -212,14 +236,18 @@ def convert_test_set(
             for pid, img in by_id.items():
                 converted_patches[f"{name}/{pid}"] = img
             out_frames = {}
-            for fid in frames:
+            # A method learned on sign patches alone converts the signs only: the patches are cut
+            # where the verified day pair's homography put the labelled signs, so a frame pairing
+            # verified no day frame for has nothing to paste; it keeps to the paired frames (a
+            # query of another frame fails as input_not_converted). A global tone or contrast
+            # method needs no pair: every queried frame.
+            for fid in frames if pastes else whole_frames:
                 frame = _gray(root / paths[fid])
-                if cls.fits_on == ("patch_pairs",):
-                    # a method learned on sign patches alone converts the signs: the rest of the frame stays
+                if pastes:
                     for r in test[test["night_frame_id"] == fid].itertuples(index=False):
                         x0, y0, s = int(r.patch_x0), int(r.patch_y0), int(r.size)
                         frame[y0 : y0 + s, x0 : x0 + s] = by_id[r.patch_id]
-                else:  # a global tone or contrast method applies to the whole frame
+                else:
                     frame = translator.convert([frame])[0]
                 out_frames[fid] = frame
         for fid, img in out_frames.items():

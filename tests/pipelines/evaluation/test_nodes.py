@@ -139,7 +139,9 @@ def test_whole_frames_are_compared_with_the_day_frame_warped_onto_them(tmp_path)
     cv2.imwrite(str(tmp_path / "d.png"), day)
     cv2.imwrite(str(tmp_path / "n.png"), night // 5)
     fi = pd.DataFrame({"frame_id": ["n", "d"], "path": ["n.png", "d.png"]})
-    pairs = pd.DataFrame([{"night_frame_id": "n", "day_frame_id": "d", "homography": h.ravel().tolist()}])
+    pairs = pd.DataFrame(
+        [{"night_frame_id": "n", "day_frame_id": "d", "status": "verified", "homography": h.ravel().tolist()}]
+    )
     converted = {"patch_pix2pix/n": lambda: night, "clahe/n": lambda: night // 5}
     scores = score_frames(converted, pairs, fi, {**PARAMS, "raw_root": str(tmp_path)})
     s = scores.set_index("method")
@@ -238,7 +240,9 @@ def test_whole_frames_gain_learned_counts_away_from_the_blanked_border(tmp_path)
     cv2.imwrite(str(tmp_path / "d.png"), day)
     cv2.imwrite(str(tmp_path / "n.png"), night // 5)
     fi = pd.DataFrame({"frame_id": ["n", "d"], "path": ["n.png", "d.png"]})
-    pairs = pd.DataFrame([{"night_frame_id": "n", "day_frame_id": "d", "homography": h.ravel().tolist()}])
+    pairs = pd.DataFrame(
+        [{"night_frame_id": "n", "day_frame_id": "d", "status": "verified", "homography": h.ravel().tolist()}]
+    )
     shuffled = np.random.default_rng(0).permutation(night.ravel()).reshape(night.shape)
     converted = {"patch_pix2pix/n": lambda: night, "clahe/n": lambda: shuffled}
     params = {**LEARNED, "raw_root": str(tmp_path)}

@@ -27,8 +27,8 @@ def _scene(tmp_path):
         cv2.imwrite(str(tmp_path / f"n{i}.png"), night)
         split = "train" if i < 3 else "test"
         frame_rows += [
-            {"frame_id": f"d{i}", "path": f"d{i}.png", "condition": "day"},
-            {"frame_id": f"n{i}", "path": f"n{i}.png", "condition": "night"},
+            {"frame_id": f"d{i}", "path": f"d{i}.png", "condition": "day", "traversal": "day_1"},
+            {"frame_id": f"n{i}", "path": f"n{i}.png", "condition": "night", "traversal": "night_1"},
         ]
         split_rows += [{"frame_id": f"d{i}", "split": split}, {"frame_id": f"n{i}", "split": split}]
         pair_rows.append(
@@ -218,3 +218,56 @@ def test_a_named_variant_runs_its_method_as_configured_with_its_own_keys_beside_
     params["methods"]["clahe_strong"]["method"] = "clahee"
     with pytest.raises(ValueError, match="Unknown translation method 'clahee'"):
         fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
+
+
+def _with_unpaired_test_frames(tmp_path, scene):
+    """The scene plus night test frames n4..n6 that pairing verified no day frame for (no patches)."""
+    patches, pairs, frame_pairs, frame_index, split = scene
+    rng = np.random.default_rng(1)
+    rows, pair_rows = [], []
+    for i in (4, 5, 6):
+        night = (rng.uniform(0, 60, (64, 96))).astype(np.uint8)
+        cv2.imwrite(str(tmp_path / f"n{i}.png"), night)
+        rows.append({"frame_id": f"n{i}", "path": f"n{i}.png", "condition": "night", "traversal": "night_1"})
+        pair_rows.append(
+            {"night_frame_id": f"n{i}", "day_frame_id": None, "status": "unverified", "homography": None}
+        )
+    frame_index = pd.concat([frame_index, pd.DataFrame(rows)], ignore_index=True)
+    split = pd.concat(
+        [split, pd.DataFrame({"frame_id": ["n4", "n5", "n6"], "split": "test"})], ignore_index=True
+    )
+    frame_pairs = pd.concat([frame_pairs, pd.DataFrame(pair_rows)], ignore_index=True)
+    return patches, pairs, frame_pairs, frame_index, split
+
+
+def test_frame_methods_convert_every_queried_night_frame_the_patch_paste_only_the_paired(tmp_path):
+    """Issue 31: every night test frame of map_localization's stride is a query of every input. A
+    frame method maps a frame by itself, so it converts the unpaired n4..n6 too (CLAHE: exactly
+    OpenCV's CLAHE of the frame); the patch paste has no patches there and keeps to n3."""
+    from tests.pipelines.evaluation.test_nodes import PARAMS as EVAL_PARAMS
+
+    from night_pipeline.evaluation.scoring import score_frames
+
+    scene = _with_unpaired_test_frames(tmp_path, _scene(tmp_path))
+    params = _params(tmp_path, ["patch_pix2pix", "global_pix2pix", "histogram_matching", "clahe"])
+    translators, _ = fit_translators(*scene, params)
+    cp, cf = convert_test_set(translators, *scene, params, None, {"stride": 1, "split": "test"})
+    assert set(cf) == {
+        f"{m}/{f}"
+        for m in ("global_pix2pix", "histogram_matching", "clahe")
+        for f in ("n3", "n4", "n5", "n6")
+    } | {"patch_pix2pix/n3"}
+    n4 = cv2.imread(str(tmp_path / "n4.png"), cv2.IMREAD_GRAYSCALE)
+    expected = cv2.createCLAHE(clipLimit=2.0, tileGridSize=(8, 8)).apply(n4)
+    assert np.array_equal(cf["clahe/n4"], expected) and not np.array_equal(expected, n4)
+    # the test patches are unchanged: cut from the converted n3 as before
+    assert set(cp) == {f"{m}/n3_{k:02d}" for m in params["enabled"] for k in (0, 1)}
+    # map_localization's stride: every 2nd night test frame in frame order (n3, n5) besides the paired n3
+    _, strided = convert_test_set(translators, *scene, params, None, {"stride": 2, "split": "test"})
+    assert {k for k in strided if k.startswith("clahe/")} == {"clahe/n3", "clahe/n5"}
+    assert "patch_pix2pix/n5" not in strided
+    # the frame matching table still scores the paired frame only, with or without the patch paste
+    eval_params = {**EVAL_PARAMS, "raw_root": str(tmp_path)}
+    frame_methods = {k: v for k, v in cf.items() if not k.startswith("patch_pix2pix/")}
+    for converted in (cf, frame_methods):
+        assert set(score_frames(converted, scene[2], scene[3], eval_params)["frame_id"]) == {"n3"}

@@ -47,10 +47,13 @@ def convert_test_set(
     protocol_split: pd.DataFrame,
     params: dict,
     protocol: dict | None = None,
+    queries: dict | None = None,
 ) -> tuple[dict, dict]:
-    """The protocol's test patches and night test frames converted by every fitted method."""
+    """The protocol's test patches and night test frames converted by every fitted method; the
+    frame methods also convert every night frame map_localization queries (``queries``: its
+    ``map_localization.run.queries``, whose ``stride`` and ``split`` pick them)."""
     run = fitting.TranslationData(patches, patch_pairs, frame_pairs, frame_index, protocol_split)
-    return fitting.convert_test_set(translators, run, _settings(params, protocol))
+    return fitting.convert_test_set(translators, run, _settings(params, protocol), queries)
 
 
 def plot_translation_losses(translation_losses: dict) -> Figure:

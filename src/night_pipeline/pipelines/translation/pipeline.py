@@ -14,6 +14,7 @@ from night_pipeline.protocols import PROTOCOLS
 from night_pipeline.stages import READS_ABSENT
 
 SHARED_INPUTS = {"frame_pairs", "frame_index"}
+QUERIES = "params:map_localization.run.queries"  # which night frames map_localization queries
 
 
 def protocol_pipeline() -> Pipeline:
@@ -29,7 +30,7 @@ def protocol_pipeline() -> Pipeline:
             ),
             Node(
                 convert_test_set,
-                ["translators", *data, "params:translation", "params:protocol"],
+                ["translators", *data, "params:translation", "params:protocol", QUERIES],
                 ["converted_patches", "converted_frames"],
                 name="convert_test_set",
                 tags=[READS_ABSENT, MULTICORE],  # patches are absent for a drive without labels
@@ -45,5 +46,5 @@ def protocol_pipeline() -> Pipeline:
 
 
 def create_pipeline(protocols: tuple[str, ...] = PROTOCOLS, **kwargs) -> Pipeline:
-    stage = per_protocol(protocol_pipeline(), SHARED_INPUTS, {"params:translation"}, protocols)
+    stage = per_protocol(protocol_pipeline(), SHARED_INPUTS, {"params:translation", QUERIES}, protocols)
     return stage.tag("translation")
