@@ -92,3 +92,39 @@ def test_the_verified_counts_thresholds_are_the_ones_given():
     tight = count_matches(bent, day, orb, tolerance_px=5.0, ransac_threshold_px=0.5)
     loose = count_matches(bent, day, orb, tolerance_px=5.0, ransac_threshold_px=8.0)
     assert tight.thesis_matches == loose.thesis_matches and tight.ransac_inliers < loose.ransac_inliers
+
+
+def test_the_cluster_t_interval_by_hand():
+    """Three places of two frames: (1, 1), (0, 0), (1, 0). Mean 0.5; residual sums per place +1,
+    -1, 0; CR1 variance 3/2 * 2 / 6^2 = 1/12; Student's t at 2 degrees of freedom."""
+    from scipy import stats
+
+    from night_pipeline.evaluation.statistics import cluster_t_interval
+
+    values, places = np.array([1.0, 1.0, 0.0, 0.0, 1.0, 0.0]), np.repeat(["a", "b", "c"], 2)
+    half = stats.t.ppf(0.975, 2) * np.sqrt(1 / 12)
+    assert cluster_t_interval(values, places) == pytest.approx((0.5, 0.5 - half, 0.5 + half))
+    half90 = stats.t.ppf(0.95, 2) * np.sqrt(1 / 12)
+    assert cluster_t_interval(values, places, 0.9) == pytest.approx((0.5, 0.5 - half90, 0.5 + half90))
+    # two places: t at 1 degree of freedom, variance 2/1 * (1 + 1) / 4^2 = 1/4
+    two = cluster_t_interval(values[:4], places[:4])
+    assert two == pytest.approx((0.5, 0.5 - stats.t.ppf(0.975, 1) * 0.5, 0.5 + stats.t.ppf(0.975, 1) * 0.5))
+    one = cluster_t_interval(values[:2], places[:2])
+    assert one[0] == 1.0 and np.isnan(one[1]) and np.isnan(one[2])
+    assert all(np.isnan(cluster_t_interval(np.array([]), np.array([]))))
+
+
+def test_wilsons_interval_by_hand_at_the_effective_sample_size():
+    """6 of 12 at z = 2: Wilson's interval is [0.25, 0.75]; with twice the binomial variance (design
+    effect 2) the effective sample is 6 and the interval 0.5 -/+ 2 sqrt(0.25/6 + 1/36) / (5/3)."""
+    from night_pipeline.evaluation.statistics import _wilson
+
+    binomial = 0.25 / 12
+    assert np.allclose(_wilson(0.5, binomial, 12.0, 2.0), (0.25, 0.75))
+    half = 2 * np.sqrt(0.25 / 6 + 4 / (4 * 36)) / (1 + 4 / 6)
+    assert np.allclose(_wilson(0.5, 2 * binomial, 12.0, 2.0), (0.5 - half, 0.5 + half))
+    # a variance below the binomial one is no design effect below 1: the plain Wilson interval
+    assert np.allclose(_wilson(0.5, binomial / 3, 12.0, 2.0), (0.25, 0.75))
+    # 9 of 12: centre (0.75 + 4/24) / (4/3), half 2 sqrt(0.1875/12 + 4/576) / (4/3)
+    centre, half = (0.75 + 4 / 24) / (4 / 3), 2 * np.sqrt(0.1875 / 12 + 4 / 576) / (4 / 3)
+    assert np.allclose(_wilson(0.75, 0.1875 / 12, 12.0, 2.0), (centre - half, centre + half))
