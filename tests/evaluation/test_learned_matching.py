@@ -116,3 +116,16 @@ def test_the_feature_list_names_orb_and_configurations_of_mapping_features():
         feature_confs({"features": ["orb", "orb"]}, "patches")
     with pytest.raises(ValueError, match="must be a list"):
         feature_confs({"features": "orb"}, "patches")
+
+
+def test_conf_qualitys_aliked_with_nearest_neighbours_separates_the_same_patch_from_its_shuffle():
+    (conf,) = feature_confs(
+        {"features": ["orb", "aliked_nn_fast"], "feature_overrides": {"patches": {"max_keypoints": 256}}},
+        "patches",
+    ).values()
+    img = _patch(0)
+    f = extract(img, conf)
+    same = count_local_matches(f, f, conf)
+    assert same.ransac_inliers == same.aligned_matches == same.thesis_matches == 256
+    shuffled = count_local_matches(extract(_tile_shuffle(img), conf), f, conf)
+    assert shuffled.thesis_matches <= 3 and shuffled.ransac_inliers == 0
