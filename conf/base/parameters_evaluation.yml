@@ -15,8 +15,10 @@ evaluation:
   # _keypoints_query, and for patches the chance floor <name>_chance_*). Not free on 2 cores
   # (benchmarks/evaluation_feature_cost.py, CPU-s): aliked_lightglue adds 1.9 a test patch at 256
   # keypoints (ORB's own: 0.46) and 14.0 a 640x512 frame at 1,024 (ORB's: 0.7) - about 1,700 on
-  # conf/base (199 patch scorings, 94 frames) beside the evaluation's 141 today, so conf/base keeps
-  # ORB alone; conf/quality adds aliked_lightglue (about 9,100: 1,144 patch scorings, 491 frames).
+  # conf/base (199 patch scorings, 94 frames) beside the evaluation's 141 today; aliked_nn_fast
+  # (320 px, nearest neighbours) adds 1.0 a patch at 256 and 2.6 a frame at 512, about 450 here
+  # (the evaluation x3), so conf/base keeps ORB alone; conf/quality adds aliked_nn_fast (about
+  # 2,400 on its 1,144 patch scorings and 491 frames; aliked_lightglue would be about 9,100).
   features: [orb]
   feature_overrides:             # settings over every listed configuration, per scale
     patches: {max_keypoints: 256}  # a 128-px patch: one per 64 px², 5x a 640x512 frame's 1,024
