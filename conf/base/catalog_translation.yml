@@ -25,7 +25,9 @@
     overwrite: true
   metadata: {kedro-viz: {layer: 07_model_output}}
 
-"{protocol}.converted_frames":   # none when no night test frame has a verified day pair
+# <method>/<frame_id>: a frame method's every night frame map_localization queries (its stride), paired
+# or not; the patch paste's the frames with a verified day pair only (its patches are cut through it)
+"{protocol}.converted_frames":
   type: night_pipeline.datasets.optional_dataset.OptionalDataset
   default: {}
   dataset:
