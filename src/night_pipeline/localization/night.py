@@ -21,6 +21,18 @@ from night_pipeline.translation.compose import by_method
 
 AS_IS = "night as is"
 DAY = "day, same places"
+COMMON = "converted by every method"  # the frame_set of every row: the same frames in each
+OWN_STATS = ("frames", "median_translation_m", "median_rotation_deg")  # + the within_* shares
+
+
+def common_frame_ids(tested: set, per_method: Mapping[str, set]) -> tuple[set, list[str]]:
+    """The frames of one night traversal (``tested``) that every method which converted any of
+    them converted (the intersection), and those methods; with no method, all of ``tested``."""
+    present = sorted(m for m, ids in per_method.items() if set(ids) & tested)
+    common = set(tested)
+    for method in present:
+        common &= set(per_method[method])
+    return common, present
 
 
 def _converted_by_method(converted_frames: Mapping, methods: list[str] | None) -> dict[str, dict]:
@@ -68,7 +80,7 @@ def evaluate_night_localization(
             f"converted_frames holds {len(unknown)} frame(s) not in frame_index, e.g. {unknown[:5]}"
         )
     tree = cKDTree(pose_targets(day)[:, :3])
-    sets = []
+    sets, common_by = [], {}
     for night_trav in traversals:  # other night traversals' converted frames are not tested here
         is_tested = (frame_index["traversal"] == night_trav) & frame_index["frame_id"].isin(converted_ids)
         night = frame_index[is_tested].reset_index(drop=True)
@@ -77,13 +89,21 @@ def evaluate_night_localization(
                 f"converted_frames holds no frame of night traversal {night_trav!r} "
                 "(localization.night.night_traversal)"
             )
-        _, nearest = tree.query(pose_targets(night)[:, :3])
+        common, present = common_frame_ids(set(night["frame_id"]), per_method)
+        if not common:
+            raise ValueError(
+                f"no frame of night traversal {night_trav!r} was converted by every method "
+                f"{present}: the rows would not be on the same frames"
+            )
+        common_by[night_trav] = common
+        common_night = night[night["frame_id"].isin(common)].reset_index(drop=True)
+        _, nearest = tree.query(pose_targets(common_night)[:, :3])
         day_ref = day.iloc[np.unique(nearest)].reset_index(drop=True)
-        sets.append((AS_IS, None, night_trav, night, None, night_trav))
-        for method, images in per_method.items():
-            frames = night[night["frame_id"].isin(images)].reset_index(drop=True)
-            if len(frames):  # a method that converted none of this traversal's frames has no row
-                sets.append((f"night → {method}", method, night_trav, frames, images, night_trav))
+        sets.append((AS_IS, None, night_trav, common_night, None, night_trav))
+        for method in present:  # a method that converted none of this traversal's frames has no row
+            images = per_method[method]
+            own = night[night["frame_id"].isin(images)].reset_index(drop=True)
+            sets.append((f"night → {method}", method, night_trav, own, images, night_trav))
         sets.append((DAY, None, day_trav, day_ref, None, night_trav))
     bs = int(params.get("eval", {}).get("batch_size", 32))
     boot, thr = bootstrap_settings(params), thresholds(params)
@@ -94,19 +114,32 @@ def evaluate_night_localization(
             ds = PoseFrameDataset(frames, source, frame_inputs(params, channel_statistics))
             pred, _ = predict_poses(model, ds, bs, params.get("device", "auto"))
             t, r = pose_errors(pred, ds.poses)
-            rows.append(
-                {
-                    "backbone": backbone,
-                    "input": name,
-                    "method": method or "",
-                    "traversal": trav,
-                    "night_traversal": night_trav,  # the day row: at that traversal's places
-                    **summarise_errors(t, r, boot, thresholds=thr),
-                }
+            # every row on the same frames (a method's own frames, beside, as own_*); the day row
+            # is at the common frames' places already
+            on = (
+                frames["frame_id"].isin(common_by[night_trav]).to_numpy()
+                if images is not None
+                else np.ones(len(frames), bool)
             )
+            row = {
+                "backbone": backbone,
+                "input": name,
+                "method": method or "",
+                "traversal": trav,
+                "night_traversal": night_trav,  # the day row: at that traversal's places
+                "frame_set": COMMON,
+                **summarise_errors(t[on], r[on], boot, thresholds=thr),
+            }
+            if images is not None:
+                own = summarise_errors(t, r, boot, thresholds=thr)
+                row.update(
+                    {f"own_{k}": v for k, v in own.items() if k in OWN_STATS or k.startswith("within_")}
+                )
+            rows.append(row)
             table = frames[["frame_id", "traversal", "condition"]].copy()
             table["backbone"], table["input"], table["method"] = backbone, name, method or ""
             table[[f"pred_{c}" for c in POSE_COLUMNS]] = pred
             table["translation_error_m"], table["rotation_error_deg"] = t, r
+            table["in_common_frames"] = on  # False: a method's own frame, outside the table's rows
             per_frame.append(table)
     return pd.DataFrame(rows), pd.concat(per_frame, ignore_index=True)

@@ -29,7 +29,11 @@ def evaluate_night_localization(
     method converted them, and on the day test traversal's frames nearest (by true position) to
     those night frames, for reference. Returns the table (median/mean errors with bootstrap
     intervals and the share of frames within (0.25 m, 2 deg), (0.5 m, 5 deg), (5 m, 10 deg)) and
-    the per-frame errors. A protocol by traversal tests its test traversals."""
+    the per-frame errors. Every row of a night traversal is on the same frames: those every
+    method converted (``frame_set``; ``frames`` counts them), so the rows compare pairwise; a
+    method's figures on all its own frames stand beside as ``own_*``, and the per-frame errors
+    mark the common frames (``in_common_frames``). A protocol by traversal tests its test
+    traversals."""
     if protocol is not None:
         night = protocols.night_settings(night, protocols.Protocol.from_params(protocol))
     params = regressor_params(
