@@ -128,3 +128,19 @@ def test_wilsons_interval_by_hand_at_the_effective_sample_size():
     # 9 of 12: centre (0.75 + 4/24) / (4/3), half 2 sqrt(0.1875/12 + 4/576) / (4/3)
     centre, half = (0.75 + 4 / 24) / (4 / 3), 2 * np.sqrt(0.1875 / 12 + 4 / 576) / (4 / 3)
     assert np.allclose(_wilson(0.75, 0.1875 / 12, 12.0, 2.0), (centre - half, centre + half))
+
+
+def test_the_share_interval_by_hand_at_four_places():
+    """Four places of two frames, hits (1, 1), (0, 0), (1, 0), (1, 1): share 5/8; residual sums
+    0.75, -1.25, -0.25, 0.75; CR1 variance 4/3 * 2.75 / 64; design effect against the binomial
+    0.625 * 0.375 / 8; Wilson at the effective sample size with Student's t at 3 degrees of freedom."""
+    from scipy import stats
+
+    hits, places = np.array([1, 1, 0, 0, 1, 0, 1, 1], float), np.repeat(["a", "b", "c", "d"], 2)
+    share, var, binomial = 5 / 8, 4 / 3 * 2.75 / 64, 0.625 * 0.375 / 8
+    n_eff, z = 8 / (var / binomial), stats.t.ppf(0.975, 3)
+    centre = (share + z * z / (2 * n_eff)) / (1 + z * z / n_eff)
+    half = z * np.sqrt(share * (1 - share) / n_eff + z * z / (4 * n_eff**2)) / (1 + z * z / n_eff)
+    assert cluster_wilson_interval(hits, places) == pytest.approx((share, centre - half, centre + half))
+    two = cluster_wilson_interval(hits[:4], places[:4])  # two places: an interval, not NaN
+    assert two[0] == 0.5 and 0.0 <= two[1] < 0.5 < two[2] <= 1.0
