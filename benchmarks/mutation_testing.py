@@ -128,8 +128,12 @@ def run_place(
         wall = time.perf_counter() - started
         listed = _mutmut(work, "results", "--all", "true").stdout
         status = dict(re.findall(r"^\s+(\S+): (.+)$", listed, re.M))
-        if names:  # the others were killed in the last full run
-            status = {m: (s if m in names else "killed") for m, s in status.items()}
+        if names:  # the others were killed in the last full run; a survivor not reached stays one
+            last = {s["mutant"]: s["status"] for s in previous.get("survivors", [])}
+            status = {
+                m: (last[m] if s == "not checked" else s) if m in names else "killed"
+                for m, s in status.items()
+            }
         counts: dict[str, int] = {}
         for s in status.values():
             counts[s] = counts.get(s, 0) + 1
