@@ -269,3 +269,31 @@ def test_several_maps_share_one_extraction_per_configuration(wall_map, wall, mon
         loc.localize_query(replace(q, maps=("three",)), {"one": sfm}, k=3)
     with pytest.raises(ValueError, match=r"has orb features \(binary descriptors\)"):
         loc.localize_query(replace(q, features="orb"), {"one": sfm}, k=3)
+
+
+def test_the_paired_interval_is_the_hull_of_the_t_and_mover_intervals_over_places():
+    """The table's paired interval (each input against a reference on the same frames) is
+    statistics.paired_share_interval over places, not the cluster t interval alone, which covers
+    0.89 at 4 places (tests/evaluation/test_interval_coverage.py)."""
+    from night_pipeline.evaluation.statistics import cluster_t_interval, paired_share_interval
+
+    records, frames = _records()
+    per_frame = per_frame_errors(records, frames)
+    table = summarise_localization(
+        per_frame, thresholds=[[0.25, 2.0]], references=["b"], comparison_threshold=[0.25, 2.0], n_boot=200
+    )
+    table = table[table["features"] == "sift"].set_index("input")
+    sift = per_frame[per_frame["features"] == "sift"]
+    ok = {
+        name: g.set_index("frame_id")
+        .sort_index()
+        .eval("translation_error_m <= 0.25 and rotation_error_deg <= 2.0")
+        for name, g in sift.groupby("input")
+    }
+    places = sift[sift["input"] == "a"].set_index("frame_id").sort_index()["place_id"].to_numpy()
+    a, b = ok["a"].to_numpy(float), ok["b"].to_numpy(float)
+    expected = paired_share_interval(a, b, places, 0.95)
+    got = (table.loc["a", "vs_b_difference"], table.loc["a", "vs_b_lo"], table.loc["a", "vs_b_hi"])
+    assert got == pytest.approx(expected)
+    # and it differs from the t interval alone on these frames (so the test tells them apart)
+    assert cluster_t_interval(a - b, places, 0.95)[1:] != pytest.approx(expected[1:])

@@ -21,10 +21,10 @@ from night_pipeline import checks
 from night_pipeline.evaluation.statistics import (
     MIN_WILCOXON_GROUPS,
     Resampling,
-    cluster_t_interval,
     cluster_wilson_interval,
     group_wilcoxon_p,
     grouped_bootstrap_interval,
+    paired_share_interval,
 )
 from night_pipeline.localization.errors import pose_errors, threshold_label
 from night_pipeline.mapping.localize import FAILURE_REASONS, NOT_CONVERTED, POSE
@@ -67,7 +67,10 @@ def _paired(g: pd.DataFrame, other: pd.DataFrame, key: str, level: float) -> dic
     both = g.merge(other[["frame_id", "_ok"]], on="frame_id", suffixes=("", "_ref"))
     diff = (both["_ok"] - both["_ok_ref"]).to_numpy(float)
     places = both["place_id"].to_numpy()
-    mean, lo, hi = cluster_t_interval(diff, places, level)
+    # the t interval alone covers 0.89 at 4 places; the hull with MOVER >= 0.94 (statistics)
+    mean, lo, hi = paired_share_interval(
+        both["_ok"].to_numpy(float), both["_ok_ref"].to_numpy(float), places, level
+    )
     p = group_wilcoxon_p(diff, places, MIN_WILCOXON_GROUPS)
     return {f"{key}_difference": mean, f"{key}_lo": lo, f"{key}_hi": hi, f"{key}_wilcoxon_p": p}
 
@@ -90,7 +93,7 @@ def summarise_localization(
     shares), and for every input a paired comparison on the same frames against each of
     ``references`` (inputs named in advance): the difference in the share within
     ``comparison_threshold``, its interval over places
-    (:func:`~night_pipeline.evaluation.statistics.cluster_t_interval`) and a Wilcoxon test over
+    (:func:`~night_pipeline.evaluation.statistics.paired_share_interval`) and a Wilcoxon test over
     places (NaN below :data:`~night_pipeline.evaluation.statistics.MIN_WILCOXON_GROUPS` places,
     where no p below 0.05 is possible); likewise, on another map than ``feature_reference``'s (a
     feature configuration named in advance, e.g. ``sift``), the same input on the same frames
