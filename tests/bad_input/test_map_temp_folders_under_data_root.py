@@ -55,7 +55,9 @@ def _build_day_maps(monkeypatch):
     monkeypatch.setattr(nodes, "map_camera", lambda frames, cameras, traversal: None)
     monkeypatch.setattr(nodes, "require", lambda plan, stage: None)
     params = {"traversal": "day_1", "raw_root": "raw", "features": ["sift"], "build": {}}
-    return nodes.build_day_maps(FRAMES, {}, {}, params)
+    # the stage plan's mapping gate: maps from the known poses (build_maps, stubbed above)
+    plan = {"mapping": {"method": "triangulation"}}
+    return nodes.build_day_maps(FRAMES, {}, plan, params)
 
 
 def _system_maps() -> set[str]:
