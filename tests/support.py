@@ -173,3 +173,28 @@ def stage_plan_running_all() -> dict:
 
     gates = {**GATES, **{protocol_gate(p): "the night traversals it names" for p in PROTOCOLS}}
     return {gate: {"runs": True, "needs": needs, "reason": None} for gate, needs in gates.items()}
+
+
+def hand_bootstrap_t(values, groups, n_boot, seed, level=0.95):
+    """The studentized bootstrap by sign written out: the same draws of the signs; each resample's
+    pooled mean minus the sample's over the resample's own cluster-robust (CR1) standard error
+    (resamples with no spread left out); the sample's mean minus those t quantiles times its own."""
+    values, groups = np.asarray(values, float), np.asarray(groups)
+    labels = sorted(set(groups))
+    members = [values[groups == s] for s in labels]
+
+    def mean_se(parts):
+        pooled = np.concatenate(parts)
+        m, g = pooled.mean(), len(parts)
+        resid = [np.sum(p - m) for p in parts]
+        return m, np.sqrt(g / (g - 1) * np.sum(np.square(resid))) / len(pooled)
+
+    m, se = mean_se(members)
+    picks = np.random.default_rng(seed).integers(0, len(labels), size=(n_boot, len(labels)))
+    ts = []
+    for row in picks:
+        mb, seb = mean_se([members[p] for p in row])
+        if seb > 0:
+            ts.append((mb - m) / seb)
+    q_lo, q_hi = np.quantile(ts, [(1 - level) / 2, (1 + level) / 2])
+    return m - q_hi * se, m - q_lo * se

@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import hand_bootstrap_t
 
 from night_pipeline.evaluation.matching import count_feature_matches, detect, make_orb
 from night_pipeline.evaluation.scoring import score_patches, summarise_patch_scores
@@ -22,17 +23,32 @@ PARAMS = {
     "proposed_method": "patch_pix2pix",
     "method_order": ["night_input", "clahe", "patch_pix2pix"],
     "bootstrap_samples": 1000,
-    "orb": {"nfeatures": 500, "scaleFactor": 1.2, "nlevels": 4, "edgeThreshold": 12, "patchSize": 12,
-            "fastThreshold": 10},
+    "orb": {
+        "nfeatures": 500,
+        "scaleFactor": 1.2,
+        "nlevels": 4,
+        "edgeThreshold": 12,
+        "patchSize": 12,
+        "fastThreshold": 10,
+    },
     "tolerance_px": 3.0,
     "ransac_threshold_px": 3.0,
 }
 SIGN_OF_PATCH = {f"p{i}": s for i, s in enumerate(["A"] * 6 + ["B"] * 6 + ["C"] * 6)}
 CLAHE = {"A": 5.0, "B": 8.0, "C": 9.0}
 PROPOSED_MINUS_CLAHE = {"A": 12.0, "B": 1.0, "C": -3.0}
-METRICS = ["aligned_matches", "ransac_inliers", "thesis_matches", "keypoints_query",
-           "default_orb_thesis_matches", "chance_aligned_matches", "chance_thesis_matches",
-           "ssim", "psnr", "mae"]
+METRICS = [
+    "aligned_matches",
+    "ransac_inliers",
+    "thesis_matches",
+    "keypoints_query",
+    "default_orb_thesis_matches",
+    "chance_aligned_matches",
+    "chance_thesis_matches",
+    "ssim",
+    "psnr",
+    "mae",
+]
 
 
 def _scores() -> pd.DataFrame:
@@ -41,11 +57,22 @@ def _scores() -> pd.DataFrame:
     for method in ["patch_pix2pix", "night_input", "clahe"]:
         for pid, sign in SIGN_OF_PATCH.items():
             clahe = CLAHE[sign] + wobble[pid]
-            aligned = {"clahe": clahe, "patch_pix2pix": clahe + PROPOSED_MINUS_CLAHE[sign],
-                       "night_input": 1.0}[method]
-            rows.append({"patch_id": pid, "object_id": sign, "true_object": sign != "C", "method": method,
-                         **dict.fromkeys(METRICS, 0.5), "aligned_matches": aligned,
-                         "chance_aligned_matches": 0.25 if method != "night_input" else 0.0})
+            aligned = {
+                "clahe": clahe,
+                "patch_pix2pix": clahe + PROPOSED_MINUS_CLAHE[sign],
+                "night_input": 1.0,
+            }[method]
+            rows.append(
+                {
+                    "patch_id": pid,
+                    "object_id": sign,
+                    "true_object": sign != "C",
+                    "method": method,
+                    **dict.fromkeys(METRICS, 0.5),
+                    "aligned_matches": aligned,
+                    "chance_aligned_matches": 0.25 if method != "night_input" else 0.0,
+                }
+            )
     scores = pd.DataFrame(rows)
     return scores.sample(frac=1.0, random_state=1).reset_index(drop=True)  # pairing must go by patch id
 
@@ -56,31 +83,6 @@ def _by_sign_interval(values, signs, n_boot, seed, level=0.95):
     picks = np.random.default_rng(seed).integers(0, len(labels), size=(n_boot, len(labels)))
     means = [np.concatenate([members[p] for p in row]).mean() for row in picks]
     return np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
-
-
-def _hand_bootstrap_t(values, groups, n_boot, seed, level=0.95):
-    """The studentized bootstrap by sign written out: the same draws of the signs; each resample's
-    pooled mean minus the sample's over the resample's own cluster-robust (CR1) standard error
-    (resamples with no spread left out); the sample's mean minus those t quantiles times its own."""
-    values, groups = np.asarray(values, float), np.asarray(groups)
-    labels = sorted(set(groups))
-    members = [values[groups == s] for s in labels]
-
-    def mean_se(parts):
-        pooled = np.concatenate(parts)
-        m, g = pooled.mean(), len(parts)
-        resid = [np.sum(p - m) for p in parts]
-        return m, np.sqrt(g / (g - 1) * np.sum(np.square(resid))) / len(pooled)
-
-    m, se = mean_se(members)
-    picks = np.random.default_rng(seed).integers(0, len(labels), size=(n_boot, len(labels)))
-    ts = []
-    for row in picks:
-        mb, seb = mean_se([members[p] for p in row])
-        if seb > 0:
-            ts.append((mb - m) / seb)
-    q_lo, q_hi = np.quantile(ts, [(1 - level) / 2, (1 + level) / 2])
-    return m - q_hi * se, m - q_lo * se
 
 
 def _per_patch_interval(values, n_boot, seed, level=0.95):
@@ -98,7 +100,7 @@ def test_the_tables_paired_interval_is_the_hand_resampled_one_by_sign():
     assert diff.groupby(signs).mean().to_dict() == pytest.approx(PROPOSED_MINUS_CLAHE)
     assert row["proposed_minus_this_mean_difference"] == pytest.approx(10.0 / 3)
     assert row["proposed_minus_this_groups"] == 3
-    lo, hi = _hand_bootstrap_t(diff.to_numpy(), signs, PARAMS["bootstrap_samples"], PARAMS["seed"])
+    lo, hi = hand_bootstrap_t(diff.to_numpy(), signs, PARAMS["bootstrap_samples"], PARAMS["seed"])
     assert (row["proposed_minus_this_ci_low"], row["proposed_minus_this_ci_high"]) == pytest.approx((lo, hi))
     assert lo < 0 < hi
     # the bug this guards against: resampling patches as if independent is clear of zero here
@@ -109,7 +111,8 @@ def test_the_tables_paired_interval_is_the_hand_resampled_one_by_sign():
     # the verdict says it plainly, about the best other method (CLAHE, not the night input)
     assert verdict["best_other_method"] == "clahe"
     assert verdict["proposed_minus_best_other"] == pytest.approx(
-        {"mean": 10.0 / 3, "ci_low": lo, "ci_high": hi})
+        {"mean": 10.0 / 3, "ci_low": lo, "ci_high": hi}
+    )
     assert verdict["paired_interval_clear_of_zero"] is False
     assert f"{10 / 3:+.1f} [{lo:+.1f}, {hi:+.1f}], p=0.75 |" in md
 
@@ -197,8 +200,10 @@ def test_the_chance_floor_takes_another_test_signs_day_patch():
     for pid, row in perfect.iterrows():
         query, chance_day = converted[f"patch_pix2pix/{pid}"], pairs[row["chance_patch_id"]][:, 64:]
         c = count_feature_matches(detect(query, orb), detect(chance_day, orb), 3.0, 3.0)
-        assert (row["chance_aligned_matches"], row["chance_thesis_matches"]) == (c.aligned_matches,
-                                                                                c.thesis_matches)
+        assert (row["chance_aligned_matches"], row["chance_thesis_matches"]) == (
+            c.aligned_matches,
+            c.thesis_matches,
+        )
         assert row["chance_aligned_matches"] < 0.2 * row["aligned_matches"]
 
 

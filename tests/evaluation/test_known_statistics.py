@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats
+from tests.support import hand_bootstrap_t
 
 from night_pipeline.evaluation.statistics import (
     Resampling,
@@ -36,31 +37,6 @@ def _hand_bootstrap(values, groups, resampling, statistic=np.mean, method="linea
     boot = [statistic(np.concatenate([members[p] for p in row])) for row in picks]
     alpha = (1 - resampling.level) / 2
     return np.quantile(boot, [alpha, 1 - alpha], method=method)
-
-
-def _hand_bootstrap_t(values, groups, n_boot, seed, level=0.95):
-    """The studentized bootstrap by sign written out: the same draws of the signs; each resample's
-    pooled mean minus the sample's over the resample's own cluster-robust (CR1) standard error
-    (resamples with no spread left out); the sample's mean minus those t quantiles times its own."""
-    values, groups = np.asarray(values, float), np.asarray(groups)
-    labels = sorted(set(groups))
-    members = [values[groups == s] for s in labels]
-
-    def mean_se(parts):
-        pooled = np.concatenate(parts)
-        m, g = pooled.mean(), len(parts)
-        resid = [np.sum(p - m) for p in parts]
-        return m, np.sqrt(g / (g - 1) * np.sum(np.square(resid))) / len(pooled)
-
-    m, se = mean_se(members)
-    picks = np.random.default_rng(seed).integers(0, len(labels), size=(n_boot, len(labels)))
-    ts = []
-    for row in picks:
-        mb, seb = mean_se([members[p] for p in row])
-        if seb > 0:
-            ts.append((mb - m) / seb)
-    q_lo, q_hi = np.quantile(ts, [(1 - level) / 2, (1 + level) / 2])
-    return m - q_hi * se, m - q_lo * se
 
 
 def _per_patch_interval(values, resampling):
@@ -116,7 +92,7 @@ def test_the_paired_comparison_is_the_hand_computed_one_by_sign():
     out = paired_comparison(proposed, other, signs, resampling)
     assert out["groups"] == 6
     assert out["mean_difference"] == pytest.approx(diff.mean())
-    lo, hi = _hand_bootstrap_t(diff, PAIRED_SIGNS, resampling.n_boot, resampling.seed)
+    lo, hi = hand_bootstrap_t(diff, PAIRED_SIGNS, resampling.n_boot, resampling.seed)
     assert (out["ci_low"], out["ci_high"]) == pytest.approx((lo, hi), rel=1e-9)
     # Wilcoxon over the six per-sign mean differences (the independent units), not the 16 patches
     per_sign = [np.mean(diff[PAIRED_SIGNS == s]) for s in sorted(PER_SIGN_DIFFERENCE)]
