@@ -287,3 +287,84 @@ def test_the_known_map_curve_script_reproduces_the_pipelines_known_map_counts(te
         assert result[target]["test_pairs"] == int(rows["patches"].iloc[0])
         for method in ("night_input", "clahe", "patch_pix2pix"):
             assert result[target][method][0] == round(float(rows.loc[method, "aligned_matches"]), 2), method
+
+
+def _profile_at_test_size(project: Path, profile: str, globals_yml: str) -> None:
+    """``conf/<profile>`` of ``project`` at the test profile's sizes: each of conf/test's parameter
+    files with the profile's own values of the same file merged over it (the profile's catalog
+    kept), so a run of the profile costs what a conf/test run costs."""
+    import yaml
+    from omegaconf import OmegaConf
+
+    folder = project / "conf" / profile
+    for test_file in sorted((PROJECT_ROOT / "conf" / "test").glob("parameters_*.yml")):
+        merged = OmegaConf.load(test_file)
+        own = folder / test_file.name
+        if own.is_file():
+            merged = OmegaConf.merge(merged, OmegaConf.load(own))
+        own.write_text(yaml.safe_dump(OmegaConf.to_container(merged), sort_keys=False))
+    (folder / "globals.yml").write_text(globals_yml)
+
+
+def test_the_aachen_profile_writes_a_submission_scoring_as_the_raw_layout_run(test_run, tmp_path):
+    """The test drive written in Aachen Day-Night v1.1's layout (the README's command: day_1 as the
+    database with its reference model, night_1 and day_2 as queries with their intrinsics list,
+    their truth kept aside), run end to end by `kedro run --env aachen_v1_1 --pipeline
+    from_ingestion` (at the test profile's sizes): every query gets a pose or a failure, and the
+    submission file of each input that converts without fitting, scored against the kept truth on
+    the frames the raw-layout run queried, gives that run's shares within 0.01."""
+    from night_pipeline.formats.benchmark_layout import main as write_aachen
+    from night_pipeline.formats.poses_file import evaluate_poses, read_poses
+
+    raw = test_run / "data" / "test" / "01_raw" / "synthetic_drive"
+    fixture, truth = tmp_path / "aachen_v1.1", tmp_path / "truth"
+    assert write_aachen([str(raw), str(fixture), str(truth), "--day", "day_2"]) == 0
+    project = tmp_path / "project"
+    shutil.copytree(test_run, project, ignore=shutil.ignore_patterns("data", "local"))
+    (project / "conf" / "local").mkdir()
+    _profile_at_test_size(project, "aachen_v1_1", f"data_root: data/aachen\nraw_root: {fixture}\n")
+    bootstrap_project(project)
+    cwd = os.getcwd()
+    os.chdir(project)
+    try:
+        with KedroSession.create(project_path=project, env="aachen_v1_1") as session:
+            session.run(pipeline_names=["from_ingestion"], runner=IncrementalRunner())
+    finally:
+        os.chdir(cwd)
+    data = project / "data" / "aachen"
+    plan = json.loads((data / "08_reporting" / "stage_plan.json").read_text())
+    assert plan["mapping"]["runs"] and not plan["segmentation"]["runs"], "a benchmark has no labels"
+
+    errors_file = "07_model_output/unseen_places/map_localization_errors.parquet"
+    raw_errors = pd.read_parquet(test_run / "data" / "test" / errors_file)
+    raw_errors = raw_errors[raw_errors["retrieval"] == "global"]
+    errors = pd.read_parquet(data / errors_file)
+    assert set(errors["retrieval"]) == {"global"} and not errors["has_truth"].any()
+    index = pd.read_parquet(data / "02_intermediate/frame_index.parquet")
+    for query_set in ("night", "day"):  # every query of both lists, with every input
+        by_input = errors[errors["traversal"] == query_set].groupby(["features", "input"])
+        queried = by_input["frame_id"].nunique()
+        assert (queried == (index["traversal"] == query_set).sum()).all() and len(queried), query_set
+    poses = data / "08_reporting" / "unseen_places" / "poses"
+    compared, day_shares = 0, []
+    for query_set, traversal in (("night", "night_1"), ("day", "day_2")):
+        kept = read_poses(truth / f"{query_set}_time_queries_poses.txt")
+        raw_rows = raw_errors[raw_errors["traversal"] == traversal]
+        for (features, name), rows in raw_rows.groupby(["features", "input"]):
+            if name not in ("night as is", "night as is, sift_dark", "night → clahe", "day as is"):
+                continue  # the learned conversions fit on the data split, which differs without GPS
+            folder = name.lower().replace(" → ", "_").replace(", ", "_").replace(" ", "_")
+            submission = read_poses(poses / features / folder / "global" / "poses.txt")
+            on_frames = kept[kept["name"].isin([f"{f}.png" for f in rows["frame_id"]])]
+            assert len(on_frames) == len(rows) > 0, (features, name)
+            _, summary = evaluate_poses(submission[submission["name"].isin(on_frames["name"])], on_frames)
+            for (m, d), key in zip(((0.25, 2.0), (0.5, 5.0), (5.0, 10.0)),
+                                   [k for k in summary if k.startswith("within")], strict=True):
+                within = (rows["translation_error_m"] <= m) & (rows["rotation_error_deg"] <= d)
+                raw_share = float(within.mean())
+                assert abs(summary[key] - raw_share) <= 0.01, (features, name, key, summary[key], raw_share)
+            compared += 1
+            day_shares += [summary[key]] if query_set == "day" else []
+    # measured: equal to the last digit; day_2 at 0.8 (SIFT) and 1.0 (ALIKED) on its 10 test frames,
+    # night_1's 9 test frames at 0 in both (the tiny drive's night defeats both maps)
+    assert compared >= 6 and max(day_shares) > 0.5, (compared, day_shares)

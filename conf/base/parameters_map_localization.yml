@@ -6,6 +6,7 @@ map_localization:
       features: null               # null: the map's own (mapping.build.features)
       day_traversals: [day_2]      # the day control: the method must work by day
       stride: 3                    # every 3rd query frame per traversal (the demo stays under 4 minutes)
+      split: test                  # the data split's frames queried (null: every frame, as a benchmark needs)
       methods: null                # translation methods (null: every method in converted_frames)
       baselines:                   # feature-level baselines that convert nothing: name -> features
         sift_dark: sift_dark       #   SIFT with a quarter of the contrast threshold
@@ -28,3 +29,6 @@ map_localization:
     n_boot: 1000
     confidence: 0.95
     seed: 0
+  submission:                    # the benchmark's pose files (08_reporting/<protocol>/map_localization_poses/)
+    names: null                  # null: queries named by frame id; a benchmark layout (aachen_v1_1,
+                                 # robotcar_seasons): as that benchmark's server names them

@@ -128,8 +128,14 @@ class Benchmark:
 
     def submission_name(self, name: str) -> str:
         """The name the benchmark's submission file gives an image."""
-        parts = name.split("/")
-        return "/".join(parts[-2:]) if self.layout.camera_in_name else parts[-1]
+        return submission_name(self.layout, name)
+
+
+def submission_name(layout: str | Layout, path: str) -> str:
+    """The name ``layout``'s submission file gives the image at ``path`` (any path ending in the
+    benchmark's own folders): ``<file>`` (Aachen) or ``<camera folder>/<file>`` (RobotCar)."""
+    parts = str(path).replace("\\", "/").split("/")
+    return "/".join(parts[-2:]) if layout_of(layout).camera_in_name else parts[-1]
 
 
 def _robotcar_intrinsics(root: Path, size: tuple[int, int]) -> dict[str, dict]:

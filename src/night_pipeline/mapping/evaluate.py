@@ -37,12 +37,15 @@ KEYS = ["features", "traversal", "retrieval", "input"]
 
 def pose_error_columns(predicted: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
     """``translation_error_m`` and ``rotation_error_deg`` of ``predicted`` rows (``pred_*`` pose
-    columns) against the true pose of the same row of ``truth``; ``inf`` where there is no pose."""
+    columns) against the true pose of the same row of ``truth``; ``inf`` where there is no pose,
+    NaN where there is one but no true pose to score it against."""
     pred = predicted[[f"pred_{c}" for c in POSE]].to_numpy(float)
     true = truth[POSE].to_numpy(float)
     t = np.full(len(pred), np.inf)
     r = np.full(len(pred), np.inf)
-    ok = np.isfinite(pred).all(1)
+    posed, known = np.isfinite(pred).all(1), np.isfinite(true).all(1)
+    t[posed & ~known] = r[posed & ~known] = np.nan
+    ok = posed & known
     if ok.any():
         t[ok], r[ok] = pose_errors(pred[ok], true[ok])
     return pd.DataFrame({"translation_error_m": t, "rotation_error_deg": r}, index=predicted.index)
@@ -86,7 +89,9 @@ def summarise_localization(
 ) -> pd.DataFrame:
     """One row per (features, traversal, retrieval, input), ``features`` the map's configuration
     the input was localized against: frames queried, ``images`` (those the input had
-    an image of), places, failures by reason, median errors with intervals resampled by place, the
+    an image of), ``with_truth`` (those with a true pose: the errors, shares and comparisons are
+    theirs; a benchmark's queries have none and get counts only), places, ``localized``, failures
+    by reason, median errors with intervals resampled by place, the
     share within each threshold with its interval over places
     (:func:`~night_pipeline.evaluation.statistics.cluster_wilson_interval`) and with hloc's
     fallback pose for failed queries (``*_with_fallback``, comparable with published (5 m, 10°)
@@ -105,23 +110,30 @@ def summarise_localization(
     level = float(b["confidence"])
     resampling = Resampling(int(b["n_boot"]), level, int(b["seed"]))
     m, d = (float(v) for v in comparison_threshold)
-    df = per_frame.assign(_ok=_within(per_frame, m, d))
+    truth = per_frame["has_truth"].astype(bool) if "has_truth" in per_frame else True
+    df = per_frame.assign(_ok=_within(per_frame, m, d), _truth=truth)
     rows = []
-    for (features, trav, retrieval, name), g in df.groupby(KEYS, sort=True):
-        failed = g["status"] != "localized"
-        reasons = g.loc[failed, "reason"].value_counts()
+    for (features, trav, retrieval, name), all_frames in df.groupby(KEYS, sort=True):
+        failed = all_frames["status"] != "localized"
+        reasons = all_frames.loc[failed, "reason"].value_counts()
+        g = all_frames[all_frames["_truth"]]  # errors and shares: the frames with a true pose only
         row = {
             "features": features,
             "traversal": trav,
             "retrieval": retrieval,
             "input": name,
-            "frames": int(len(g)),
-            "images": int(len(g) - reasons.get(NOT_CONVERTED, 0)),
+            "frames": int(len(all_frames)),
+            "images": int(len(all_frames) - reasons.get(NOT_CONVERTED, 0)),
+            "with_truth": int(len(g)),
             "places": int(g["place_id"].nunique()),
+            "localized": int((~failed).sum()),
             "failures": int(failed.sum()),
         }
         for reason in FAILURE_REASONS:
             row[f"failures_{reason}"] = int(reasons.get(reason, 0))
+        if not len(g):  # a benchmark's queries: the server holds the truth
+            rows.append(row)
+            continue
         for col, short in (("translation_error_m", "translation_m"), ("rotation_error_deg", "rotation_deg")):
             med, lo, hi = grouped_bootstrap_interval(g[col], g["place_id"], np.median, resampling)
             row[f"median_{short}"], row[f"median_{short}_lo"], row[f"median_{short}_hi"] = med, lo, hi
@@ -133,7 +145,7 @@ def summarise_localization(
             row[f"{threshold_label(float(tm), float(td))}_with_fallback"] = float(
                 _within(g, tm, td, fallback=True).mean()
             )
-        stratum = (df["traversal"] == trav) & (df["retrieval"] == retrieval)
+        stratum = (df["traversal"] == trav) & (df["retrieval"] == retrieval) & df["_truth"]
         for ref in references:
             other = df[stratum & (df["features"] == features) & (df["input"] == ref)]
             if len(other):
@@ -183,6 +195,9 @@ def per_frame_errors(records: pd.DataFrame, frames: pd.DataFrame) -> pd.DataFram
         frames[cols], on="frame_id", how="left", validate="many_to_one"
     )
     errors = pose_error_columns(table, table)
+    # a query without a true pose (a benchmark's: its server holds the truth) is localized all the
+    # same; its errors are NaN and the comparison table leaves it out of every error and share
+    errors["has_truth"] = np.isfinite(table[POSE].to_numpy(float)).all(axis=1)
     if all(f"fallback_{c}" in table for c in POSE):
         # hloc's answer for a failed query: the pose of its top retrieved map frame
         posed = table[[f"pred_{c}" for c in POSE]].notna().all(axis=1).to_numpy()

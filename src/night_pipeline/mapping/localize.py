@@ -33,7 +33,8 @@ NO_POSE = "ransac_found_no_pose"
 TOO_FEW_INLIERS = "too_few_inliers"
 NO_GPS_FIX = "no_gps_fix"  # GPS-prior retrieval of a frame without a valid fix: nothing retrieved
 NOT_CONVERTED = "input_not_converted"  # the input has no image of this frame (e.g. no verified pair)
-FAILURE_REASONS = (TOO_FEW_MATCHES, NO_POSE, TOO_FEW_INLIERS, NO_GPS_FIX, NOT_CONVERTED)
+NO_TRUE_POSE = "no_true_pose"  # oracle retrieval of a query without a true pose (a benchmark's)
+FAILURE_REASONS = (TOO_FEW_MATCHES, NO_POSE, TOO_FEW_INLIERS, NO_GPS_FIX, NOT_CONVERTED, NO_TRUE_POSE)
 RETRIEVALS = ("gps_prior", "global", "oracle")
 POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 
@@ -257,7 +258,8 @@ def localize_query(
     with the map's: :func:`~night_pipeline.mapping.features.check_matchable`), shared by every
     retrieval and by maps of one configuration. One record per map and retrieval (``features``:
     the map's name), with hloc's fallback pose (the top retrieved map frame's) when it fails. A
-    query without a fix fails GPS-prior retrieval with :data:`NO_GPS_FIX`; one that is
+    query without a fix fails GPS-prior retrieval with :data:`NO_GPS_FIX`, one without a true
+    position oracle retrieval with :data:`NO_TRUE_POSE`; one that is
     ``not_converted`` fails every retrieval with :data:`NOT_CONVERTED`. ``options``: the keys of
     :data:`QUERY_DEFAULTS` (``k`` map frames retrieved; ``match`` and ``pose`` settings)."""
     o = checks.with_defaults(QUERY_DEFAULTS, options, "map_localization.localize")
@@ -299,7 +301,8 @@ def localize_query(
                     described[settings] = global_descriptor(image, **m.info["retrieval"])
                 return retrieve(m, described[settings], k)
             if how == "oracle":
-                return retrieve_nearest(m, np.asarray(query.centre), k)
+                centre = np.asarray(query.centre, float)
+                return retrieve_nearest(m, centre, k) if np.isfinite(centre).all() else []
             if query.gps is None or gps is None:
                 return []
             return retrieve_by_gps(m, gps, np.asarray(query.gps), k)
@@ -313,7 +316,7 @@ def localize_query(
                 res = (
                     localize(feats, m, frames, cache, query.camera, **(match or {}), **(pose or {}))
                     if frames
-                    else QueryResult("failed", NO_GPS_FIX)
+                    else QueryResult("failed", NO_TRUE_POSE if how == "oracle" else NO_GPS_FIX)
                 )
             fallback = poses.loc[frames[0]].tolist() if frames and res.status != "localized" else [np.nan] * 7
             out.append(

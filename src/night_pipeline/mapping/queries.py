@@ -61,7 +61,8 @@ def select_query_frames(
 ) -> pd.DataFrame:
     """Query frames: the ``split`` frames of ``day_traversals`` and every night frame of ``split``
     (whether or not pairing verified it), every ``stride``-th per traversal in frame order, with
-    ``place_id`` for resampling; ``selection``: ``stride`` (1), ``split`` (test)."""
+    ``place_id`` for resampling; ``selection``: ``stride`` (1), ``split`` (test; ``None``: every
+    frame, as a benchmark's submission needs every query)."""
     sel = checks.with_defaults({"stride": 1, "split": "test"}, selection, "map_localization.queries")
     stride, split = sel["stride"], sel["split"]
     if int(stride) < 1:
@@ -69,9 +70,13 @@ def select_query_frames(
     unknown_days = sorted(set(day_traversals) - set(frame_index["traversal"]))
     if unknown_days:
         raise ValueError(f"map_localization.day_traversals names {unknown_days}, absent from frame_index")
-    split_ids = set(data_split.loc[data_split["split"] == split, "frame_id"])
-    is_day = frame_index["traversal"].isin(day_traversals) & frame_index["frame_id"].isin(split_ids)
-    is_night = (frame_index["condition"] == "night") & frame_index["frame_id"].isin(split_ids)
+    in_split = (
+        pd.Series(True, index=frame_index.index)
+        if split is None
+        else frame_index["frame_id"].isin(data_split.loc[data_split["split"] == split, "frame_id"])
+    )
+    is_day = frame_index["traversal"].isin(day_traversals) & in_split
+    is_night = (frame_index["condition"] == "night") & in_split
     frames = frame_index[is_day | is_night].merge(
         data_split[["frame_id", "place_id"]], on="frame_id", how="left"
     )
@@ -229,6 +234,7 @@ def plan_queries(
     data_split: pd.DataFrame,
     converted_frames: Mapping,
     sfm: SfMMap | Mapping[str, SfMMap],
+    with_patches: bool = True,
     **conf: Any,
 ) -> tuple[pd.DataFrame, list[tuple]]:
     """The query frames (:func:`select_query_frames`, with each frame's GPS fix in metres at the
@@ -242,8 +248,9 @@ def plan_queries(
     map. ``features`` (``None``) leaves each map its own configuration, which it then must match
     (:func:`~night_pipeline.mapping.features.check_matchable`); a baseline is localized against
     the maps its configuration can match (an ORB map cannot be queried with SIFT), and one that
-    matches none is left out with a log line. Frames of a size other than the maps' camera's stop
-    the run here, before any work."""
+    matches none is left out with a log line; so are the composites when ``with_patches`` is
+    false (a drive without instance labels has no patches to paste). Frames of a size other than
+    the maps' camera's stop the run here, before any work."""
     c = checks.with_defaults(QUERY_DEFAULTS, conf, "map_localization.queries")
     methods, baselines, composites, features = c["methods"], c["baselines"], c["composites"], c["features"]
     maps = as_maps(sfm)
@@ -273,6 +280,9 @@ def plan_queries(
             )
         per_method = {m: per_method[m] for m in methods}
     composites = dict(composites or {})
+    if composites and not with_patches:
+        log.info("map_localization: composites %s left out: there are no patches", sorted(composites))
+        composites = {}
     for name, spec in composites.items():
         if set(spec) != {"frame", "patches"} or spec["frame"] not in per_method:
             raise ValueError(

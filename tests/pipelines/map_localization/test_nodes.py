@@ -302,3 +302,56 @@ def test_the_reports_finding_names_the_map_of_the_best_input_and_its_own_as_is_s
     )
     best_clahe = table.assign(**{"within_0.5m_5deg": [0.1, 0.5, 0.2, 0.95]})
     assert map_finding(best_clahe).endswith("night_1: night → clahe (aliked_lightglue) 0.95 (as is 0.20).")
+
+
+def test_a_benchmarks_queries_without_truth_or_patches_get_poses_named_as_its_server_names_them(
+    wall_map, scene, run_params, per_frame
+):
+    """Queries as a benchmark gives them: no true pose, no GPS fix, no patches (no labels). Every
+    query is still localized with global retrieval (the same poses as with truth), oracle
+    retrieval refuses them by name, the table counts them without a share, the composite is left
+    out, and the pose files name them as Aachen's (``<file>``) or RobotCar's server
+    (``<camera>/<file>``) does."""
+    from night_pipeline.mapping.evaluate import POSE
+    from night_pipeline.pipelines.map_localization.nodes import map_localization_poses
+
+    sfm, _ = wall_map
+    index = scene["frame_index"].copy()
+    night = index["condition"] == "night"
+    index.loc[night, POSE] = np.nan
+    index.loc[night, "gps_valid"] = False
+    index["path"] = [f"images/query/{'night' if n else 'day'}/nexus5x/{p.split('/')[-1]}"
+                     for p, n in zip(index["path"], night, strict=True)]
+    # the frames themselves stay where they are: the raw root's files under their own paths
+    errors = localize_on_map({"sift": sfm}, scene["frame_index"].assign(**{c: index[c] for c in POSE}),
+                             scene["split"], scene["converted"], None, None, run_params)
+    assert "night → clahe + patch_pix2pix signs" not in set(errors["input"]), "no patches: no composite"
+    night_rows = errors[errors["traversal"] == "night_1"]
+    assert not night_rows["has_truth"].any() and errors.loc[errors["traversal"] == "day_2", "has_truth"].all()
+    oracle = night_rows[night_rows["retrieval"] == "oracle"]
+    oracle = oracle[oracle["reason"] != "input_not_converted"]  # four inputs x 3 frames, todaygan's 1
+    assert set(oracle["reason"]) == {"no_true_pose"} and (oracle["retrieved"] == "").all()
+    assert len(oracle) == 4 * 3 + 1
+    global_ = night_rows[night_rows["retrieval"] == "global"].set_index(["frame_id", "input"])
+    with_truth = per_frame[per_frame["retrieval"] == "global"].set_index(["frame_id", "input"])
+    clahe = global_.xs("night → clahe", level="input")
+    assert (clahe["status"] == "localized").all() and clahe["translation_error_m"].isna().all()
+    pred = [f"pred_{c}" for c in POSE]
+    same = with_truth.xs("night → clahe", level="input").loc[clahe.index, pred]
+    np.testing.assert_allclose(clahe[pred].to_numpy(float), same.to_numpy(float))
+
+    evaluation = {"thresholds": [[0.25, 2.0]], "references": ["night as is"]}
+    table, _ = summarise_map_localization(errors, evaluation)
+    row = table.set_index(["retrieval", "input"]).loc[("global", "night → clahe")]
+    assert (row["frames"], row["with_truth"], row["localized"], row["places"]) == (3, 0, 3, 0)
+    assert np.isnan(row["within_0.25m_2deg"]) and np.isnan(row["median_translation_m"])
+    day = table.set_index(["retrieval", "input"]).loc[("global", "day as is")]
+    assert (day["with_truth"], day["within_0.25m_2deg"]) == (4, 1.0)
+
+    files = map_localization_poses(errors, index, {"names": "aachen_v1_1"})
+    lines = files["sift/night_clahe/global/poses"].splitlines()
+    assert sorted(line.split()[0] for line in lines) == [f"night_1_0000{i}.png" for i in range(3)]
+    files = map_localization_poses(errors, index, {"names": "robotcar_seasons"})
+    assert files["sift/night_clahe/global/poses"].split()[0].startswith("nexus5x/night_1_0000")
+    by_id = map_localization_poses(errors, index, {"names": None})
+    assert by_id["sift/night_clahe/global/poses"].split()[0].startswith("night_1_0000")

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
+from night_pipeline.formats.benchmark_layout import submission_name
 from night_pipeline.formats.poses_file import submission_files
 from night_pipeline.mapping.evaluate import cumulative_error_figure, per_frame_errors, summarise_localization
 from night_pipeline.mapping.localize import POSE, RETRIEVALS, localize_queries
@@ -22,8 +23,8 @@ def localize_on_map(
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
     converted_frames: Mapping,
-    converted_patches: Mapping,
-    patches: pd.DataFrame,
+    converted_patches: Mapping | None,
+    patches: pd.DataFrame | None,
     params: dict,
     raw_cameras: dict | None = None,
 ) -> pd.DataFrame:
@@ -32,8 +33,12 @@ def localize_on_map(
     per feature configuration, queries with the map's configuration); one row per frame, map,
     input and retrieval, with its errors. Each query is localized in its frame's own camera from
     ``raw_cameras`` (cameras.json, or a benchmark's query list: any COLMAP model); without them,
-    in each map's camera."""
-    frames, inputs = plan_queries(frame_index, data_split, converted_frames, sfm_maps, **params["queries"])
+    in each map's camera. Without patches (a drive without instance labels) the composites are
+    left out and every other input runs."""
+    with_patches = patches is not None
+    frames, inputs = plan_queries(
+        frame_index, data_split, converted_frames, sfm_maps, with_patches=with_patches, **params["queries"]
+    )
     sources = QuerySources(params["raw_root"], converted_frames, converted_patches, patches, raw_cameras)
     queries = build_queries(frames, inputs, sources)
     map_gps = map_gps_positions(frame_index, sfm_maps, params["localize"].get("retrievals", RETRIEVALS))
@@ -41,14 +46,22 @@ def localize_on_map(
     return per_frame_errors(records, frames)
 
 
-def map_localization_poses(map_localization_errors: pd.DataFrame) -> dict[str, str]:
+def map_localization_poses(
+    map_localization_errors: pd.DataFrame, frame_index: pd.DataFrame | None = None, params: dict | None = None
+) -> dict[str, str]:
     """The benchmark's submission files (world → camera) of every map, input and retrieval
     (:func:`~night_pipeline.formats.poses_file.submission_files` per map's configuration): keyed
     ``<features>/<input>/<retrieval>/poses`` with the localized queries only, and
     ``.../poses_with_fallback`` with every query, a failed one at hloc's fallback pose (its top
-    retrieved map frame's), as hloc's ``localize_sfm`` writes its results for the benchmarks."""
+    retrieved map frame's), as hloc's ``localize_sfm`` writes its results for the benchmarks.
+    Queries are named by frame id, or with ``params["names"]`` a benchmark layout's name (e.g.
+    ``aachen_v1_1``) as that benchmark's server names them, from their paths in ``frame_index``."""
     pred, fallback = [f"pred_{c}" for c in POSE], [f"fallback_{c}" for c in POSE]
     errors = map_localization_errors
+    layout = (params or {}).get("names")
+    if layout is not None:
+        paths = frame_index.set_index("frame_id")["path"]
+        errors = errors.assign(frame_id=[submission_name(layout, paths[f]) for f in errors["frame_id"]])
     filled = errors.copy()
     if set(fallback) <= set(errors.columns):
         failed = errors[pred].isna().any(axis=1).to_numpy()

@@ -13,9 +13,14 @@ from night_pipeline.pipelines.map_localization.nodes import (
 )
 from night_pipeline.pipelines.protocol_namespaces import per_protocol, stack_node
 from night_pipeline.protocols import PROTOCOLS
+from night_pipeline.stages import READS_ABSENT
 
 SHARED_INPUTS = {"sfm_maps", "frame_index", "raw_cameras"}
-PARAMETERS = {"params:map_localization.run", "params:map_localization.evaluation"}
+PARAMETERS = {
+    "params:map_localization.run",
+    "params:map_localization.evaluation",
+    "params:map_localization.submission",
+}
 
 
 def protocol_pipeline() -> Pipeline:
@@ -35,7 +40,7 @@ def protocol_pipeline() -> Pipeline:
                 ],
                 "map_localization_errors",
                 name="localize_on_map",
-                tags=[MULTICORE],
+                tags=[READS_ABSENT, MULTICORE],  # patches are absent for a drive without labels
             ),
             Node(
                 summarise_map_localization,
@@ -45,7 +50,7 @@ def protocol_pipeline() -> Pipeline:
             ),
             Node(
                 map_localization_poses,
-                "map_localization_errors",
+                ["map_localization_errors", "frame_index", "params:map_localization.submission"],
                 "map_localization_poses",
                 name="write_map_localization_poses",
             ),
