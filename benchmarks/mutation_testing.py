@@ -111,7 +111,13 @@ def run_place(
     """One place's run. ``only_survivors``: rerun only the last report's survivors (after adding the
     tests that pin them); the mutants killed last time count as killed (same commit's source)."""
     files, tests = PLACES[name]
-    names = [s["mutant"] for s in previous.get("survivors", [])] if only_survivors else []
+    # a rerun checks the last survivors and the mutants the last run did not reach (cut by time)
+    names = (
+        [s["mutant"] for s in previous.get("survivors", [])] + previous.get("not_checked", [])
+        if only_survivors
+        else []
+    )
+    previous_status = dict.fromkeys(previous.get("timeouts", []), "timeout")
     with tempfile.TemporaryDirectory(prefix=f"mutmut_{name}_") as tmp:
         work = Path(tmp)
         commit = export_tree(work)
@@ -130,8 +136,9 @@ def run_place(
         status = dict(re.findall(r"^\s+(\S+): (.+)$", listed, re.M))
         if names:  # the others were killed in the last full run; a survivor not reached stays one
             last = {s["mutant"]: s["status"] for s in previous.get("survivors", [])}
+            last.update(dict.fromkeys(previous.get("not_checked", []), "not checked"))
             status = {
-                m: (last[m] if s == "not checked" else s) if m in names else "killed"
+                m: (last[m] if s == "not checked" else s) if m in names else previous_status.get(m, "killed")
                 for m, s in status.items()
             }
         counts: dict[str, int] = {}
@@ -162,6 +169,8 @@ def run_place(
         "finished": finished,
         "mutants": len(status),
         "by_status": dict(sorted(counts.items())),
+        "not_checked": sorted(m for m, s in status.items() if s == "not checked"),
+        "timeouts": sorted(m for m, s in status.items() if s == "timeout"),
         "survivors": survivors,
     }
 

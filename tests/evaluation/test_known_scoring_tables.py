@@ -425,3 +425,64 @@ def test_the_frame_table_keeps_the_methods_order_and_the_profiles_bootstrap_by_f
                 grouped_bootstrap_ci(s[c], s["frame_id"], resampling)
             ), (row["method"], c)
     assert not [c for c in table.columns if "chance" in c]
+
+
+GOLDEN_MD = """\
+# Patch matching (the thesis's Table 3, counted honestly)
+
+Means over test patches with 95 % bootstrap intervals resampled by physical sign. `verified` = \
+matches within the tolerance of the same position (pairs are pixel-aligned); `thesis-style` = our \
+reconstruction of the thesis's count (cross-checked brute-force ORB matches); `chance` = the same \
+counts against the day patch of another sign; `true signs` = verified, over the patches of detections \
+matched to a labelled sign (n of them).
+
+| method | n | verified | verified, true signs (n) | RANSAC inliers | thesis-style | thesis reported \
+| chance verified | chance thesis-style | keypoints | SSIM | PSNR (dB) | proposed − this (verified), p |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|
+| night_input | 4 | 2.5 [2.1, 2.9] | 2.3 [2.0, 2.7] (3) | 3.0 [3.0, 3.0] | 4.0 [4.0, 4.0] |  \
+| 7.0 [7.0, 7.0] | 8.0 [8.0, 8.0] | 5.0 | 0.100 [0.100, 0.100] | 10.0 | +10.0 [+10.0, +10.0], p=0.125 |
+| clahe | 4 | 9.5 [9.1, 9.9] | 9.3 [9.0, 9.7] (3) | 10.0 [10.0, 10.0] | 11.0 [11.0, 11.0] | 7.5 \
+| 14.0 [14.0, 14.0] | 15.0 [15.0, 15.0] | 12.0 | 0.450 [0.450, 0.450] | 17.0 | +3.0 [+3.0, +3.0], p=0.125 |
+| patch_pix2pix (proposed) | 4 | 12.5 [12.1, 12.9] | 12.3 [12.0, 12.7] (3) | 13.0 [13.0, 13.0] \
+| 14.0 [14.0, 14.0] |  | 17.0 [17.0, 17.0] | 18.0 [18.0, 18.0] | 15.0 | 0.600 [0.600, 0.600] | 20.0 |  |
+
+## sift (beside the thesis's ORB)
+
+The same patches matched with `sift`'s own extractor and matcher (`mapping.features`): `matcher` = \
+its matches, `verified` and `RANSAC inliers` as above.
+
+| method | RANSAC inliers | verified | matcher | chance RANSAC inliers | chance verified | keypoints |
+|---|---|---|---|---|---|---|
+| night_input | 12.0 [12.0, 12.0] | 13.0 [13.0, 13.0] | 14.0 [14.0, 14.0] | 16.0 [16.0, 16.0] \
+| 17.0 [17.0, 17.0] | 15.0 |
+| clahe | 19.0 [19.0, 19.0] | 20.0 [20.0, 20.0] | 21.0 [21.0, 21.0] | 23.0 [23.0, 23.0] \
+| 24.0 [24.0, 24.0] | 22.0 |
+| patch_pix2pix | 22.0 [22.0, 22.0] | 23.0 [23.0, 23.0] | 24.0 [24.0, 24.0] | 26.0 [26.0, 26.0] \
+| 27.0 [27.0, 27.0] | 25.0 |
+
+The proposed method has the highest mean verified count.
+"""
+
+
+def _golden_scores(true_object=lambda i: i < 3) -> pd.DataFrame:
+    """Per method a base count ``v``; each column ``v`` plus its position (so a column read in the
+    wrong place shows), SSIM ``v / 20``, verified ``v`` or ``v + 1`` alternating over 4 signs."""
+    rows = []
+    for method, v in {"night_input": 2.0, "clahe": 9.0, "patch_pix2pix": 12.0}.items():
+        for i in range(4):
+            row = {"patch_id": f"p{i}", "object_id": f"S{i}", "true_object": true_object(i), "method": method}
+            row.update({k: v + j for j, k in enumerate(METRICS + SIFT)})
+            row["ssim"], row["aligned_matches"] = v / 20, v + (i % 2)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_the_markdown_table_is_the_table_to_the_last_digit():
+    """Checked by hand: night_input verified 2, 3, 2, 3 -> 2.5, over its three true signs 2.33;
+    each further column its base plus its position; proposed - night input +10 at every sign
+    (Wilcoxon over 4 signs, all positive: p = 2/16); CLAHE's reported 7.5 from the thesis."""
+    params = {**PARAMS, "seed": 0, "bootstrap_samples": 20}
+    md = summarise_patch_scores(_golden_scores(), params)[1]
+    assert md == GOLDEN_MD
+    none_true = summarise_patch_scores(_golden_scores(lambda i: False), params)[1]
+    assert "| 4 | 2.5 [2.1, 2.9] | – (0) | 3.0 [3.0, 3.0] |" in none_true
