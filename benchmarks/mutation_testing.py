@@ -55,10 +55,22 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
             "tests/test_known_protocols.py",
         ],
     ),
-    "mapping_evaluate": ([f"{PKG}/mapping/evaluate.py"], ["tests/mapping/test_map_localization.py"]),
+    "mapping_evaluate": (
+        [f"{PKG}/mapping/evaluate.py"],
+        [
+            "tests/mapping/test_map_localization.py",
+            "tests/mapping/test_known_evaluate.py",
+            "tests/pipelines/map_localization",
+            "tests/formats/test_poses_file.py",
+        ],
+    ),
     "mapping_localize": (
         [f"{PKG}/mapping/localize.py"],
-        ["tests/mapping/test_map_localization.py", "tests/mapping/test_known_parameters.py"],
+        [
+            "tests/mapping/test_map_localization.py",
+            "tests/mapping/test_known_parameters.py",
+            "tests/pipelines/map_localization",
+        ],
     ),
     "mapping_geometry": (
         [f"{PKG}/mapping/matching.py", f"{PKG}/mapping/pairs.py"],
