@@ -289,10 +289,13 @@ def test_the_known_map_curve_script_reproduces_the_pipelines_known_map_counts(te
             assert result[target][method][0] == round(float(rows.loc[method, "aligned_matches"]), 2), method
 
 
-def _profile_at_test_size(project: Path, profile: str, globals_yml: str) -> None:
+def _profile_at_test_size(
+    project: Path, profile: str, globals_yml: str, overrides: dict | None = None
+) -> None:
     """``conf/<profile>`` of ``project`` at the test profile's sizes: each of conf/test's parameter
-    files with the profile's own values of the same file merged over it (the profile's catalog
-    kept), so a run of the profile costs what a conf/test run costs."""
+    files with the profile's own values of the same file merged over it, then ``overrides`` (by
+    top-level key; the profile's catalog kept), so a run of the profile costs what a conf/test run
+    costs."""
     import yaml
     from omegaconf import OmegaConf
 
@@ -302,6 +305,9 @@ def _profile_at_test_size(project: Path, profile: str, globals_yml: str) -> None
         own = folder / test_file.name
         if own.is_file():
             merged = OmegaConf.merge(merged, OmegaConf.load(own))
+        for key, value in (overrides or {}).items():
+            if key in merged:
+                merged = OmegaConf.merge(merged, {key: value})
         own.write_text(yaml.safe_dump(OmegaConf.to_container(merged), sort_keys=False))
     (folder / "globals.yml").write_text(globals_yml)
 
@@ -322,7 +328,10 @@ def test_the_aachen_profile_writes_a_submission_scoring_as_the_raw_layout_run(te
     project = tmp_path / "project"
     shutil.copytree(test_run, project, ignore=shutil.ignore_patterns("data", "local"))
     (project / "conf" / "local").mkdir()
-    _profile_at_test_size(project, "aachen_v1_1", f"data_root: data/aachen\nraw_root: {fixture}\n")
+    # CLAHE the one conversion: the learned ones fit on the data split, which differs without GPS,
+    # so only the inputs that convert without fitting are compared below
+    _profile_at_test_size(project, "aachen_v1_1", f"data_root: data/aachen\nraw_root: {fixture}\n",
+                          {"translation": {"enabled": ["clahe"]}})
     bootstrap_project(project)
     cwd = os.getcwd()
     os.chdir(project)
