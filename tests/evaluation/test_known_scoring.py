@@ -174,7 +174,7 @@ def _patches(test_signs, train_signs=("T",)):
         day = _texture(ord(sign[0]))
         pid = f"{split}{k}"
         pairs[pid] = np.hstack([day // 5, day])
-        rows.append({"patch_id": pid, "object_id": sign, "split": split, "true_object": True})
+        rows.append({"patch_id": pid, "object_id": sign, "split": split, "true_object": k % 2 == 0})
         if split == "test":
             converted[f"patch_pix2pix/{pid}"] = day  # a perfect conversion
     return pd.DataFrame(rows), pairs, converted
@@ -185,6 +185,10 @@ def test_the_chance_floor_takes_another_test_signs_day_patch():
     scores = score_patches(converted, pairs, patches, {**PARAMS, "orb": PARAMS["orb"]})
     sign = patches.set_index("patch_id")["object_id"]
     test = patches[patches["split"] == "test"]
+    # each row carries its patch's true_object flag (the table's 'true signs' column reads it)
+    truth = patches.set_index("patch_id")["true_object"]
+    assert scores["true_object"].tolist() == truth[scores["patch_id"]].tolist()
+    assert not scores["true_object"].all()
     for row in scores.itertuples():
         assert sign[row.chance_patch_id] != row.object_id
         assert row.chance_patch_id in set(test["patch_id"])

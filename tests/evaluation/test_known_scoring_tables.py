@@ -29,6 +29,7 @@ from night_pipeline.evaluation.scoring import (
     summarise_frame_scores,
     summarise_patch_scores,
     verdict,
+    warped_area,
 )
 from night_pipeline.evaluation.statistics import Resampling, grouped_bootstrap_ci, paired_comparison
 from night_pipeline.mapping.features import extract, resolve_conf
@@ -204,8 +205,10 @@ def _summary_scores(proposed: float, clahe: float) -> pd.DataFrame:
 
 def test_the_tables_closing_sentence_says_who_wins_or_that_they_tie():
     md = summarise_patch_scores(_summary_scores(6.0, 6.0), PARAMS)[1]
+    assert md.startswith("# Patch matching") and "| clahe | 12 |" in md, "the sentence follows the table"
     assert md.endswith("\nNo method wins: the proposed method ties with clahe at 6.0 verified matches.\n")
     md = summarise_patch_scores(_summary_scores(5.0, 7.0), PARAMS)[1]
+    assert md.startswith("# Patch matching") and "| clahe | 12 |" in md, "the sentence follows the table"
     assert md.endswith(
         "\n**A baseline wins**: clahe has a higher mean verified count (7.0) than the "
         "proposed method (5.0).\n"
@@ -276,7 +279,8 @@ def test_the_patch_counts_use_the_profiles_tolerance_and_threshold():
     assert c.ransac_inliers > at_defaults.ransac_inliers
 
     conf = resolve_conf("sift")
-    sift_day, sift_chance = {"sift": extract(day, conf)}, {"sift": extract(chance, conf)}
+    # the chance floor's patch: the displaced one again, so its counts move with the thresholds too
+    sift_day, sift_chance = {"sift": extract(day, conf)}, {"sift": extract(_displaced(_orb_image()), conf)}
     local = _local_patch_scores(query, {"sift": conf}, sift_day, sift_chance, THRESHOLDS)
     fq = extract(query, conf)
     own = count_local_matches(fq, sift_day["sift"], conf, 0.5, 4.0)
@@ -289,6 +293,9 @@ def test_the_patch_counts_use_the_profiles_tolerance_and_threshold():
         "sift_chance_ransac_inliers": floor.ransac_inliers,
         "sift_chance_aligned_matches": floor.aligned_matches,
     }
+    for side in (sift_day, sift_chance):  # the tolerance and the threshold each move the counts
+        at_3 = count_local_matches(fq, side["sift"], conf, 0.5, 3.0)
+        assert at_3.ransac_inliers != count_local_matches(fq, side["sift"], conf, 0.5, 4.0).ransac_inliers
     wide = count_local_matches(fq, sift_day["sift"], conf, 4.0, 4.0)
     assert wide.aligned_matches > own.aligned_matches, "the tolerance reaches the learned counts"
     inside = np.ones(query.shape, bool)
@@ -308,74 +315,98 @@ def test_the_patch_counts_use_the_profiles_tolerance_and_threshold():
 
 FRAME_PARAMS = {
     "frame_orb": {"nlevels": 1, "edgeThreshold": 15, "patchSize": 15, "fastThreshold": 10},
-    "frame_tolerance_px": 2.0,
+    "frame_tolerance_px": 4.0,  # neither is matching's default (3 px)
     "ransac_threshold_px": 4.0,
+    "frame_feature_border_px": 8,
     "features": ["orb", "sift"],
-    "seed": 0,
+    "seed": 3,
     "bootstrap_samples": 37,
 }
 
 
-def _frame_case(tmp_path):
-    """A 200 x 136 (w x h) day frame in colour, the night frame the same scene shifted by (6, 4):
-    the pair's homography maps day pixels onto the night frame, so the day frame's warp leaves a
-    band of 6 columns and 4 rows blank."""
+def test_the_warped_area_its_crop_and_its_border():
+    """A 200 x 136 (w x h) frame and a day frame shifted by (6, 4), then by (-6, -4): the area the
+    warp covers, its bounding box, and the area 8 px away from the blank band (the image's own
+    edges are not eroded)."""
+    for (dx, dy), rows, cols in (
+        ((6, 4), slice(4, 136), slice(6, 200)),
+        ((-6, -4), slice(0, 132), slice(0, 194)),
+    ):
+        h = np.array([[1.0, 0, dx], [0, 1.0, dy], [0, 0, 1]])
+        valid, crop, inside = warped_area(h, (136, 200), (136, 200), 8)
+        expected = np.zeros((136, 200), bool)
+        expected[rows, cols] = True
+        np.testing.assert_array_equal(valid, expected)
+        assert crop == (rows, cols)
+        eroded = np.zeros_like(expected)
+        eroded[
+            slice(rows.start + 8 * (dy > 0), rows.stop - 8 * (dy < 0)),
+            slice(cols.start + 8 * (dx > 0), cols.stop - 8 * (dx < 0)),
+        ] = True
+        np.testing.assert_array_equal(inside, eroded)
+        np.testing.assert_array_equal(warped_area(h, (136, 200), (136, 200), 0)[2], expected)
+    small = warped_area(np.eye(3), (100, 150), (136, 200), 1)  # a smaller day frame covers less
+    assert small[1] == (slice(0, 100), slice(0, 150)) and small[2].sum() == 99 * 149
+
+
+def _frame_case(tmp_path, dx=6, dy=4):
+    """A 200 x 136 (w x h) day frame in colour, the night frame the same scene shifted by
+    (dx, dy) with one band pasted again 3.6 px off that shift (its matches verified within 4 px,
+    homography inliers at 4 px, neither at 3): the pair's homography maps day pixels onto the
+    night frame, so the warp leaves a band of |dx| columns and |dy| rows blank."""
     rng = np.random.default_rng(5)
-    scene = cv2.GaussianBlur(
-        np.kron(rng.integers(0, 256, (17, 25)), np.ones((8, 8))).astype(np.uint8), (3, 3), 0
-    )
+    blocks = np.kron(rng.integers(0, 256, (17, 25)), np.ones((8, 8))).astype(np.uint8)
+    scene = cv2.GaussianBlur(blocks, (3, 3), 0)
     day = scene[:136, :200]
-    night = np.zeros_like(day)
-    night[4:, 6:] = day[:-4, :-6]
+    h = np.array([[1.0, 0, dx], [0, 1.0, dy], [0, 0, 1]])
+    night = cv2.warpPerspective(day, h, (200, 136))
+    night[60:96, 80:140] = cv2.warpPerspective(day, h, (200, 136))[57:93, 77:137]  # (3, 3) off: 4.2 px
+    night[60:96, 20:70] = cv2.warpPerspective(day, h, (200, 136))[58:94, 17:67]  # (3, 2) off: 3.6 px
     cv2.imwrite(str(tmp_path / "day.png"), cv2.cvtColor(day, cv2.COLOR_GRAY2BGR))
     cv2.imwrite(str(tmp_path / "night.png"), cv2.cvtColor((night // 4).astype(np.uint8), cv2.COLOR_GRAY2BGR))
-    h = np.array([[1.0, 0, 6], [0, 1.0, 4], [0, 0, 1]])
-    index = pd.DataFrame({"frame_id": ["n1", "d1", "n2"], "path": ["night.png", "day.png", "night.png"]})
+    index = pd.DataFrame(
+        {"frame_id": ["n1", "d1", "n2", "n3"], "path": ["night.png", "day.png", "night.png", "night.png"]}
+    )
     pairs = pd.DataFrame(
         {
-            "night_frame_id": ["n1", "n2"],
-            "day_frame_id": ["d1", "d1"],
-            "status": ["verified", "unverified"],
-            "homography": [h.ravel().tolist()] * 2,
+            "night_frame_id": ["n1", "n2", "n3"],
+            "day_frame_id": ["d1", "d1", "d1"],
+            "status": ["verified", "unverified", "unverified"],
+            "homography": [h.ravel().tolist()] * 3,
         }
     )
     return day, night, h, index, pairs
 
 
-def test_a_frame_is_scored_on_the_warped_day_frame_inside_its_valid_area(tmp_path):
-    day, night, h, index, pairs = _frame_case(tmp_path)
+@pytest.mark.parametrize("shift", [(6, 4), (-6, -4)])
+def test_a_frame_is_scored_on_the_warped_day_frame_inside_its_valid_area(tmp_path, shift):
+    day, night, h, index, pairs = _frame_case(tmp_path, *shift)
     converted = {"same/n1": night, "same/n2": night}  # n2 has no verified pair: never scored
     params = {**FRAME_PARAMS, "raw_root": str(tmp_path)}
     rows = score_frames(converted, pairs, index, params).set_index("method")
     assert rows["frame_id"].tolist() == ["n1", "n1"] and rows.index.tolist() == [NIGHT_INPUT, "same"]
     aligned = cv2.warpPerspective(day, h, (200, 136))
-    valid = np.zeros((136, 200), bool)
-    valid[4:, 6:] = True
+    valid, crop, inside = warped_area(h, (136, 200), (136, 200), 8)
     orb = make_orb(params["frame_orb"])
     conf = resolve_conf("sift")
-    inside = np.zeros_like(valid)
-    inside[4 + 8 :, 6 + 8 :] = True  # 8 px (the default border) off the blank band, not off the image's edge
     day_sift = keep_inside(extract(aligned, conf), inside)
     for method, query in ((NIGHT_INPUT, night // 4), ("same", night)):
         q = np.where(valid, query, 0).astype(np.uint8)
-        c = count_matches(q, aligned, orb, tolerance_px=2.0, ransac_threshold_px=4.0)
+        c = count_matches(q, aligned, orb, tolerance_px=4.0, ransac_threshold_px=4.0)
         r = rows.loc[method]
-        assert (r["keypoints_query"], r["thesis_matches"], r["aligned_matches"], r["ransac_inliers"]) == (
-            c.keypoints_query,
-            c.thesis_matches,
-            c.aligned_matches,
-            c.ransac_inliers,
-        ), method
-        quality = image_quality(q[4:, 6:], aligned[4:, 6:])
+        got = (r["keypoints_query"], r["thesis_matches"], r["aligned_matches"], r["ransac_inliers"])
+        assert got == (c.keypoints_query, c.thesis_matches, c.aligned_matches, c.ransac_inliers), method
+        at_3 = count_matches(q, aligned, orb)
+        assert (c.aligned_matches, c.ransac_inliers) != (at_3.aligned_matches, at_3.ransac_inliers)
+        quality = image_quality(q[crop], aligned[crop])
         assert (r["ssim"], r["psnr"], r["mae"]) == pytest.approx(tuple(quality.values())), method
-        sift = count_local_matches(keep_inside(extract(q, conf), inside), day_sift, conf, 2.0, 4.0)
+        sift = count_local_matches(keep_inside(extract(q, conf), inside), day_sift, conf, 4.0, 4.0)
         assert (r["sift_ransac_inliers"], r["sift_aligned_matches"], r["sift_matches"]) == (
             sift.ransac_inliers,
             sift.aligned_matches,
             sift.thesis_matches,
         ), method
-    same = rows.loc["same"]
-    assert same["ssim"] == pytest.approx(1.0) and same["mae"] == 0.0 and same["aligned_matches"] > 100
+    assert rows.loc["same", "aligned_matches"] > 100
 
 
 def test_frames_without_a_verified_pair_leave_frame_matching_out_saying_how_many_were(tmp_path):
@@ -385,7 +416,7 @@ def test_frames_without_a_verified_pair_leave_frame_matching_out_saying_how_many
         score_frames({"same/n2": night}, pairs, index, params)
     assert skipped.value.gate == "frame_matching"
     assert skipped.value.reason == (
-        "no converted night test frame with a verified day pair (1 of 2 night "
+        "no converted night test frame with a verified day pair (1 of 3 night "
         "frames verified by pairing; see pairing_metrics.json)"
     )
     with pytest.raises(StageSkipped):
@@ -417,7 +448,7 @@ def test_the_frame_table_keeps_the_methods_order_and_the_profiles_bootstrap_by_f
     )
     table = summarise_frame_scores(scores, FRAME_PARAMS)
     assert table["method"].tolist() == ["night_input", "zeta", "clahe"] and (table["frames"] == 5).all()
-    resampling = Resampling(37, seed=0)
+    resampling = Resampling(37, seed=3)
     for _, row in table.iterrows():
         s = scores[scores["method"] == row["method"]]
         for c in cols:
@@ -486,3 +517,12 @@ def test_the_markdown_table_is_the_table_to_the_last_digit():
     assert md == GOLDEN_MD
     none_true = summarise_patch_scores(_golden_scores(lambda i: False), params)[1]
     assert "| 4 | 2.5 [2.1, 2.9] | – (0) | 3.0 [3.0, 3.0] |" in none_true
+
+
+def test_every_feature_configuration_gets_its_own_table():
+    scores = _patch_scores()
+    for col in SIFT:
+        scores[col.replace("sift_", "aliked_nn_fast_")] = scores[col] + 1
+    md = summarise_patch_scores(scores, PARAMS)[1]
+    assert md.count("(beside the thesis's ORB)") == 2
+    assert "## sift (beside the thesis's ORB)" in md and "## aliked_nn_fast (beside the thesis's ORB)" in md

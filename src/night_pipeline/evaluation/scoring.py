@@ -446,13 +446,7 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
     local = feature_confs(params, "frames")
     night, day = read_frame(night_path, "gray8"), read_frame(day_path, "gray8")
     aligned_day = cv2.warpPerspective(day, h, night.shape[::-1])
-    valid = cv2.warpPerspective(np.ones_like(day), h, night.shape[::-1]) > 0
-    ys, xs = np.nonzero(valid)
-    crop = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
-    # learned keypoints are kept away from the blanked border, an edge both images share
-    border = int(params.get("frame_feature_border_px", 8))
-    kernel = np.ones((2 * border + 1,) * 2, np.uint8)
-    inside = cv2.erode(valid.astype(np.uint8), kernel) > 0 if border else valid
+    valid, crop, inside = warped_area(h, day.shape, night.shape, int(params["frame_feature_border_px"]))
     local_day = {name: keep_inside(extract(aligned_day, conf), inside) for name, conf in local.items()}
     rows = []
     for method, query in {NIGHT_INPUT: night, **converted}.items():
@@ -477,6 +471,21 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
             }
         )
     return rows
+
+
+def warped_area(
+    h: np.ndarray, day_shape: tuple[int, int], night_shape: tuple[int, int], border: int
+) -> tuple[np.ndarray, tuple[slice, slice], np.ndarray]:
+    """Where the day frame warped by ``h`` covers the night frame: the mask, its bounding box (the
+    crop the image measures use) and the mask eroded by ``border`` px (where learned keypoints
+    are kept: away from the blanked border, an edge both images share; the image's own edges are
+    not eroded)."""
+    valid = cv2.warpPerspective(np.ones(day_shape, np.uint8), h, night_shape[::-1]) > 0
+    ys, xs = np.nonzero(valid)
+    crop = (slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1))
+    kernel = np.ones((2 * border + 1,) * 2, np.uint8)
+    inside = cv2.erode(valid.astype(np.uint8), kernel) > 0 if border else valid
+    return valid, crop, inside
 
 
 def _local_frame_scores(q, confs: dict, day: dict, inside: np.ndarray, params: dict) -> dict:

@@ -31,6 +31,7 @@ PARAMS = {
         "fastThreshold": 10,
     },
     "frame_orb": {"nfeatures": 1000, "nlevels": 4, "edgeThreshold": 12, "patchSize": 12, "fastThreshold": 10},
+    "frame_feature_border_px": 8,
     "tolerance_px": 3.0,
     "frame_tolerance_px": 3.0,
     "ransac_threshold_px": 3.0,
