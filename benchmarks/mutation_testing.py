@@ -19,6 +19,7 @@ JSON's ``why`` (equivalent code, a message's wording, a default every caller ove
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import os
 import re
@@ -118,17 +119,24 @@ def _mutmut(cwd: Path, *args: str, timeout: float | None = None) -> subprocess.C
 
 
 def run_place(
-    name: str, workers: int, max_minutes: float, previous: dict, only_survivors: bool = False
+    name: str,
+    workers: int,
+    max_minutes: float,
+    previous: dict,
+    rerun: tuple[str, ...] | None = None,
 ) -> dict:
-    """One place's run. ``only_survivors``: rerun only the last report's survivors (after adding the
+    """One place's run. ``rerun`` (not ``None``): rerun only the last report's survivors (after adding the
     tests that pin them); the mutants killed last time count as killed (same commit's source)."""
     files, tests = PLACES[name]
     # a rerun checks the last survivors and the mutants the last run did not reach (cut by time)
     names = (
         [s["mutant"] for s in previous.get("survivors", [])] + previous.get("not_checked", [])
-        if only_survivors
+        if rerun is not None
         else []
     )
+    changed = rerun or ()
+    if changed:  # functions edited since the last run: all their mutants again (their names moved)
+        names = [n for n in names if not any(fnmatch.fnmatch(n, g) for g in changed)] + list(changed)
     previous_status = dict.fromkeys(previous.get("timeouts", []), "timeout")
     with tempfile.TemporaryDirectory(prefix=f"mutmut_{name}_") as tmp:
         work = Path(tmp)
@@ -150,7 +158,9 @@ def run_place(
             last = {s["mutant"]: s["status"] for s in previous.get("survivors", [])}
             last.update(dict.fromkeys(previous.get("not_checked", []), "not checked"))
             status = {
-                m: (last[m] if s == "not checked" else s) if m in names else previous_status.get(m, "killed")
+                m: (last.get(m, s) if s == "not checked" else s)
+                if any(fnmatch.fnmatch(m, n) for n in names)
+                else previous_status.get(m, "killed")
                 for m, s in status.items()
             }
         counts: dict[str, int] = {}
@@ -194,6 +204,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--max-minutes", type=float, default=20.0, help="stop a place's run after this long")
     ap.add_argument("--only-survivors", action="store_true", help="rerun only the last report's survivors")
     ap.add_argument(
+        "--changed",
+        nargs="*",
+        default=[],
+        help="with --only-survivors: mutant name patterns of functions edited since (all rerun)",
+    )
+    ap.add_argument(
         "--out", type=Path, default=RESULTS, help="the report to update (default: the committed one)"
     )
     args = ap.parse_args(argv)
@@ -212,7 +228,9 @@ def main(argv: list[str] | None = None) -> None:
     for name in args.places:
         print(f"mutation testing: {name} ...", flush=True)
         last = report["places"].get(name, {})
-        report["places"][name] = run_place(name, args.workers, args.max_minutes, last, args.only_survivors)
+        report["places"][name] = run_place(
+            name, args.workers, args.max_minutes, last, tuple(args.changed) if args.only_survivors else None
+        )
         r = report["places"][name]
         print(f"  {r['mutants']} mutants in {r['wall_s']} s: {r['by_status']}", flush=True)
         # read again before writing: another place's run may have finished meanwhile
