@@ -141,11 +141,11 @@ def test_a_threshold_includes_its_boundary():
 
 
 def _study() -> pd.DataFrame:
-    """12 night frames at 4 places, inputs 'night as is' and 'night → clahe', two retrievals with
-    different outcomes, and 3 frames CLAHE has no image of; plus 4 benchmark queries without
-    truth that must change nothing."""
+    """24 night frames at 8 places (a Wilcoxon p needs 6), inputs 'night as is' and 'night → clahe',
+    two retrievals with different outcomes, and 3 frames CLAHE has no image of; plus 4 benchmark
+    queries without truth that must change nothing."""
     rng = np.random.default_rng(6)
-    frames = pd.concat([_frames(12, 4), _frames(4, 2, "bench", truth=False)], ignore_index=True)
+    frames = pd.concat([_frames(24, 8), _frames(4, 2, "bench", truth=False)], ignore_index=True)
     frames["traversal"] = "night_1"  # the benchmark's queries among them
     rows = []
     for retrieval, p_ok in (("global", 0.5), ("oracle", 0.8)):
@@ -179,10 +179,10 @@ def test_every_interval_is_the_profiles_bootstrap_and_level_by_place():
             (per_frame["retrieval"] == retrieval) & (per_frame["input"] == name) & per_frame["has_truth"]
         ]
         everything = per_frame[(per_frame["retrieval"] == retrieval) & (per_frame["input"] == name)]
-        assert (row["frames"], row["with_truth"], row["places"]) == (16, 12, 4)
-        assert row["images"] == 16 - (3 if name == "night → clahe" else 0)
+        assert (row["frames"], row["with_truth"], row["places"]) == (28, 24, 8)
+        assert row["images"] == 28 - (3 if name == "night → clahe" else 0)
         assert row["localized"] == int((everything["status"] == "localized").sum())
-        assert row["failures"] == 16 - row["localized"]
+        assert row["failures"] == 28 - row["localized"]
         assert row["failures_input_not_converted"] == (3 if name == "night → clahe" else 0)
         assert row["failures_no_gps_fix"] == 0
         for col, short in (("translation_error_m", "translation_m"), ("rotation_error_deg", "rotation_deg")):
@@ -214,6 +214,7 @@ def test_every_interval_is_the_profiles_bootstrap_and_level_by_place():
         assert got == pytest.approx(hand), (retrieval, name)
         p = group_wilcoxon_p(ok - ok_ref, places, MIN_WILCOXON_GROUPS)
         assert row["vs_night_as_is_wilcoxon_p"] == pytest.approx(p, nan_ok=True)
+        assert np.isfinite(p) or name == "night as is", "8 places: a defined p"  # its own reference: 0
     assert (
         table.loc[("global", "night → clahe"), "vs_night_as_is_difference"]
         != table.loc[("oracle", "night → clahe"), "vs_night_as_is_difference"]
@@ -231,6 +232,13 @@ def test_the_library_defaults_are_the_profiles_values():
         per_frame, thresholds=[[0.5, 5.0]], n_boot=1000, confidence=0.95, seed=0
     )
     pd.testing.assert_frame_equal(table, explicit)
+    assert table.columns[:4].tolist() == ["features", "traversal", "retrieval", "input"]
+    assert table[["features", "traversal", "retrieval", "input"]].iloc[0].tolist() == [
+        "sift",
+        "night_1",
+        "global",
+        "a",
+    ]
     medians = ["median_translation_m_lo", "median_translation_m_hi"]
     for changed in ({"n_boot": 500}, {"seed": 1}, {"confidence": 0.9}):
         other = summarise_localization(per_frame, thresholds=[[0.5, 5.0]], **changed)
