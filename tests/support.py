@@ -198,3 +198,23 @@ def hand_bootstrap_t(values, groups, n_boot, seed, level=0.95):
             ts.append((mb - m) / seb)
     q_lo, q_hi = np.quantile(ts, [(1 - level) / 2, (1 + level) / 2])
     return m - q_hi * se, m - q_lo * se
+
+
+def run_session(project: Path, env: str, pipeline_names: list[str]) -> None:
+    """``kedro run --env <env> --pipelines ...`` of a project copy in this process, as the CLI does:
+    from the project's root (relative paths start there), with the incremental runner."""
+    import os
+
+    from kedro.framework.session import KedroSession
+    from kedro.framework.startup import bootstrap_project
+
+    from night_pipeline.runners import IncrementalRunner
+
+    bootstrap_project(project)
+    cwd = os.getcwd()
+    os.chdir(project)
+    try:
+        with KedroSession.create(project_path=project, env=env) as session:
+            session.run(pipeline_names=pipeline_names, runner=IncrementalRunner())
+    finally:
+        os.chdir(cwd)

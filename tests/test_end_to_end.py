@@ -319,6 +319,8 @@ def test_the_aachen_profile_writes_a_submission_scoring_as_the_raw_layout_run(te
     from_ingestion` (at the test profile's sizes): every query gets a pose or a failure, and the
     submission file of each input that converts without fitting, scored against the kept truth on
     the frames the raw-layout run queried, gives that run's shares within 0.01."""
+    from tests.support import run_session
+
     from night_pipeline.formats.benchmark_layout import main as write_aachen
     from night_pipeline.formats.poses_file import evaluate_poses, read_poses
 
@@ -332,14 +334,7 @@ def test_the_aachen_profile_writes_a_submission_scoring_as_the_raw_layout_run(te
     # so only the inputs that convert without fitting are compared below
     _profile_at_test_size(project, "aachen_v1_1", f"data_root: data/aachen\nraw_root: {fixture}\n",
                           {"translation": {"enabled": ["clahe"]}})
-    bootstrap_project(project)
-    cwd = os.getcwd()
-    os.chdir(project)
-    try:
-        with KedroSession.create(project_path=project, env="aachen_v1_1") as session:
-            session.run(pipeline_names=["from_ingestion"], runner=IncrementalRunner())
-    finally:
-        os.chdir(cwd)
+    run_session(project, "aachen_v1_1", ["from_ingestion"])
     data = project / "data" / "aachen"
     plan = json.loads((data / "08_reporting" / "stage_plan.json").read_text())
     assert plan["mapping"]["runs"] and not plan["segmentation"]["runs"], "a benchmark has no labels"

@@ -16,7 +16,7 @@ import pytest
 from tests.support import hand_bootstrap_t
 
 from night_pipeline.evaluation.matching import count_feature_matches, detect, make_orb
-from night_pipeline.evaluation.scoring import score_patches, summarise_patch_scores
+from night_pipeline.evaluation.scoring import TABLE_METRICS, score_patches, summarise_patch_scores
 
 PARAMS = {
     "seed": 3,
@@ -37,18 +37,7 @@ PARAMS = {
 SIGN_OF_PATCH = {f"p{i}": s for i, s in enumerate(["A"] * 6 + ["B"] * 6 + ["C"] * 6)}
 CLAHE = {"A": 5.0, "B": 8.0, "C": 9.0}
 PROPOSED_MINUS_CLAHE = {"A": 12.0, "B": 1.0, "C": -3.0}
-METRICS = [
-    "aligned_matches",
-    "ransac_inliers",
-    "thesis_matches",
-    "keypoints_query",
-    "default_orb_thesis_matches",
-    "chance_aligned_matches",
-    "chance_thesis_matches",
-    "ssim",
-    "psnr",
-    "mae",
-]
+METRICS = TABLE_METRICS
 
 
 def _scores() -> pd.DataFrame:

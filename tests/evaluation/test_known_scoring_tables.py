@@ -21,6 +21,7 @@ from night_pipeline.evaluation.matching import (
 )
 from night_pipeline.evaluation.scoring import (
     NIGHT_INPUT,
+    TABLE_METRICS,
     _local_frame_scores,
     _local_patch_scores,
     _scores,
@@ -35,18 +36,7 @@ from night_pipeline.evaluation.statistics import Resampling, grouped_bootstrap_c
 from night_pipeline.mapping.features import extract, resolve_conf
 from night_pipeline.stages import StageSkipped
 
-METRICS = [
-    "aligned_matches",
-    "ransac_inliers",
-    "thesis_matches",
-    "keypoints_query",
-    "default_orb_thesis_matches",
-    "chance_aligned_matches",
-    "chance_thesis_matches",
-    "ssim",
-    "psnr",
-    "mae",
-]
+METRICS = TABLE_METRICS
 SIFT = [
     "sift_ransac_inliers",
     "sift_aligned_matches",

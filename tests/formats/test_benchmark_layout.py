@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import shutil
 from pathlib import Path
 
@@ -14,9 +13,8 @@ import numpy as np
 import pandas as pd
 import pytest
 from kedro.config import OmegaConfigLoader
-from kedro.framework.session import KedroSession
-from kedro.framework.startup import bootstrap_project
 from tests.conftest import PROJECT_ROOT, load_parameters
+from tests.support import run_session
 
 from night_pipeline.datasets.benchmark_dataset import BenchmarkDataset
 from night_pipeline.formats.benchmark_layout import (
@@ -41,7 +39,6 @@ from night_pipeline.pipelines.synthetic.nodes import (
     render_synthetic_frames,
     validate_synthetic_parameters,
 )
-from night_pipeline.runners import IncrementalRunner
 from night_pipeline.settings import CONFIG_LOADER_ARGS
 
 
@@ -228,14 +225,7 @@ def aachen_index(aachen, tmp_path_factory) -> pd.DataFrame:
     (project / "conf" / "aachen_v1_1" / "globals.yml").write_text(
         f"data_root: {tmp_path / 'data'}\nraw_root: {base / 'aachen_v1.1'}\n"
     )
-    bootstrap_project(project)
-    cwd = os.getcwd()
-    os.chdir(project)
-    try:
-        with KedroSession.create(project_path=project, env="aachen_v1_1") as session:
-            session.run(pipeline_names=["ingestion"], runner=IncrementalRunner())
-    finally:
-        os.chdir(cwd)
+    run_session(project, "aachen_v1_1", ["ingestion"])
     return pd.read_parquet(tmp_path / "data" / "02_intermediate" / "frame_index.parquet")
 
 

@@ -45,6 +45,19 @@ SCALES = ("patches", "frames")
 # the per-configuration counts of the tables (frames have no chance floor)
 FEATURE_COUNTS = ["ransac_inliers", "aligned_matches", "matches", "keypoints_query"]
 CHANCE_COUNTS = ["chance_ransac_inliers", "chance_aligned_matches"]
+# the patch table's columns, each a mean with its interval resampled by sign
+TABLE_METRICS = [
+    "aligned_matches",
+    "ransac_inliers",
+    "thesis_matches",
+    "keypoints_query",
+    "default_orb_thesis_matches",
+    "chance_aligned_matches",
+    "chance_thesis_matches",
+    "ssim",
+    "psnr",
+    "mae",
+]
 
 
 def feature_confs(params: dict, scale: str) -> dict[str, dict]:
@@ -192,18 +205,6 @@ def _local_patch_scores(query, confs: dict, day: dict, chance_day: dict, params:
 def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
     resampling = Resampling(int(params["bootstrap_samples"]), seed=int(params["seed"]))
     proposed = params["proposed_method"]
-    metrics = [
-        "aligned_matches",
-        "ransac_inliers",
-        "thesis_matches",
-        "keypoints_query",
-        "default_orb_thesis_matches",
-        "chance_aligned_matches",
-        "chance_thesis_matches",
-        "ssim",
-        "psnr",
-        "mae",
-    ]
     reported = params.get("thesis_reported", {})
     rows = []
     order = [m for m in params["method_order"] if m in set(scores["method"])]
@@ -216,7 +217,7 @@ def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
     for method in order:
         s = scores[scores["method"] == method]
         row = {"method": method, "patches": int(len(s)), "signs": int(s[group_col].nunique())}
-        for m in metrics:
+        for m in TABLE_METRICS:
             mean, lo, hi = grouped_bootstrap_ci(s[m].to_numpy(), s[group_col].to_numpy(), resampling)
             row.update({m: mean, f"{m}_ci_low": lo, f"{m}_ci_high": hi})
         true = s[s["true_object"]]
