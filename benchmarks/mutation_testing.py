@@ -70,6 +70,7 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
         [
             "tests/mapping/test_map_localization.py",
             "tests/mapping/test_known_parameters.py",
+            "tests/mapping/test_query_cameras.py",
             "tests/pipelines/map_localization",
         ],
     ),
