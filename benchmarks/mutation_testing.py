@@ -71,12 +71,17 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
             "tests/mapping/test_map_localization.py",
             "tests/mapping/test_known_parameters.py",
             "tests/mapping/test_query_cameras.py",
+            "tests/mapping/test_known_localize.py",
             "tests/pipelines/map_localization",
         ],
     ),
     "mapping_geometry": (
         [f"{PKG}/mapping/matching.py", f"{PKG}/mapping/pairs.py"],
-        ["tests/mapping/test_map_geometry.py", "tests/mapping/test_known_parameters.py"],
+        [
+            "tests/mapping/test_map_geometry.py",
+            "tests/mapping/test_known_parameters.py",
+            "tests/mapping/test_map_cameras.py",
+        ],
     ),
 }
 

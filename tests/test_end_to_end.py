@@ -326,7 +326,8 @@ def test_the_aachen_profile_writes_a_submission_scoring_as_the_raw_layout_run(te
 
     raw = test_run / "data" / "test" / "01_raw" / "synthetic_drive"
     fixture, truth = tmp_path / "aachen_v1.1", tmp_path / "truth"
-    assert write_aachen([str(raw), str(fixture), str(truth), "--day", "day_2"]) == 0
+    # one camera per database image, as Aachen's own model has: the map holds each
+    assert write_aachen([str(raw), str(fixture), str(truth), "--day", "day_2", "--camera-per-image"]) == 0
     project = tmp_path / "project"
     shutil.copytree(test_run, project, ignore=shutil.ignore_patterns("data", "local"))
     (project / "conf" / "local").mkdir()
@@ -338,6 +339,10 @@ def test_the_aachen_profile_writes_a_submission_scoring_as_the_raw_layout_run(te
     data = project / "data" / "aachen"
     plan = json.loads((data / "08_reporting" / "stage_plan.json").read_text())
     assert plan["mapping"]["runs"] and not plan["segmentation"]["runs"], "a benchmark has no labels"
+    for info in (data / "06_models" / "day_maps").glob("*/map.json"):  # a camera of each database image
+        frames = pd.read_parquet(info.parent / "frames.parquet")
+        cameras = json.loads(info.read_text())["cameras"]
+        assert len(cameras) == len(frames) == frames["camera"].nunique() > 1, info
 
     errors_file = "07_model_output/unseen_places/map_localization_errors.parquet"
     raw_errors = pd.read_parquet(test_run / "data" / "test" / errors_file)

@@ -21,7 +21,7 @@ from tests.support import ingest, ingestion_params, raw_layout
 from night_pipeline.geometry import Intrinsics, Pose, camera_rotation, project, rotation_angle_deg
 from night_pipeline.mapping.localize import estimate_pose
 from night_pipeline.mapping.matching import epipolar_errors, fundamental_from_poses
-from night_pipeline.mapping.sfm_map import SfMMap, map_camera
+from night_pipeline.mapping.sfm_map import SfMMap, map_cameras
 from night_pipeline.mapping.triangulation import cam_from_world, colmap_camera
 from night_pipeline.pairing.candidates import GpsIndex, heading_difference_deg
 
@@ -62,7 +62,7 @@ def test_colmaps_camera_projects_as_the_project_does():
 def test_the_map_reads_fx_and_fy_from_cameras_json_and_map_json(tmp_path):
     frames = pd.DataFrame({"frame_id": ["a", "b"], "camera": "cam0"})
     cameras = {"cam0": {"model": "PINHOLE", **{k: v for k, v in K.to_dict().items() if k != "model"}}}
-    assert map_camera(frames, cameras, "day_1") == K
+    assert map_cameras(frames, cameras, "day_1") == {"cam0": K.to_dict()}
     (tmp_path / "map.json").write_text(json.dumps({"camera": K.to_dict()}))
     assert SfMMap(tmp_path).intrinsics == K
 

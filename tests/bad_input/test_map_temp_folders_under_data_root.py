@@ -52,7 +52,7 @@ def _stub_build(frames, root, camera, out, *args, name, **build):
 
 def _build_day_maps(monkeypatch):
     monkeypatch.setattr(nodes, "build_maps", _stub_build)
-    monkeypatch.setattr(nodes, "map_camera", lambda frames, cameras, traversal: None)
+    monkeypatch.setattr(nodes, "map_cameras", lambda frames, cameras, traversal: {})
     monkeypatch.setattr(nodes, "require", lambda plan, stage: None)
     params = {"traversal": "day_1", "raw_root": "raw", "features": ["sift"], "build": {}}
     # the stage plan's mapping gate: maps from the known poses (build_maps, stubbed above)

@@ -139,7 +139,6 @@ def test_map_pairs_drop_matches_off_the_known_epipolar_line(wall, tmp_path):
     save_features(tmp_path / "features" / "a.npz", LocalFeatures(pix[0], desc))
     save_features(tmp_path / "features" / "b.npz", LocalFeatures(pix[1], desc))
     F = fundamental_from_poses(K, K, extr[0], extr[1])
-    kept = _match_map_pair(
-        ("a.npz", "b.npz", F), out=tmp_path, conf="sift", matcher={"ratio": 0.8}, max_epipolar_px=4.0
-    )
+    job = ("a.npz", "b.npz", F, None, None)  # pinhole cameras: nothing to undistort
+    kept = _match_map_pair(job, out=tmp_path, conf="sift", matcher={"ratio": 0.8}, max_epipolar_px=4.0)
     assert sorted(kept[:, 0].tolist()) == list(range(5, 20))

@@ -238,12 +238,14 @@ def raw_tables(bench: Benchmark) -> tuple[pd.DataFrame, dict[str, pd.DataFrame],
 QUERY_FOLDERS = {"night": "query/night/nexus5x", "day": "query/day/milestone"}  # as Aachen's own
 
 
-def write_aachen_fixture(
+def write_aachen_fixture(  # noqa: PLR0913  (where, from where, what, the truth's folder; one switch)
     out: str | os.PathLike,
     source_root: str | os.PathLike,
     frames: Mapping[str, pd.DataFrame],
     cameras: Mapping[str, Mapping],
     truth_dir: str | os.PathLike,
+    *,
+    camera_per_image: bool = False,
 ) -> Benchmark:
     """Write frames of known pose in exactly Aachen Day-Night v1.1's layout under ``out``:
     ``frames["db"]`` (``frame_id, camera, path`` relative to ``source_root``, pose columns) as
@@ -253,8 +255,9 @@ def write_aachen_fixture(
     camera name → entry), their true poses as submission files
     ``<truth_dir>/<set>_time_queries_poses.txt`` (outside ``out``: the benchmark's server keeps
     them). Images are copied byte for byte (their suffix kept), so a run of the fixture reads the
-    very pixels a run of the raw layout reads. Returns the fixture read back
-    (:func:`read_benchmark`)."""
+    very pixels a run of the raw layout reads. ``camera_per_image``: the model gives every
+    database image a camera of its own, as Aachen's published model does (else one per camera
+    of ``frames``). Returns the fixture read back (:func:`read_benchmark`)."""
     layout, out, source_root = LAYOUTS["aachen_v1_1"], Path(out), Path(source_root)
     images = out / layout.images
     reference = frames[REFERENCE]
@@ -269,10 +272,16 @@ def write_aachen_fixture(
             names.append(name)
         return names
 
-    ids = {cam: str(i) for i, cam in enumerate(sorted(set(reference["camera"])), start=1)}
-    ref = pd.DataFrame({"name": place(reference, "db"), "camera": [ids[c] for c in reference["camera"]]})
+    if camera_per_image:
+        ids = [str(i) for i in range(1, len(reference) + 1)]
+        model_cameras = {i: cameras[c] for i, c in zip(ids, reference["camera"], strict=True)}
+    else:
+        by_name = {cam: str(i) for i, cam in enumerate(sorted(set(reference["camera"])), start=1)}
+        ids = [by_name[c] for c in reference["camera"]]
+        model_cameras = {i: cameras[c] for c, i in by_name.items()}
+    ref = pd.DataFrame({"name": place(reference, "db"), "camera": ids})
     ref[POSE] = reference[POSE].to_numpy(float)
-    write_model(out / layout.model, ref, {ids[c]: cameras[c] for c in ids})
+    write_model(out / layout.model, ref, model_cameras)
     for extra in ("rigs.bin", "frames.bin"):  # COLMAP >= 3.12 writes them; Aachen's model predates them
         (out / layout.model / extra).unlink(missing_ok=True)
     db_cameras = dict(zip(ref["name"], (cameras[c] for c in reference["camera"]), strict=True))
@@ -318,6 +327,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--db", default="day_1", help="the reference traversal (database images)")
     parser.add_argument("--night", default="night_1", help="the night query traversal")
     parser.add_argument("--day", default=None, help="a day query traversal (optional)")
+    parser.add_argument(
+        "--camera-per-image", action="store_true", help="one camera per database image, as Aachen's own model"
+    )
     args = parser.parse_args(argv)
     chosen = {REFERENCE: args.db, "night": args.night, **({"day": args.day} if args.day else {})}
     frames = {
@@ -325,7 +337,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         for role, trav in chosen.items()
     }
     cameras = json.loads((args.raw_root / "cameras.json").read_text())
-    bench = write_aachen_fixture(args.out, args.raw_root, frames, cameras, args.truth_dir)
+    bench = write_aachen_fixture(
+        args.out, args.raw_root, frames, cameras, args.truth_dir, camera_per_image=args.camera_per_image
+    )
     sets = {q: len(v) for q, v in bench.queries.items()}
     print(f"{args.out}: {len(bench.poses)} database images, queries {sets}; truth in {args.truth_dir}")
     return 0

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -103,7 +104,8 @@ def feature_names(path: str | os.PathLike) -> list[str]:
 def read_features(path: str | os.PathLike, names: Iterable[str] | None = None) -> dict[str, LocalFeatures]:
     """The features of ``names`` (default: every image) from an hloc ``features.h5``, as the
     project's :class:`LocalFeatures` (keypoints float32 in the same pixel convention,
-    descriptors ``(N, D)``; hloc's float16 read as float32, other types kept)."""
+    descriptors ``(N, D)``; hloc's float16 read as float32, other types kept; the image's size
+    where the file has it)."""
     import h5py
 
     names = feature_names(path) if names is None else list(names)
@@ -123,8 +125,55 @@ def read_features(path: str | os.PathLike, names: Iterable[str] | None = None) -
                     f"features file {path}: image {name!r} has {len(points)} keypoints and descriptors "
                     f"of shape {f[name]['descriptors'].shape} (hloc's is (D, N))"
                 )
-            out[name] = LocalFeatures(points, np.ascontiguousarray(desc))
+            size = tuple(int(v) for v in f[name]["image_size"]) if "image_size" in f[name] else (0, 0)
+            out[name] = LocalFeatures(points, np.ascontiguousarray(desc), size)
     return out
+
+
+@lru_cache(maxsize=8)
+def _names_by_suffix(path: str, version: int) -> dict[str, str]:
+    """Every image name of a ``features.h5`` keyed by itself and by each of its trailing path
+    parts (``db/1.jpg``: also ``1.jpg``); a part two names share maps to neither."""
+    index: dict[str, str] = {}
+    shared: set[str] = set()
+    for name in feature_names(path):
+        parts = name.split("/")
+        for i in range(len(parts)):
+            key = "/".join(parts[i:])
+            if key in index and index[key] != name:
+                shared.add(key)
+            index[key] = name
+    return {k: v for k, v in index.items() if k not in shared}
+
+
+def image_name(path: str | os.PathLike, image: str | os.PathLike) -> str:
+    """The name in the ``features.h5`` at ``path`` of the image at ``image`` (a path, absolute or
+    relative): the longest trailing part of it that the file holds (hloc names images relative
+    to the folder it extracted from). Raises ``ValueError`` naming both when none is."""
+    index = _names_by_suffix(str(path), Path(path).stat().st_mtime_ns)
+    parts = Path(image).as_posix().split("/")
+    for i in range(len(parts)):
+        key = "/".join(parts[i:])
+        if key in index:
+            return index[key]
+    raise ValueError(f"features file {path}: no image whose name {Path(image).as_posix()!r} ends with")
+
+
+def features_of_image(
+    path: str | os.PathLike, image: str | os.PathLike, size: tuple[int, int] | None = None
+) -> LocalFeatures:
+    """The features of the image at ``image`` (:func:`image_name`) from the ``features.h5`` at
+    ``path``, with the image's ``size``; a file whose ``image_size`` is another is refused (its
+    keypoints would lie elsewhere)."""
+    name = image_name(path, image)
+    feats = read_features(path, [name])[name]
+    stored = feats.image_size if feats.image_size != (0, 0) else None
+    if size is not None and stored is not None and stored != tuple(size):
+        raise ValueError(
+            f"features file {path}: {name} was extracted from a {stored[0]}x{stored[1]} image, "
+            f"this one is {size[0]}x{size[1]}"
+        )
+    return LocalFeatures(feats.points, feats.descriptors, tuple(size or stored or (0, 0)))
 
 
 def write_matches(
@@ -198,3 +247,45 @@ def read_pairs(path: str | os.PathLike) -> list[tuple[str, str]]:
             raise ValueError(f"{path}:{lineno}: expected 'name0 name1', got {line.strip()!r}")
         pairs.append((fields[0], fields[1]))
     return pairs
+
+
+def export_map(map_dir: str | os.PathLike, out: str | os.PathLike) -> dict:
+    """A map folder's inputs as hloc's files under ``out``: ``features.h5`` (every map frame's
+    keypoints and descriptors, named as the map's COLMAP model names its images: by frame id),
+    ``pairs-db.txt`` and ``matches.h5`` (the pairs and their epipolar-verified matches) — with the
+    map's ``model/``, what hloc's ``triangulation.py`` reads. Returns what it wrote (counts)."""
+    import shutil
+
+    from night_pipeline.mapping.sfm_map import SfMMap
+
+    sfm, out = SfMMap(map_dir), Path(out)
+    missing = [f for f in ("pairs.txt", "matches.h5") if not (sfm.path / f).is_file()]
+    if missing:
+        raise ValueError(
+            f"{sfm.path}: no {missing} (a map built before they were written, or one from photos "
+            "alone, whose matches are in its database.db)"
+        )
+    ids = sfm.frames["frame_id"].astype(str).tolist()
+    features = {fid: sfm.features(fid) for fid in ids}
+    write_features(out / "features.h5", features, {fid: f.image_size for fid, f in features.items()})
+    out.mkdir(parents=True, exist_ok=True)
+    for src, dst in (("pairs.txt", "pairs-db.txt"), ("matches.h5", "matches.h5")):
+        shutil.copyfile(sfm.path / src, out / dst)
+    return {"images": len(ids), "pairs": len(read_pairs(out / "pairs-db.txt"))}
+
+
+def main(argv: Iterable[str] | None = None) -> int:
+    """``python -m night_pipeline.formats.hloc_h5 <map folder> <out>``: :func:`export_map`."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m night_pipeline.formats.hloc_h5")
+    parser.add_argument("map_dir", type=Path, help="a map folder (06_models/day_maps/<features>)")
+    parser.add_argument("out", type=Path, help="where to write features.h5, pairs-db.txt, matches.h5")
+    args = parser.parse_args(None if argv is None else list(argv))
+    said = export_map(args.map_dir, args.out)
+    print(f"{args.out}: features of {said['images']} images, {said['pairs']} pairs, their matches")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -12,7 +13,7 @@ from night_pipeline import checks
 from night_pipeline.ingestion.decode import DEFAULT_MAX_PIXELS, DEFAULT_MIN_SIDE, MIN_SIDE_FLOOR
 
 FORMATS = ("raw_layout", "cambridge")
-INTRINSIC_KEYS = ("width", "height", "fx", "fy", "cx", "cy")
+SIZE_KEYS = ("width", "height")
 
 
 @dataclass(frozen=True)
@@ -76,8 +77,12 @@ class IngestionConfig:
 
 def check_cameras(cameras, frames: pd.DataFrame, source: str) -> None:
     """Raise ``ValueError`` naming ``source`` (``cameras.json``) when it is not a mapping of
-    camera name to PINHOLE intrinsics, lacks a camera a frame names, or gives a size other
-    than the frames' own."""
+    camera name to a COLMAP camera (``model``, ``width``, ``height`` and the model's parameters:
+    PINHOLE ``fx fy cx cy``, SIMPLE_RADIAL ``f cx cy k``, ...), lacks a camera a frame names, or
+    gives a size other than the frames' own. Sizes, focal lengths and principal points must be
+    positive, distortion coefficients finite."""
+    from night_pipeline.formats.colmap_model import parameter_names
+
     if not isinstance(cameras, dict):
         raise ValueError(
             f"{source}: expected {{camera: {{model, width, height, fx, fy, cx, cy}}}}, "
@@ -90,10 +95,19 @@ def check_cameras(cameras, frames: pd.DataFrame, source: str) -> None:
                 f"{source}: no camera {cam!r}, which {len(group)} frame(s) name "
                 f"(e.g. {group['path'].iloc[0]}); cameras given: {sorted(cameras)}"
             )
-        for key in INTRINSIC_KEYS:
+        try:
+            names = parameter_names(entry.get("model", "PINHOLE"))
+        except ValueError as exc:
+            raise ValueError(f"{source}: camera {cam!r}: {exc}") from None
+        for key in (*SIZE_KEYS, *names):
             value = entry.get(key)
-            if not (isinstance(value, int | float) and not isinstance(value, bool) and value > 0):
-                raise ValueError(f"{source}: camera {cam!r} {key} must be a positive number, got {value!r}")
+            number = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+            # sizes, focal lengths (f, fx, fy) and principal points (cx, cy) are positive
+            if key in SIZE_KEYS or key[0] in "fc":
+                if not (number and value > 0):
+                    raise ValueError(f"{source}: camera {cam!r} {key} must be a positive number, got {value!r}")  # noqa: E501
+            elif not number:
+                raise ValueError(f"{source}: camera {cam!r} {key} must be a finite number, got {value!r}")
         sizes = sorted({(int(w), int(h)) for w, h in zip(group["width"], group["height"], strict=True)})
         declared = (int(entry["width"]), int(entry["height"]))
         if sizes != [declared]:

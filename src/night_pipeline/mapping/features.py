@@ -26,6 +26,12 @@ learned features, ``mapping.learned``).
   of LightGlue. A learned detector may name either matcher; LightGlue matches learned ones only.
   (``aliked-t16``, whose weights the wheel ships, gives 64-dimensional descriptors that the
   shipped ALIKED LightGlue, trained on 128, cannot take.)
+- ``{"detector": "hloc_h5", "path": <features.h5>, "descriptors": <family>}``: features read
+  from a file in hloc's layout (:mod:`night_pipeline.formats.hloc_h5`) instead of extracted, so a
+  map or a query can use hloc's own features (SuperPoint, R2D2, ...); an image is looked up by its
+  path (the file's name that the path ends with, as hloc names images relative to its image
+  folder). ``descriptors`` (``float``, ``binary``, ``aliked``, ``disk``) says which features it
+  can be matched with; an image given only as pixels (a converted input) has no entry.
 - a dict configuration may carry ``map_pairs`` (keys of ``mapping.pairs.PAIR_DEFAULTS``, e.g.
   ``{max_pairs_per_frame: 2}``): its own map's pairs over ``mapping.build.pairs``.
 
@@ -99,16 +105,28 @@ CONFS: dict[str, dict] = {
 }
 
 # descriptor family of each detector: features of one family can be matched with each other
+# (a features file's family is its configuration's ``descriptors``)
+HLOC_H5 = "hloc_h5"
 DESCRIPTOR = {
     "sift": "float",
     "pycolmap_sift": "float",
     "orb": "binary",
     "aliked": "aliked",
     "disk": "disk",
+    HLOC_H5: None,
 }
 DESCRIPTOR_WIDTH = {"float": 128, "binary": 32, "aliked": 128, "disk": 128}
 LEARNED = ("aliked", "disk")
 MATCHERS = ("nn", "lightglue")
+
+
+def descriptor_family(conf: str | dict) -> str:
+    """The descriptor family of a configuration's features (``DESCRIPTOR``; a features file's:
+    its ``descriptors``)."""
+    resolved = resolve_conf(conf)
+    if resolved["detector"] == HLOC_H5:
+        return resolved["descriptors"]
+    return DESCRIPTOR[resolved["detector"]]
 
 
 @dataclass(frozen=True)
@@ -136,10 +154,18 @@ def resolve_conf(conf: str | dict) -> dict:
     out.update(conf)
     if out.get("detector") not in DESCRIPTOR:
         raise ValueError(f"mapping: feature configuration {conf!r} needs detector in {sorted(DESCRIPTOR)}")
+    family = DESCRIPTOR[out["detector"]]
+    if out["detector"] == HLOC_H5:
+        family = out.get("descriptors")
+        if family not in DESCRIPTOR_WIDTH or not isinstance(out.get("path"), str | os.PathLike):
+            raise ValueError(
+                f"mapping: feature configuration {conf!r}: a features file needs path (its features.h5) "
+                f"and descriptors in {sorted(DESCRIPTOR_WIDTH)}"
+            )
     matcher = out.get("matcher", {"name": "nn"})
     if matcher.get("name") not in MATCHERS:
         raise ValueError(f"mapping: feature configuration {conf!r} needs matcher.name in {list(MATCHERS)}")
-    if matcher["name"] == "lightglue" and out["detector"] not in LEARNED:
+    if matcher["name"] == "lightglue" and family not in LEARNED:
         # (the learned detectors may also name nn: mutual nearest neighbours, hloc's NN-mutual)
         raise ValueError(
             f"mapping: feature configuration {conf!r}: LightGlue matches the learned detectors "
@@ -202,13 +228,20 @@ def _pycolmap_sift(gray: np.ndarray, conf: dict) -> tuple[np.ndarray, np.ndarray
     return points, desc
 
 
-def extract(image: np.ndarray, conf: str | dict) -> LocalFeatures:
+def extract(image: np.ndarray, conf: str | dict, name: str | os.PathLike | None = None) -> LocalFeatures:
     """Local features of one image (any depth or channel count: the classical detectors read it as
-    8-bit gray, the learned ones as RGB)."""
+    8-bit gray, the learned ones as RGB); a features file's configuration reads them by the
+    image's ``name`` (its path) instead."""
     conf = resolve_conf(conf)
     image = np.asarray(image)
     size = (int(image.shape[1]), int(image.shape[0]))
     detector = conf["detector"]
+    if detector == HLOC_H5:
+        from night_pipeline.formats.hloc_h5 import features_of_image
+
+        if name is None:
+            raise ValueError(f"mapping: features file {conf['path']}: an image without a name has no entry")
+        return features_of_image(conf["path"], name, size)
     if detector in LEARNED:
         from night_pipeline.mapping.learned import extract_learned
 
@@ -252,7 +285,7 @@ def load_features(path: str | os.PathLike) -> LocalFeatures:
 def check_matchable(conf: str | dict, map_conf: str | dict, what: str) -> None:
     """Stop when features of ``conf`` cannot be matched with a map of ``map_conf`` (another
     descriptor family: SIFT with ORB, or ALIKED with DISK, whose LightGlue weights differ)."""
-    family, map_family = (DESCRIPTOR[resolve_conf(c)["detector"]] for c in (conf, map_conf))
+    family, map_family = (descriptor_family(c) for c in (conf, map_conf))
     if family != map_family:
         raise ValueError(
             f"mapping: {what} has {conf_name(conf)} features ({family} descriptors); the map's are "

@@ -21,7 +21,15 @@ import pandas as pd
 from night_pipeline import checks
 from night_pipeline.frames import read_frame
 from night_pipeline.geometry import rotation_to_quaternion
-from night_pipeline.mapping.features import LocalFeatures, check_matchable, conf_name, extract, to_colmap
+from night_pipeline.mapping.features import (
+    HLOC_H5,
+    LocalFeatures,
+    check_matchable,
+    conf_name,
+    extract,
+    resolve_conf,
+    to_colmap,
+)
 from night_pipeline.mapping.matching import match_features
 from night_pipeline.mapping.sfm_map import SfMMap, check_size
 from night_pipeline.mapping.triangulation import colmap_camera as pinhole_camera
@@ -34,7 +42,11 @@ TOO_FEW_INLIERS = "too_few_inliers"
 NO_GPS_FIX = "no_gps_fix"  # GPS-prior retrieval of a frame without a valid fix: nothing retrieved
 NOT_CONVERTED = "input_not_converted"  # the input has no image of this frame (e.g. no verified pair)
 NO_TRUE_POSE = "no_true_pose"  # oracle retrieval of a query without a true pose (a benchmark's)
-FAILURE_REASONS = (TOO_FEW_MATCHES, NO_POSE, TOO_FEW_INLIERS, NO_GPS_FIX, NOT_CONVERTED, NO_TRUE_POSE)
+# an input given as pixels only (a converted frame) against a map whose features come from a file
+NOT_IN_FEATURES_FILE = "not_in_features_file"
+FAILURE_REASONS = (
+    TOO_FEW_MATCHES, NO_POSE, TOO_FEW_INLIERS, NO_GPS_FIX, NOT_CONVERTED, NO_TRUE_POSE, NOT_IN_FEATURES_FILE,
+)  # fmt: skip
 RETRIEVALS = ("gps_prior", "global", "oracle")
 POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 
@@ -284,13 +296,16 @@ def localize_query(
     for name in names:
         m = maps[name]
         conf = m.info["features"] if query.features is None else query.features
-        feats = None
+        feats, unavailable = None, NOT_CONVERTED
         if image is not None:
             check_query_size(image, query.camera, m, what)
             check_matchable(conf, m.info["features"], what)
-            if _key(conf) not in extracted:
-                extracted[_key(conf)] = extract(image, conf)
-            feats = extracted[_key(conf)]
+            if resolve_conf(conf)["detector"] == HLOC_H5 and query.path is None:
+                unavailable = NOT_IN_FEATURES_FILE  # a features file holds images by name only
+            else:
+                if _key(conf) not in extracted:
+                    extracted[_key(conf)] = extract(image, conf, name=query.path)
+                feats = extracted[_key(conf)]
         poses = m.frames.set_index("frame_id")[POSE]
         gps = None if map_gps is None else map_gps.get(name)
 
@@ -310,7 +325,7 @@ def localize_query(
         cache: dict = {}  # 2-D–3-D matches of this map's frames, shared by the retrievals
         for how in retrievals:
             if feats is None:
-                frames, res = [], QueryResult("failed", NOT_CONVERTED)
+                frames, res = [], QueryResult("failed", unavailable)
             else:
                 frames = retrieved(how)
                 res = (

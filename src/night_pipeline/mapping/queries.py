@@ -25,7 +25,7 @@ import pandas as pd
 from night_pipeline import checks
 from night_pipeline.mapping.features import check_matchable, resolve_conf
 from night_pipeline.mapping.localize import Query, as_maps
-from night_pipeline.mapping.sfm_map import SfMMap, check_size
+from night_pipeline.mapping.sfm_map import SfMMap, camera_size, check_size
 from night_pipeline.pairing.candidates import fixes_to_metres
 from night_pipeline.pairing.pairing import gps_origin
 from night_pipeline.translation.compose import by_method, paste_patches
@@ -229,12 +229,14 @@ QUERY_DEFAULTS: dict[str, Any] = {
 }
 
 
-def plan_queries(
+def plan_queries(  # noqa: PLR0913  (data, not settings: the frames, split, images, maps, cameras)
     frame_index: pd.DataFrame,
     data_split: pd.DataFrame,
     converted_frames: Mapping,
     sfm: SfMMap | Mapping[str, SfMMap],
+    *,
     with_patches: bool = True,
+    cameras: Mapping | None = None,
     **conf: Any,
 ) -> tuple[pd.DataFrame, list[tuple]]:
     """The query frames (:func:`select_query_frames`, with each frame's GPS fix in metres at the
@@ -249,19 +251,21 @@ def plan_queries(
     (:func:`~night_pipeline.mapping.features.check_matchable`); a baseline is localized against
     the maps its configuration can match (an ORB map cannot be queried with SIFT), and one that
     matches none is left out with a log line; so are the composites when ``with_patches`` is
-    false (a drive without instance labels has no patches to paste). Frames of a size other than
-    the maps' camera's stop the run here, before any work."""
+    false (a drive without instance labels has no patches to paste). ``cameras`` (cameras.json,
+    or a query list's entries): each query's own camera by its frame's ``camera``; a query without
+    one is localized in the maps' camera (they must have one). Frames of a size other than their
+    camera's stop the run here, before any work."""
     c = checks.with_defaults(QUERY_DEFAULTS, conf, "map_localization.queries")
     methods, baselines, composites, features = c["methods"], c["baselines"], c["composites"], c["features"]
     maps = as_maps(sfm)
     if not maps:
         raise ValueError("map_localization: no map to localize against (sfm_maps is empty)")
-    intrinsics = next(iter(maps.values())).intrinsics
+    first = next(iter(maps.values()))
     for name, m in maps.items():
-        if m.intrinsics != intrinsics:
+        if m.cameras != first.cameras:
             raise ValueError(
-                f"map_localization: the maps' cameras differ ({name}: {m.intrinsics}, "
-                f"{next(iter(maps))}: {intrinsics}); maps of one traversal share its camera"
+                f"map_localization: the maps' cameras differ ({name}: {_said(m.cameras)}, "
+                f"{next(iter(maps))}: {_said(first.cameras)}); maps of one traversal share its cameras"
             )
         if features is not None:
             check_matchable(features, m.info["features"], f"map_localization.queries.features (map {name})")
@@ -296,19 +300,23 @@ def plan_queries(
         stride=c["stride"],
         split=c["split"],
     )
-    wrong = frames[(frames["width"] != intrinsics.width) | (frames["height"] != intrinsics.height)]
+    camera_of = _query_cameras(frames, cameras, first)
+    sizes = np.array([camera_size(camera_of[f]) for f in frames["frame_id"]]).reshape(-1, 2)
+    wrong = np.flatnonzero((frames[["width", "height"]].to_numpy(int) != sizes).any(axis=1))
     if len(wrong):
-        r = wrong.iloc[0]
+        r = frames.iloc[wrong[0]]
+        camera = camera_of[r["frame_id"]]
+        whose = "the map's camera" if camera is first.camera else f"its camera {r['camera']!r}"
         raise ValueError(
-            f"map_localization: {len(wrong)} query frame(s) are not the map camera's size, e.g. "
-            f"{r['frame_id']} is {r['width']}x{r['height']} px, the map's camera "
-            f"{intrinsics.width}x{intrinsics.height} px"
+            f"map_localization: {len(wrong)} query frame(s) are not their camera's size, e.g. "
+            f"{r['frame_id']} is {r['width']}x{r['height']} px, {whose} "
+            f"{camera['width']}x{camera['height']} px"
         )
     for method, ids in per_method.items():
         first_id = sorted(ids & set(frames["frame_id"]))[:1]
         for fid in first_id:
             image = np.asarray(_value(converted_frames[f"{method}/{fid}"]))
-            check_size(image, intrinsics, f"converted frame {method}/{fid}")
+            check_size(image, camera_of[fid], f"converted frame {method}/{fid}")
     on = {}  # the maps each baseline is localized against (every other input: every map)
     for name, bconf in dict(baselines or {}).items():
         on[baseline_input(name)] = tuple(n for n, m in maps.items() if _matchable(bconf, m.info["features"]))
@@ -324,6 +332,24 @@ def plan_queries(
     inputs = [(*row, on.get(row[1], tuple(maps))) for row in inputs]
     east_north = gps_metres(frames, map_gps_origin(frame_index, maps))
     return frames.assign(gps_east=east_north[:, 0], gps_north=east_north[:, 1]), inputs
+
+
+def _said(cameras: Mapping) -> str:
+    return f"{len(cameras)} camera(s), e.g. {dict(list(cameras.items())[:1])}"
+
+
+def _query_cameras(frames: pd.DataFrame, cameras: Mapping | None, sfm: SfMMap) -> dict[str, dict]:
+    """Each query frame's camera entry: its own (:func:`_frame_camera`), else the map's one."""
+    out = {}
+    for _, r in frames.iterrows():
+        own = _frame_camera(r, cameras, r["frame_id"])
+        if own is None and sfm.camera is None:
+            raise ValueError(
+                f"map_localization: query {r['frame_id']} has no camera of its own (cameras.json) "
+                f"and the maps have {len(sfm.cameras)} cameras: which one it was taken with is unknown"
+            )
+        out[r["frame_id"]] = own if own is not None else sfm.camera
+    return out
 
 
 def _matchable(conf: str | dict, map_conf: str | dict) -> bool:

@@ -5,6 +5,8 @@ configuration, with an index (:class:`SfMMaps`). A map is a folder::
 
     model/            the COLMAP reconstruction (binary), images named by frame_id
     features/         one .npz of local features per map frame (keypoints in OpenCV coordinates)
+    pairs.txt         the map's image pairs (hloc's ``pairs-*.txt``, by frame_id)
+    matches.h5        their matches verified against the known epipolar geometry (hloc's layout)
     frames.parquet    frame_id, features file, pose (x, y, z, qw, qx, qy, qz)
     retrieval.npy     the global descriptor of every map frame, in frames.parquet's order
     map.json          configuration and statistics
@@ -16,6 +18,7 @@ and the features stay on disk until a query needs them.
 from __future__ import annotations
 
 import json
+import logging
 import re
 import time
 from collections.abc import Mapping
@@ -45,6 +48,7 @@ from night_pipeline.pairing.retrieval import global_descriptor
 from night_pipeline.parallel import ordered_map
 
 POSE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+log = logging.getLogger(__name__)
 
 
 def poses_of(frames: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -62,33 +66,81 @@ def poses_of(frames: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     return values[:, :3], np.stack([quaternion_to_rotation(q) for q in values[:, 3:]])
 
 
-def map_camera(frames: pd.DataFrame, cameras: dict, name: str) -> Intrinsics:
-    """The one pinhole camera of ``frames`` (column ``camera``) from the raw layout's ``cameras.json``."""
+def map_cameras(frames: pd.DataFrame, cameras: Mapping, name: str) -> dict[str, dict]:
+    """The cameras of ``frames`` (column ``camera``) from the raw layout's ``cameras.json``:
+    camera name → entry, any COLMAP model (a benchmark's database may have one camera per image,
+    as Aachen's, or one per rig camera, as RobotCar's)."""
+    from night_pipeline.formats.colmap_model import entry_params
+
     used = sorted(frames["camera"].astype(str).unique()) if "camera" in frames.columns else []
-    if len(used) != 1:
-        raise ValueError(f"mapping: {name} has frames of cameras {used}; a map needs exactly one camera")
-    if used[0] not in cameras:
+    if not used:
+        raise ValueError(f"mapping: the frames of {name} name no camera (column 'camera')")
+    missing = [u for u in used if u not in cameras]
+    if missing:
         raise ValueError(
-            f"mapping: camera {used[0]!r} of {name} is missing from cameras.json (it has {sorted(cameras)})"
+            f"mapping: camera {missing[0]!r} of {name} is missing from cameras.json ({len(missing)} "
+            f"of its {len(used)} cameras are; it has {len(cameras)}, e.g. {sorted(cameras)[:5]})"
         )
-    c = cameras[used[0]]
-    if str(c.get("model", "PINHOLE")).upper() != "PINHOLE":
-        raise ValueError(f"mapping: camera {used[0]!r} is {c.get('model')!r}; the map takes PINHOLE cameras")
-    try:
-        return Intrinsics(
-            int(c["width"]), int(c["height"]), float(c["fx"]), float(c["fy"]), float(c["cx"]), float(c["cy"])
-        )
-    except KeyError as exc:
-        raise ValueError(f"mapping: camera {used[0]!r} in cameras.json lacks {exc.args[0]!r}") from exc
+    for u in used:
+        entry_params(cameras[u], f"mapping: camera {u!r} in cameras.json")
+    return {u: dict(cameras[u]) for u in used}
 
 
-def check_size(image: np.ndarray, intrinsics: Intrinsics, what: str) -> None:
-    """Stop when an image's size is not the map camera's."""
+def camera_size(camera: Intrinsics | Mapping) -> tuple[int, int]:
+    """``(width, height)`` of pinhole intrinsics or a camera entry."""
+    if isinstance(camera, Intrinsics):
+        return camera.width, camera.height
+    return int(camera["width"]), int(camera["height"])
+
+
+def check_size(image: np.ndarray, camera: Intrinsics | Mapping, what: str) -> None:
+    """Stop when an image's size is not its camera's (pinhole intrinsics or a camera entry)."""
     h, w = image.shape[:2]
-    if (w, h) != (intrinsics.width, intrinsics.height):
-        raise ValueError(
-            f"mapping: {what} is {w}x{h} px, the map's camera is {intrinsics.width}x{intrinsics.height} px"
-        )
+    width, height = camera_size(camera)
+    if (w, h) != (width, height):
+        raise ValueError(f"mapping: {what} is {w}x{h} px, the map's camera is {width}x{height} px")
+
+
+# camera models without distortion: their pixels need no undistortion for the epipolar check
+UNDISTORTED_MODELS = frozenset({"PINHOLE", "SIMPLE_PINHOLE"})
+
+
+def _camera_matrix(entry: Mapping) -> np.ndarray:
+    from night_pipeline.formats.colmap_model import colmap_camera
+
+    return np.asarray(colmap_camera(entry).calibration_matrix(), np.float64)
+
+
+def undistorted_pixels(entry: Mapping | None, points: np.ndarray) -> np.ndarray:
+    """COLMAP pixel coordinates of ``entry``'s camera as its distortion-free pinhole (its
+    calibration matrix) would see them; unchanged for a model without distortion (``None`` too)."""
+    if entry is None or str(entry.get("model", "PINHOLE")).upper() in UNDISTORTED_MODELS:
+        return points
+    from night_pipeline.formats.colmap_model import colmap_camera
+
+    camera = colmap_camera(entry)
+    rays = np.c_[camera.cam_from_img(np.asarray(points, np.float64).reshape(-1, 2)), np.ones(len(points))]
+    pixels = rays @ np.asarray(camera.calibration_matrix(), np.float64).T
+    return pixels[:, :2] / pixels[:, 2:]
+
+
+def frame_cameras(
+    frames: pd.DataFrame, cameras: Intrinsics | Mapping[str, Mapping]
+) -> tuple[list[str], dict[str, dict]]:
+    """Each frame's camera name and the entries by name: one pinhole camera for every frame
+    (``Intrinsics``; named by the frames' one ``camera`` if they have one), or each frame's
+    ``camera`` column looked up in ``cameras`` (name → entry)."""
+    if isinstance(cameras, Intrinsics):
+        named = frames["camera"].astype(str).unique() if "camera" in frames.columns else []
+        one = str(named[0]) if len(named) == 1 else "camera"
+        return [one] * len(frames), {one: cameras.to_dict()}
+    if "camera" not in frames.columns:
+        raise ValueError("mapping: frames of several cameras need a 'camera' column")
+    names = frames["camera"].astype(str).tolist()
+    missing = sorted(set(names) - set(cameras))
+    if missing:
+        raise ValueError(f"mapping: no camera entry for {missing[:5]} (given: {sorted(cameras)[:5]})")
+    return names, {n: dict(cameras[n]) for n in sorted(set(names))}
 
 
 class SfMMap:
@@ -117,8 +169,23 @@ class SfMMap:
         return pycolmap.Reconstruction(str(self.path / "model"))
 
     @cached_property
+    def cameras(self) -> dict[str, dict]:
+        """Camera name → entry of the map's frames (one, or one per camera of several)."""
+        return dict(self.info["cameras"]) if "cameras" in self.info else {"": dict(self.info["camera"])}
+
+    @cached_property
+    def camera(self) -> dict | None:
+        """The entry of the map's one camera (``None``: the map has several)."""
+        return dict(self.info["camera"]) if "camera" in self.info else None
+
+    @cached_property
     def intrinsics(self) -> Intrinsics:
-        c = self.info["camera"]
+        c = self.info.get("camera")
+        if c is None:
+            raise ValueError(
+                f"mapping: the map at {self.path} has {len(self.cameras)} cameras; a query needs a "
+                "camera of its own (cameras.json's, or the query list's)"
+            )
         return Intrinsics(int(c["width"]), int(c["height"]), c["fx"], c["fy"], c["cx"], c["cy"])
 
     @cached_property
@@ -159,32 +226,58 @@ def open_map(path: str, version: int = 0) -> SfMMap:
     return SfMMap(path)
 
 
-def _extract_map_frame(job: tuple[str, str, str], work: dict) -> tuple[np.ndarray, np.ndarray]:
-    """One map frame's features (saved) and global descriptor; ``work``: root, out, conf,
-    intrinsics, retrieval."""
-    frame_id, rel, file = job
-    root, out, conf, intrinsics, retrieval = (
-        work[k] for k in ("root", "out", "conf", "intrinsics", "retrieval")
-    )
+def _extract_map_frame(job: tuple[str, str, str, dict], work: dict) -> tuple[np.ndarray, np.ndarray]:
+    """One map frame's features (saved) and global descriptor; ``job``: frame id, path, features
+    file, its camera's entry; ``work``: root, out, conf, retrieval."""
+    frame_id, rel, file, camera = job
+    root, out, conf, retrieval = (work[k] for k in ("root", "out", "conf", "retrieval"))
     image = read_frame(root / rel)
-    check_size(image, intrinsics, f"map frame {frame_id} ({root / rel})")
-    feats = extract(image, conf)
+    check_size(image, camera, f"map frame {frame_id} ({root / rel})")
+    feats = extract(image, conf, name=rel)
     save_features(out / "features" / file, feats)
     return feats.points, global_descriptor(image, **retrieval)
 
 
 def _match_map_pair(
-    job: tuple[str, str, np.ndarray], *, out: Path, conf: dict, matcher: dict, max_epipolar_px: float
+    job: tuple[str, str, np.ndarray, dict | None, dict | None],
+    *,
+    out: Path,
+    conf: dict,
+    matcher: dict,
+    max_epipolar_px: float,
 ) -> np.ndarray:
     """The matches of one map pair (``conf``'s own matcher, else nearest neighbours with
-    ``matcher``'s settings) that lie within ``max_epipolar_px`` of their known epipolar lines."""
-    file0, file1, F = job
+    ``matcher``'s settings) that lie within ``max_epipolar_px`` of their known epipolar lines;
+    ``job``: both features files, the fundamental matrix of the cameras' distortion-free pinholes,
+    and each camera's entry where it has distortion (its keypoints are undistorted first)."""
+    file0, file1, F, camera0, camera1 = job
     f0, f1 = load_features(out / "features" / file0), load_features(out / "features" / file1)
     m = match_features(f0, f1, conf, **matcher)
     if not len(m):
         return m
-    err = epipolar_errors(F, to_colmap(f0.points[m[:, 0]]), to_colmap(f1.points[m[:, 1]]))
-    return m[err <= max_epipolar_px]
+    p0 = undistorted_pixels(camera0, to_colmap(f0.points[m[:, 0]]))
+    p1 = undistorted_pixels(camera1, to_colmap(f1.points[m[:, 1]]))
+    return m[epipolar_errors(F, p0, p1) <= max_epipolar_px]
+
+
+def _write_pairs_and_matches(
+    out: Path, pairs: list[tuple[str, str]], matches: Mapping, n_keypoints: np.ndarray, names: list[str]
+) -> None:
+    """The map's pairs and verified matches in hloc's files (``pairs.txt``, ``matches.h5``), so
+    that hloc's triangulation can be run on the map's own inputs. hloc's ``matches0`` holds one
+    match a keypoint: a second match of a keypoint (a matcher without the mutual check) is left
+    out of the file, not of the map."""
+    from night_pipeline.formats.hloc_h5 import write_matches, write_pairs
+
+    if any(any(c.isspace() for c in n) for n in names):
+        log.warning("mapping: frame ids with whitespace: the map's pairs.txt and matches.h5 are not written")
+        return
+    write_pairs(out / "pairs.txt", pairs)
+    first = {}
+    for pair, m in matches.items():
+        _, keep = np.unique(m[:, 0], return_index=True)
+        first[pair] = m[np.sort(keep)]
+    write_matches(out / "matches.h5", first, dict(zip(names, n_keypoints.tolist(), strict=True)))
 
 
 # every setting of a map build and its default (``mapping.build`` in parameters_mapping.yml)
@@ -204,11 +297,19 @@ BUILD_DEFAULTS: dict[str, Any] = {
 
 
 def build_map(
-    frames: pd.DataFrame, root: str | Path, intrinsics: Intrinsics, out: str | Path, **conf: Any
+    frames: pd.DataFrame,
+    root: str | Path,
+    cameras: Intrinsics | Mapping[str, Mapping],
+    out: str | Path,
+    **conf: Any,
 ) -> dict:
     """Build the map of ``frames`` (``frame_id``, ``path`` relative to ``root``, pose columns) into
     the folder ``out``: features, pairs from the poses, matches verified against the known epipolar
     geometry, points triangulated by pycolmap. Returns the statistics written to ``map.json``.
+
+    ``cameras``: one pinhole camera of every frame, or camera name → entry (any COLMAP model) for
+    the frames' ``camera`` column; a camera with distortion keeps it (pycolmap triangulates with
+    it; the epipolar check undistorts the keypoints), as hloc keeps a reference model's cameras.
 
     ``conf``: any key of :data:`BUILD_DEFAULTS` (``matcher`` and ``pairs`` update their defaults).
     Raises ``ValueError`` when the map has fewer than ``min_points`` 3-D points (``name`` names it).
@@ -233,13 +334,14 @@ def build_map(
     if len(frames) < 2:
         raise ValueError(f"mapping: {name} has {len(frames)} frame(s); a map needs at least 2")
     centres, rotations = poses_of(frames)
+    camera_of, entries = frame_cameras(frames, cameras)
     files = [f"{i:06d}.npz" for i in range(len(frames))]
     (out / "features").mkdir(parents=True, exist_ok=True)
-    work = {"root": root, "out": out, "conf": conf, "intrinsics": intrinsics, "retrieval": retrieval}
+    work = {"root": root, "out": out, "conf": conf, "retrieval": retrieval}
     extracted = list(
         ordered_map(
             partial(_extract_map_frame, work=work),
-            zip(frames["frame_id"], frames["path"], files, strict=True),
+            zip(frames["frame_id"], frames["path"], files, (entries[n] for n in camera_of), strict=True),
             workers=workers,
             chunksize=chunksize,
             progress={
@@ -256,9 +358,22 @@ def build_map(
     np.save(out / "retrieval.npy", np.stack([d for _, d in extracted]).astype(np.float32))
 
     pair_idx = pairs_from_poses(centres, rotations, **pairs)
-    K = intrinsics.matrix
+    K = {n: _camera_matrix(e) for n, e in entries.items()}
+    distorted = {
+        n: (e if str(e.get("model", "PINHOLE")).upper() not in UNDISTORTED_MODELS else None)
+        for n, e in entries.items()
+    }
     extr = [np.c_[r.T, -r.T @ c] for c, r in zip(centres, rotations, strict=True)]
-    jobs = ((files[i], files[j], fundamental_from_poses(K, K, extr[i], extr[j])) for i, j in pair_idx)
+    jobs = (
+        (
+            files[i],
+            files[j],
+            fundamental_from_poses(K[camera_of[i]], K[camera_of[j]], extr[i], extr[j]),
+            distorted[camera_of[i]],
+            distorted[camera_of[j]],
+        )
+        for i, j in pair_idx
+    )
     verified = list(
         ordered_map(
             partial(
@@ -276,7 +391,9 @@ def build_map(
         )
     )
     matches = {(names[i], names[j]): m for (i, j), m in zip(pair_idx, verified, strict=True) if len(m)}
-    reference = reference_reconstruction(names, centres, rotations, intrinsics, keypoints)
+    reference = reference_reconstruction(
+        names, centres, rotations, entries, keypoints, image_cameras=camera_of
+    )
     # one thread: multi-threaded triangulation sums in varying order (last-digit differences)
     rec = triangulate(reference, keypoints, matches, **{**(c["triangulation"] or {}), "num_threads": 1})
     stats = map_statistics(rec)
@@ -288,8 +405,10 @@ def build_map(
         )
     (out / "model").mkdir(exist_ok=True)
     rec.write(str(out / "model"))
+    _write_pairs_and_matches(out, [(names[i], names[j]) for i, j in pair_idx], matches, n_keypoints, names)
     table = frames[["frame_id", *POSE_COLUMNS]].copy()
     table.insert(1, "features_file", files)
+    table.insert(2, "camera", camera_of)
     table["keypoints"] = n_keypoints
     table.to_parquet(out / "frames.parquet", index=False)
     stats.update(
@@ -303,8 +422,10 @@ def build_map(
             "mean_keypoints": float(n_keypoints.mean()),
         }
     )
+    # one camera: "camera" (what a query without its own is localized in); several: "cameras"
+    one = next(iter(entries.values())) if len(entries) == 1 else None
     info = {
-        "camera": intrinsics.to_dict(),
+        **({"camera": one} if one is not None else {"cameras": entries}),
         "features": conf,
         "features_name": conf_name(c["features"]),
         "matcher": matcher,
@@ -379,7 +500,7 @@ class SfMMaps(Mapping):
 def build_maps(
     frames: pd.DataFrame,
     root: str | Path,
-    intrinsics: Intrinsics,
+    cameras: Intrinsics | Mapping[str, Mapping],
     out: str | Path,
     features: str | list | dict,
     **build: Any,
@@ -393,6 +514,6 @@ def build_maps(
     for name, conf in confs.items():
         label = f"{build.get('name', 'map')} ({name})"  # what messages and bars call this map
         options = {**build, "features": conf, "name": label}
-        reports[name] = build_map(frames, root, intrinsics, out / name, **options)
+        reports[name] = build_map(frames, root, cameras, out / name, **options)
     (out / MAPS_INDEX).write_text(json.dumps({"maps": list(confs)}, indent=1))
     return reports

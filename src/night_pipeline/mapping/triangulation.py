@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -57,22 +57,40 @@ def cam_from_world(centre: np.ndarray, rotation_wc: np.ndarray):
     return pycolmap.Rigid3d(pycolmap.Rotation3d(R_cw), -R_cw @ np.asarray(centre, float))
 
 
-def reference_reconstruction(
+def reference_reconstruction(  # noqa: PLR0913  (the images' names, poses, cameras, keypoints)
     names: list[str],
     centres: np.ndarray,
     rotations: np.ndarray,
-    intrinsics: Intrinsics,
+    cameras: Intrinsics | Mapping[str, Mapping],
     keypoints: Mapping[str, np.ndarray],
+    *,
+    image_cameras: Sequence[str] | None = None,
 ):
-    """A reconstruction of one camera and ``names`` registered at their known poses, each image
-    holding its keypoints (COLMAP pixel coordinates) and no 3-D point yet."""
+    """A reconstruction of ``names`` registered at their known poses, each image holding its
+    keypoints (COLMAP pixel coordinates) and no 3-D point yet. ``cameras``: one pinhole camera of
+    every image, or camera name → entry (any COLMAP model) with ``image_cameras`` naming each
+    image's; COLMAP's camera ids follow the sorted names."""
     import pycolmap
 
     rec = pycolmap.Reconstruction()
-    rec.add_camera_with_trivial_rig(colmap_camera(intrinsics))
-    for image_id, (name, c, r) in enumerate(zip(names, centres, rotations, strict=True), start=1):
+    if isinstance(cameras, Intrinsics):
+        rec.add_camera_with_trivial_rig(colmap_camera(cameras))
+        camera_ids = [1] * len(names)
+    else:
+        from night_pipeline.formats.colmap_model import colmap_camera as camera_of_entry
+
+        if image_cameras is None or len(image_cameras) != len(names):
+            raise ValueError("reference_reconstruction: cameras by name need image_cameras, one per image")
+        ids = {name: i for i, name in enumerate(sorted(cameras), start=1)}
+        for name, camera_id in ids.items():
+            entry = cameras[name]
+            rec.add_camera_with_trivial_rig(camera_of_entry(entry, camera_id, where=f"camera {name!r}"))
+        camera_ids = [ids[c] for c in image_cameras]
+    for image_id, (name, c, r, camera_id) in enumerate(
+        zip(names, centres, rotations, camera_ids, strict=True), start=1
+    ):
         kps = np.asarray(keypoints[name], np.float64).reshape(-1, 2)
-        image = pycolmap.Image(name=name, keypoints=kps, camera_id=1, image_id=image_id)
+        image = pycolmap.Image(name=name, keypoints=kps, camera_id=camera_id, image_id=image_id)
         rec.add_image_with_trivial_frame(image, cam_from_world(c, r))
     return rec
 

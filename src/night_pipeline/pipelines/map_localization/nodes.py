@@ -37,7 +37,13 @@ def localize_on_map(
     left out and every other input runs."""
     with_patches = patches is not None
     frames, inputs = plan_queries(
-        frame_index, data_split, converted_frames, sfm_maps, with_patches=with_patches, **params["queries"]
+        frame_index,
+        data_split,
+        converted_frames,
+        sfm_maps,
+        with_patches=with_patches,
+        cameras=raw_cameras,
+        **params["queries"],
     )
     sources = QuerySources(params["raw_root"], converted_frames, converted_patches, patches, raw_cameras)
     queries = build_queries(frames, inputs, sources)

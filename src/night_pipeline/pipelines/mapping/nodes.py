@@ -9,7 +9,7 @@ import tempfile
 import pandas as pd
 
 from night_pipeline.mapping.sfm_from_images import TooFewRegistered, reconstruct_maps
-from night_pipeline.mapping.sfm_map import SfMMaps, build_maps, map_camera
+from night_pipeline.mapping.sfm_map import SfMMaps, build_maps, map_cameras
 from night_pipeline.stages import StageSkipped, posed, require
 
 
@@ -37,7 +37,7 @@ def build_day_maps(
             f"(it has {sorted(frame_index['traversal'].unique())})"
         )
     frames = frames.iloc[:: int(params.get("stride", 1))]
-    camera = map_camera(frames, raw_cameras, traversal)
+    cameras = map_cameras(frames, raw_cameras, traversal)
     # the plan's method; a plan without one (older runs): from the frames' poses
     method = stage_plan["mapping"].get("method") or (
         "triangulation" if posed(frames).all() else "sfm_from_images"
@@ -47,17 +47,29 @@ def build_day_maps(
     os.umask(umask)
     os.chmod(out, 0o777 & ~umask)  # mkdtemp's folder is private (0700); the maps are ordinary outputs
     if method == "sfm_from_images":
+        if len(cameras) != 1:
+            shutil.rmtree(out, ignore_errors=True)
+            raise ValueError(
+                f"mapping.sfm: a map from the images alone takes one camera; {traversal} has "
+                f"{len(cameras)} ({sorted(cameras)[:5]})"
+            )
         sfm = {k: v for k, v in (params.get("sfm") or {}).items() if k != "enabled"}
         try:
             reports = reconstruct_maps(
-                frames, params["raw_root"], out, params["features"], camera.to_dict(), name=traversal, **sfm
+                frames,
+                params["raw_root"],
+                out,
+                params["features"],
+                next(iter(cameras.values())),
+                name=traversal,
+                **sfm,
             )
         except TooFewRegistered as exc:
             shutil.rmtree(out, ignore_errors=True)
             raise StageSkipped("mapping", f"SfM from the images of {traversal!r} failed: {exc}") from exc
     else:
         reports = build_maps(
-            frames, params["raw_root"], camera, out, params["features"], name=traversal, **params["build"]
+            frames, params["raw_root"], cameras, out, params["features"], name=traversal, **params["build"]
         )
     first = next(iter(reports.values()))
     return SfMMaps(out), {"traversal": traversal, **first, "maps": reports}
