@@ -111,6 +111,10 @@ def _ordered_map(
         with pool_context().Pool(int(workers)) as pool:
             yield from _windowed(lambda chunk: pool.apply_async(_apply, (fn, chunk)).get, items, chunksize,
                                  2 * int(workers), tick)
+            # every result is in: let the workers exit by themselves (the with block's terminate
+            # sends SIGTERM, on which pycolmap's glog handler prints a stack trace in each worker)
+            pool.close()
+            pool.join()
     finally:
         cv2.setNumThreads(threads)
 

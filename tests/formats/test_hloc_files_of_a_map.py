@@ -52,6 +52,42 @@ def test_a_maps_hloc_files_triangulate_to_its_own_points(wall_map, tmp_path):
     assert rec.num_points3D() == sfm.reconstruction.num_points3D() == stats["points3D"]
 
 
+def test_a_query_localized_from_its_exported_files_as_hloc_would_gets_the_projects_pose(
+    wall_map, wall_scene, wall, tmp_path
+):
+    """hloc's localize_sfm on the exported files — the query's matches to its retrieved map
+    frames, through each map keypoint's 3-D point, into pycolmap's absolute pose — gives the pose
+    the project's own localization gives."""
+    from night_pipeline.mapping.localize import estimate_pose
+
+    sfm, _ = wall_map
+    out = tmp_path / "hloc"
+    query = wall.frame_table(wall_scene["root"], wall_scene["texture"], [3.5], "query_hloc").iloc[0]
+    path = wall_scene["root"] / query["path"]
+    assert main([str(sfm.path), str(out), "--queries", str(path), "--k", "3"]) == 0
+    name = path.name
+    pairs = read_pairs(out / "pairs-query.txt")
+    assert [a for a, _ in pairs] == [name] * 3
+    q = read_features(out / "features.h5", [name])[name]
+    images = {image.name: image for image in sfm.reconstruction.images.values()}
+    found = set()
+    for _, fid in pairs:
+        m, _ = read_matches(out / "matches-query.h5", name, fid)
+        points2D = images[fid].points2D
+        found |= {(int(i), points2D[int(j)].point3D_id) for i, j in m if points2D[int(j)].has_point3D()}
+    q_idx, p_ids = (np.array(v) for v in zip(*sorted(found), strict=True))
+    xyz = np.array([sfm.reconstruction.points3D[int(i)].xyz for i in p_ids])
+    pose = {"max_error_px": 8.0, "min_matches": 8, "min_inliers": 8}
+    from_files = estimate_pose(to_colmap(q.points[q_idx]), xyz, sfm, **pose)
+    centre = (float(query["x"]), float(query["y"]), float(query["z"]))
+    (own,) = localize_query(Query(query["frame_id"], "day as is", None, centre, path=str(path)), sfm,
+                            retrievals=["global"], k=3, pose=pose)  # fmt: skip
+    assert own["status"] == from_files.status == "localized"
+    assert own["inliers"] == from_files.inliers
+    assert np.allclose([own[c] for c in ("x", "y", "z", "qw", "qx", "qy", "qz")], from_files.pose, atol=1e-9)
+    assert np.linalg.norm(np.array(from_files.pose[:3]) - centre) < 0.05
+
+
 def test_an_old_map_without_its_matches_is_named(wall_map, tmp_path):
     import shutil
 

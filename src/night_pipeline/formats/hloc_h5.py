@@ -274,16 +274,61 @@ def export_map(map_dir: str | os.PathLike, out: str | os.PathLike) -> dict:
     return {"images": len(ids), "pairs": len(read_pairs(out / "pairs-db.txt"))}
 
 
+def export_queries(
+    map_dir: str | os.PathLike, images: Mapping[str, str | os.PathLike], out: str | os.PathLike, k: int = 20
+) -> dict:
+    """Query images' inputs for hloc's ``localize_sfm.py`` under ``out``, beside :func:`export_map`'s
+    files: each image's features with the map's own configuration (added to ``features.h5`` under
+    its name), its ``k`` map frames of most similar global descriptor (``pairs-query.txt``, the
+    map's own retrieval) and their matches with the map's matcher (``matches-query.h5``): the
+    2-D–3-D matches :func:`~night_pipeline.mapping.localize.matches_2d3d` forms from them.
+    ``images``: name → image path. Returns what it wrote (counts)."""
+    from night_pipeline.frames import read_frame
+    from night_pipeline.mapping.features import extract
+    from night_pipeline.mapping.localize import MATCH_DEFAULTS, retrieve
+    from night_pipeline.mapping.matching import match_features
+    from night_pipeline.mapping.sfm_map import SfMMap
+    from night_pipeline.pairing.retrieval import global_descriptor
+
+    sfm, out = SfMMap(map_dir), Path(out)
+    if not (out / "features.h5").is_file():
+        raise ValueError(f"{out}: no features.h5 of the map: run export_map first")
+    features = read_features(out / "features.h5")
+    clash = sorted(set(images) & set(features))
+    if clash:
+        raise ValueError(f"{out}/features.h5: query names {clash[:5]} are map images' names already")
+    pairs, matches = [], {}
+    for name, path in images.items():
+        image = read_frame(path)
+        features[name] = extract(image, sfm.info["features"], name=path)
+        for fid in retrieve(sfm, global_descriptor(image, **sfm.info["retrieval"]), k):
+            pairs.append((name, fid))
+            matches[(name, fid)] = match_features(
+                features[name], features[fid], sfm.info["features"], **MATCH_DEFAULTS
+            )
+    write_features(out / "features.h5", features, {n: f.image_size for n, f in features.items()})
+    write_pairs(out / "pairs-query.txt", pairs)
+    write_matches(out / "matches-query.h5", matches, {n: len(f.points) for n, f in features.items()})
+    return {"queries": len(images), "pairs": len(pairs)}
+
+
 def main(argv: Iterable[str] | None = None) -> int:
-    """``python -m night_pipeline.formats.hloc_h5 <map folder> <out>``: :func:`export_map`."""
+    """``python -m night_pipeline.formats.hloc_h5 <map folder> <out> [--queries <image> ...]
+    [--k 20]``: :func:`export_map`, then :func:`export_queries` of the images given (each named
+    by its file name)."""
     import argparse
 
     parser = argparse.ArgumentParser(prog="python -m night_pipeline.formats.hloc_h5")
     parser.add_argument("map_dir", type=Path, help="a map folder (06_models/day_maps/<features>)")
     parser.add_argument("out", type=Path, help="where to write features.h5, pairs-db.txt, matches.h5")
+    parser.add_argument("--queries", type=Path, nargs="*", default=[], help="query images to add")
+    parser.add_argument("--k", type=int, default=20, help="map frames retrieved per query")
     args = parser.parse_args(None if argv is None else list(argv))
     said = export_map(args.map_dir, args.out)
     print(f"{args.out}: features of {said['images']} images, {said['pairs']} pairs, their matches")
+    if args.queries:
+        said = export_queries(args.map_dir, {q.name: q for q in args.queries}, args.out, args.k)
+        print(f"{args.out}: {said['queries']} queries, {said['pairs']} query pairs, their matches")
     return 0
 
 
