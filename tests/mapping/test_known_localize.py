@@ -74,7 +74,7 @@ def test_a_map_frame_is_matched_once_per_query_across_retrievals(monkeypatch):
 
 
 def test_an_unknown_match_setting_is_named():
-    with pytest.raises(Exception, match=r"map_localization\.localize\.match"):
+    with pytest.raises(Exception, match=r"\bmap_localization\.localize\.match\b"):
         matches_2d3d(QUERY, _map(), ["a"], ratio_test=0.7)
 
 
@@ -124,7 +124,7 @@ def test_each_failure_keeps_its_reason_and_its_match_count(monkeypatch):
 
 def test_a_bad_pose_setting_and_a_bad_query_camera_are_named():
     pixels, world = _correspondences(12)
-    with pytest.raises(Exception, match=r"map_localization\.localize\.pose"):
+    with pytest.raises(Exception, match=r"\bmap_localization\.localize\.pose\b"):
         localize.estimate_pose(pixels, world, _CAMERA, max_reprojection_px=4.0)
     no_k = {"model": "SIMPLE_RADIAL", "width": 640, "height": 480, "f": 500.0, "cx": 320.0, "cy": 240.0}
     with pytest.raises(ValueError, match=r"^query: a SIMPLE_RADIAL camera needs \['k'\]"):
@@ -139,3 +139,12 @@ def test_gps_prior_retrieval_without_the_maps_fixes_fails_as_without_the_querys(
     with_fix = localize.Query(frame["frame_id"], "day as is", None, centre, path=path, gps=(3.0, 0.0))
     (record,) = localize.localize_query(with_fix, sfm, None, retrievals=["gps_prior"], k=3)
     assert (record["status"], record["reason"], record["retrieved"]) == ("failed", localize.NO_GPS_FIX, "")
+
+
+def test_a_query_of_features_the_map_cannot_match_is_named(wall_map, wall_scene):
+    sfm, _ = wall_map
+    frame = wall_scene["frames"].iloc[3]
+    query = localize.Query(frame["frame_id"], "night as is", "orb", (0.0, 0.0, 0.0),
+                           path=str(wall_scene["root"] / frame["path"]))  # fmt: skip
+    with pytest.raises(ValueError, match=rf"query 'night as is' of {frame['frame_id']} has orb features"):
+        localize.localize_query(query, sfm, retrievals=["oracle"], k=3)

@@ -138,3 +138,17 @@ def test_a_named_set_naming_an_unknown_key_or_set_is_refused(quality):
     wide = {**quality, "traversals": [{**quality["traversals"][0], "heading_offset_deg": 40.0}]}
     with pytest.raises(spec.ParameterError, match=r"heading_offset_deg must be a number within \+-30"):
         spec.validate(wide)
+
+
+def test_conf_base_hard_is_quality_s_hard_set_on_the_demo_drive(quality):
+    """`kedro run --env base_hard`: conf/base's drive (its route, world and seed) rendered with
+    conf/quality's `hard` set on the traversals conf/base has, in a data folder of its own."""
+    base, base_hard = load_parameters("base")["synthetic"], load_parameters("base_hard")["synthetic"]
+    drive = spec.apply_named_set(base_hard)
+    spec.validate(drive)
+    hard = spec.apply_named_set({**quality, "named_set": "hard"})
+    by_name = {t["name"]: t for t in hard["traversals"]}
+    assert drive["traversals"] == [by_name[t["name"]] for t in base["traversals"]]
+    assert drive["lighting"] == hard["lighting"]
+    assert drive["world"] == base["world"] and drive["seed"] == base["seed"]
+    assert load_parameters("base_hard")["synthetic"]["named_set"] == "hard"
