@@ -81,6 +81,9 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
             "tests/mapping/test_map_geometry.py",
             "tests/mapping/test_known_parameters.py",
             "tests/mapping/test_map_cameras.py",
+            "tests/mapping/test_known_map_geometry.py",
+            "tests/mapping/test_features_learned.py",
+            "tests/test_known_cameras_and_headings.py",
         ],
     ),
 }
