@@ -112,7 +112,8 @@ def fit_translators(
     """Fit each enabled method on the first kind of data it fits on (``Translator.fits_on``) that
     this run has: paired training patches, whole aligned frame pairs, unpaired frames, or none.
 
-    ``run.patches`` is ``None`` for a drive without labels (no patches were cut). A method whose data
+    ``run.patches`` is ``None`` for a drive without labels (no patches were cut), and holds no
+    training patch when pairing verified no night frame of the train split. A method whose data
     the run lacks, or a learned one with fewer than ``data.min_training_images`` night training
     images, is left out with a log line (and is absent from the fitted methods). Returns the
     fitted methods and their per-epoch loss tables.
@@ -123,7 +124,9 @@ def fit_translators(
     data = params.get("data", {})
     minimum = checks.integer("translation.data.min_training_images", data.get("min_training_images", 1), 1)
     if patches is not None and not (patches["split"] == "train").any():
-        raise ValueError("patches holds no training patch: nothing to fit (see patches_report.json)")
+        # e.g. pairing verified no night frame (conf/base_hard): the patch methods are left out
+        # below and every other method is still fitted, so the map localizes their inputs
+        logger.warning("translation: patches holds no training patch (see patches_report.json)")
     cache: dict[str, tuple[list, list]] = {}
     translators, losses = {}, {}
     for name in params["enabled"]:

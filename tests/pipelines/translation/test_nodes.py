@@ -111,12 +111,24 @@ def test_every_method_is_fitted_on_its_data_and_converts_the_test_set(tmp_path):
     plt.close(fig)
 
 
-def test_fitting_without_training_patches_is_a_clear_error(tmp_path):
+def test_without_training_patches_the_patch_methods_are_left_out_and_the_others_still_convert(
+    tmp_path, caplog
+):
+    """conf/base_hard: pairing verified no night frame, so no patch pair; the map must still get
+    the inputs that need none (CLAHE, and the tone curve fitted on whole frame pairs)."""
     patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
-    with pytest.raises(ValueError, match="no training patch"):
-        fit_translators(
-            patches.assign(split="test"), pairs, frame_pairs, frame_index, split, _params(tmp_path, ["clahe"])
-        )
+    patches = patches.assign(split="test")
+    params = _params(tmp_path, ["patch_pix2pix", "histogram_matching", "clahe"])
+    with caplog.at_level("WARNING"):
+        translators, losses = fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
+    assert set(translators) == {"histogram_matching", "clahe"}
+    assert losses == {}
+    assert "no training patch" in caplog.text
+    assert "patch_pix2pix left out" in caplog.text
+    assert not (tmp_path / "ckpt" / "patch_pix2pix").exists()
+    cp, cf = convert_test_set(translators, patches, pairs, frame_pairs, frame_index, split, params)
+    assert set(cf) == {f"{m}/n{i}" for m in translators for i in range(4)}  # every frame has test patches
+    assert {k.split("/")[0] for k in cp} == {"histogram_matching", "clahe"}
 
 
 class _Spy:
