@@ -86,6 +86,45 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
             "tests/test_known_cameras_and_headings.py",
         ],
     ),
+    "mapping_queries": (
+        [f"{PKG}/mapping/queries.py"],
+        [
+            "tests/mapping/test_queries.py",
+            "tests/mapping/test_query_cameras.py",
+            "tests/mapping/test_map_localization.py",
+            "tests/pipelines/map_localization",
+        ],
+    ),
+    "mapping_map": (
+        [f"{PKG}/mapping/sfm_map.py", f"{PKG}/mapping/triangulation.py"],
+        [
+            "tests/mapping/test_map_geometry.py",
+            "tests/mapping/test_known_parameters.py",
+            "tests/mapping/test_map_cameras.py",
+            "tests/mapping/test_features_maps.py",
+            "tests/test_known_cameras_and_headings.py",
+            "tests/formats/test_poses_file.py",
+            "tests/formats/test_hloc_files_of_a_map.py",
+            "tests/datasets/test_sfm_map_dataset.py",
+            "tests/pipelines/mapping/test_nodes.py",
+        ],
+    ),
+    "mapping_features": (
+        [f"{PKG}/mapping/features.py", f"{PKG}/mapping/learned.py"],
+        [
+            "tests/mapping/test_features_learned.py",
+            "tests/mapping/test_features_maps.py",
+            "tests/mapping/test_known_parameters.py",
+            "tests/mapping/test_known_localize.py",
+            "tests/formats/test_hloc_h5.py",
+            "tests/pairing/test_pairing_verify_features.py",
+            "tests/evaluation/test_known_matching.py",
+        ],
+    ),
+    "mapping_sfm_from_images": (
+        [f"{PKG}/mapping/sfm_from_images.py"],
+        ["tests/mapping/test_sfm_from_images.py", "tests/pipelines/mapping/test_sfm_node.py"],
+    ),
 }
 
 # the block of pyproject.toml this script rewrites in the exported copy

@@ -130,10 +130,15 @@ def score_patches(
 ) -> pd.DataFrame:
     """Per test patch and method (the night input included): ORB counts against the true day
     patch (thesis-style, alignment-verified, RANSAC), keypoints, the same counts against the day
-    patch of another sign (the chance floor), and SSIM, PSNR and MAE."""
+    patch of another sign (the chance floor), and SSIM, PSNR and MAE. Left out (``StageSkipped``)
+    when there is no test patch."""
     test = patches[patches["split"] == "test"].reset_index(drop=True)
-    if test.empty:
-        raise ValueError("patches holds no test patch: nothing to evaluate (see patches_report.json)")
+    if test.empty:  # the data's answer (pairing verified none of the signs' night frames), not a fault
+        raise StageSkipped(
+            "patch_matching",
+            f"patches holds no test patch ({len(patches)} patch pair(s) cut in all; see "
+            "patches_report.json: a patch is cut only from a night frame pairing verified)",
+        )
     methods = by_method(converted_patches)
     rng = np.random.default_rng(int(params["seed"]))
     jobs = []

@@ -84,6 +84,17 @@ def test_every_test_patch_is_scored_for_every_method(data):
         score_patches({k: v for k, v in data[2].items() if k != "clahe/p5"}, data[0], data[1], PARAMS)
 
 
+def test_no_test_patch_leaves_the_patch_scores_out_with_the_count(data):
+    """conf/base_hard: pairing verified no night frame, so every patch pair is training or none;
+    the stage is left out (the runner runs the map localization still), not failed."""
+    from night_pipeline.stages import StageSkipped
+
+    pairs, patches, converted, _ = data
+    with pytest.raises(StageSkipped, match=rf"no test patch \({len(patches)} patch pair\(s\) cut") as skipped:
+        score_patches(converted, pairs, patches.assign(split="train"), PARAMS)
+    assert skipped.value.gate == "patch_matching"
+
+
 def test_two_worker_processes_score_the_same_as_one(data):
     pairs, patches, converted, scores = data
     pd.testing.assert_frame_equal(score_patches(converted, pairs, patches, {**PARAMS, "workers": 2}), scores)
