@@ -88,6 +88,17 @@ def test_an_input_without_an_image_of_a_frame_is_a_query_that_says_why():
         ("clahe + signs", "patch_pix2pix converted no frame n2", "sift"),
     ]
     assert len({len(v) for k, v in by_frame.items() if k != "d0"}) == 1, "every input on every night frame"
+    # the patch method fitted nothing (conf/base_hard: no training patch): the composite is not
+    # the CLAHE frame with nothing pasted, it is a failure of that input on every frame
+    unfitted = query_inputs(
+        frames,
+        features="sift",
+        methods={"clahe": {"n0", "n1", "n2"}},
+        baselines={},
+        composites={"clahe + signs": {"frame": "clahe", "patches": "patch_pix2pix"}},
+    )
+    composite = [s for _, name, s, _ in unfitted if name == "clahe + signs"]
+    assert [s.why for s in composite] == ["patch_pix2pix converted no frame (not fitted)"] * 3
 
 
 def test_gps_fixes_become_metres_at_the_origin_and_a_frame_without_one_gets_none():

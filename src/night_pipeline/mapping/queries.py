@@ -94,7 +94,9 @@ class NotConverted:
 def _composite_source(fid: str, spec: Mapping[str, str], converted: Mapping[str, set[str]]):
     for role in ("frame", "patches"):
         method = spec[role]
-        if method in converted and fid not in converted[method]:
+        if method not in converted:  # not fitted (e.g. no training patch): pasting nothing is not it
+            return NotConverted(f"{method} converted no frame (not fitted)")
+        if fid not in converted[method]:
             return NotConverted(f"{method} converted no frame {fid}")
     return dict(spec)
 
@@ -270,6 +272,7 @@ def plan_queries(  # noqa: PLR0913  (data, not settings: the frames, split, imag
         if features is not None:
             check_matchable(features, m.info["features"], f"map_localization.queries.features (map {name})")
     per_method = split_converted_keys(converted_frames)
+    fitted = set(per_method)
     unknown = sorted(set().union(*per_method.values()) - set(frame_index["frame_id"]))
     if unknown:
         raise ValueError(
@@ -292,6 +295,11 @@ def plan_queries(  # noqa: PLR0913  (data, not settings: the frames, split, imag
             raise ValueError(
                 f"map_localization.composites.{name}: needs {{frame: <method>, patches: <method>}} "
                 f"with frame among {sorted(per_method)}, got {dict(spec)}"
+            )
+        if spec["patches"] in fitted and spec["patches"] not in per_method:
+            raise ValueError(
+                f"map_localization.composites.{name}: its patches method {spec['patches']!r} is left "
+                f"out by map_localization.methods {sorted(per_method)}; name it there too"
             )
     frames = select_query_frames(
         frame_index,

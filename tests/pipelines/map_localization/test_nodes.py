@@ -141,6 +141,8 @@ def test_the_composite_pastes_the_converted_patches_into_the_clahe_frame(wall_ma
 
 
 def test_converted_frames_of_another_size_fail_before_any_work(wall_map, scene, run_params):
+    from night_pipeline.mapping.queries import plan_queries
+
     sfm, _ = wall_map
     converted = dict(scene["converted"])
     converted["clahe/night_1_00000"] = np.zeros((120, 160), np.uint8)
@@ -170,6 +172,9 @@ def test_converted_frames_of_another_size_fail_before_any_work(wall_map, scene, 
             scene["patches"],
             params,
         )
+    params["queries"]["methods"] = ["clahe"]  # the composite's patches method filtered out
+    with pytest.raises(ValueError, match=r"patches method 'patch_pix2pix' is left out by map_localization"):
+        plan_queries(scene["frame_index"], scene["split"], scene["converted"], sfm, **params["queries"])
 
 
 def test_the_stride_keeps_every_nth_query_frame_per_traversal(wall_map, scene, run_params):
