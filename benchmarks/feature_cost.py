@@ -53,7 +53,7 @@ sys.path.insert(0, str(ROOT))
 from night_pipeline.frames import read_frame  # noqa: E402
 from night_pipeline.mapping.features import CONFS, extract  # noqa: E402
 from night_pipeline.mapping.matching import match_features  # noqa: E402
-from night_pipeline.mapping.sfm_map import SfMMap, build_map, build_maps, map_camera, poses_of  # noqa: E402
+from night_pipeline.mapping.sfm_map import SfMMap, build_map, build_maps, map_cameras, poses_of  # noqa: E402
 
 
 def _cpu() -> float:
@@ -344,7 +344,7 @@ def main() -> None:
             report = build_maps(
                 frames,
                 root,
-                map_camera(frames, cameras, "day_1"),
+                map_cameras(frames, cameras, "day_1"),
                 Path(tmp) / f"maps_{name}",
                 [name],
                 name="day_1",
@@ -402,7 +402,7 @@ def main_variants(args, started: float, load_before) -> None:
             "frames": day,
             "night": night,
             "root": root,
-            "intrinsics": map_camera(day, cameras, "day_1"),
+            "intrinsics": map_cameras(day, cameras, "day_1"),
             "mapping": mapping,
             "tmp": Path(tmp),
         }

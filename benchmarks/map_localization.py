@@ -35,7 +35,7 @@ from night_pipeline.frames import read_frame
 from night_pipeline.geometry import quaternion_to_rotation, rotation_angle_deg
 from night_pipeline.mapping import localize as loc
 from night_pipeline.mapping.features import extract
-from night_pipeline.mapping.sfm_map import SfMMap, build_map, map_camera
+from night_pipeline.mapping.sfm_map import SfMMap, build_map, map_cameras
 from night_pipeline.pairing.retrieval import global_descriptor
 
 RESULT = Path(__file__).resolve().parent / "results" / "map_localization.json"
@@ -93,7 +93,7 @@ def main() -> None:
     split = pd.read_parquet(data / "03_primary" / "data_split.parquet")
     cameras = json.loads((raw / "cameras.json").read_text())
     ref = frame_index[frame_index["traversal"] == "day_1"].sort_values("frame_id").head(args.map_frames)
-    intrinsics = map_camera(ref, cameras, "day_1")
+    intrinsics = map_cameras(ref, cameras, "day_1")
 
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
