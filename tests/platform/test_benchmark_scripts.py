@@ -1,30 +1,37 @@
 """Every benchmark script still imports what it uses from the package: a renamed function
 (``map_camera`` became ``map_cameras``) otherwise breaks a script nobody runs until its numbers
-are wanted. Imported in a subprocess each, without running ``main``."""
+are wanted. All imported in one subprocess (the imports are the cost), without running ``main``."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 BENCHMARKS = sorted((Path(__file__).resolve().parents[2] / "benchmarks").glob("*.py"))
 
+IMPORT_EACH = """
+import importlib.util, json, sys, traceback
+failed = {}
+for path in sys.argv[1:]:
+    try:
+        spec = importlib.util.spec_from_file_location("bench", path)
+        spec.loader.exec_module(importlib.util.module_from_spec(spec))
+    except Exception:
+        failed[path] = traceback.format_exc(limit=3)
+print(json.dumps(failed))
+"""
 
-def test_there_are_benchmark_scripts():
+
+def test_every_benchmark_script_imports():
     assert len(BENCHMARKS) >= 10
-
-
-@pytest.mark.parametrize("script", BENCHMARKS, ids=lambda p: p.stem)
-def test_the_benchmark_script_imports(script):
-    code = (
-        "import importlib.util, sys; "
-        f"spec = importlib.util.spec_from_file_location('bench', {str(script)!r}); "
-        "module = importlib.util.module_from_spec(spec); spec.loader.exec_module(module)"
-    )
     done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+        [sys.executable, "-c", IMPORT_EACH, *map(str, BENCHMARKS)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
     )
-    assert done.returncode == 0, done.stderr[-2000:]
+    failed = json.loads(done.stdout.strip().splitlines()[-1])
+    assert failed == {}, "\n".join(f"{Path(p).name}:\n{tb}" for p, tb in failed.items())
