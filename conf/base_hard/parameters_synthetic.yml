@@ -3,8 +3,8 @@ synthetic:
   # traversals: the day control and the night drive a lane (3.0 m) aside from the map's day_1 with
   # headings 4 and 5 degrees off the road, and the harsher night (half the ambient light and the
   # lamps' power, 0.7 of the exposure, twice the noise, a 4 px motion smear, veiling glare).
-  # Measured at b3eb5f0 (docs/results/base_hard_b3eb5f0/): pairing's ORB verification finds 5 of
-  # 301 night frames' day frames, so no patch pair exists and the run stops at the translation fit.
+  # Measured at 7e5efb4 (docs/results/base_hard_7e5efb4/): the day control localizes 1.00, no night
+  # input more than 0.03; pairing's ORB verification finds 5 of 301 night frames' day frames.
   named_set: hard
   named_sets:
     hard:
