@@ -90,7 +90,9 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
         [f"{PKG}/mapping/queries.py"],
         [
             "tests/mapping/test_queries.py",
+            "tests/mapping/test_known_queries.py",
             "tests/mapping/test_query_cameras.py",
+            "tests/mapping/test_map_cameras.py",
             "tests/mapping/test_map_localization.py",
             "tests/pipelines/map_localization",
         ],

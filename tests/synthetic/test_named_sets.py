@@ -152,3 +152,17 @@ def test_conf_base_hard_is_quality_s_hard_set_on_the_demo_drive(quality):
     assert drive["lighting"] == hard["lighting"]
     assert drive["world"] == base["world"] and drive["seed"] == base["seed"]
     assert load_parameters("base_hard")["synthetic"]["named_set"] == "hard"
+
+
+def test_conf_base_viewpoint_is_quality_s_viewpoint_set_on_the_demo_drive(quality):
+    """`kedro run --env base_viewpoint`: conf/base_hard's geometry with conf/base's night (one of
+    its two factors alone), in a data folder of its own."""
+    base = load_parameters("base")["synthetic"]
+    drive = spec.apply_named_set(load_parameters("base_viewpoint")["synthetic"])
+    spec.validate(drive)
+    viewpoint = spec.apply_named_set({**quality, "named_set": "viewpoint"})
+    by_name = {t["name"]: t for t in viewpoint["traversals"]}
+    assert drive["traversals"] == [by_name[t["name"]] for t in base["traversals"]]
+    hard = spec.apply_named_set(load_parameters("base_hard")["synthetic"])
+    assert drive["traversals"] == hard["traversals"] and drive["lighting"] == base["lighting"]
+    assert drive["world"] == base["world"] and drive["seed"] == base["seed"]
