@@ -216,3 +216,16 @@ def test_a_composite_pastes_this_frame_s_test_patches_only():
     expected = np.zeros((24, 32), np.uint8)
     expected[0:4, 0:4] = 200
     assert np.array_equal(out, expected)
+
+
+def test_maps_of_other_cameras_and_no_map_are_refused_by_name():
+    frame_index, split = _drive()
+    other = {"cam0": {**CAMERA, "params": [31.0, 31.0, 16.0, 12.0]}}
+    with pytest.raises(
+        ValueError,
+        match=r"the maps' cameras differ \(orb: 1 camera\(s\), e.g. \{'cam0': \{.*31.0.*\}\}, sift: 1 "
+        r"camera\(s\), e.g. \{'cam0': \{.*30.0.*\}\}\)",
+    ):
+        plan_queries(frame_index, split, {}, {"sift": _map(), "orb": _map("orb", other)})
+    with pytest.raises(ValueError, match=r"no map to localize against \(sfm_maps is empty\)"):
+        plan_queries(frame_index, split, {}, {})
