@@ -134,7 +134,8 @@ def test_map_frames_fixes_keep_the_map_s_rows_when_one_has_no_row_in_the_frame_i
 
 def test_queries_carry_the_features_they_are_given_and_the_baselines_their_own():
     frame_index, split = _drive()
-    sources = QuerySources("root", _converted("n0", "n1"))
+    no_patches = pd.DataFrame(columns=["patch_id", "night_frame_id", "split", "patch_x0", "patch_y0"])
+    sources = QuerySources("root", _converted("n0", "n1"), {}, no_patches)
     sift_maps = {"sift": _map("sift")}
 
     def features(**conf):
@@ -145,7 +146,8 @@ def test_queries_carry_the_features_they_are_given_and_the_baselines_their_own()
     assert own[("n0", "night as is")] is None and own[("n0", "night → clahe")] is None  # each map's own
     assert own[("n0", "night as is, sift_dark")] == resolve_conf("sift_dark")
     assert own[("n1", "night as is, sift_dark")] == resolve_conf("sift_dark")
-    given = features(features="sift_dark")
+    given = features(features="sift_dark", composites={"signs": {"frame": "clahe", "patches": "clahe"}})
+    assert given[("n0", "signs")] == resolve_conf("sift_dark")
     assert set(map(str, given.values())) == {str(resolve_conf("sift_dark"))}
     with pytest.raises(ValueError, match=r"queries.features \(map sift\) has orb features"):
         plan_queries(frame_index, split, {}, sift_maps, features="orb")
@@ -184,6 +186,13 @@ def test_raw_frames_are_checked_against_their_own_camera_or_the_map_s():
         q.frame_id: q.camera for q in build_queries(frames, inputs, QuerySources("root", {}, cameras=cameras))
     }
     assert camera == {"n0": CAMERA, "n1": half}
+    # a frame whose camera is not known (NaN in the column) is taken with the map's
+    unknown = own.assign(camera=np.where(own["frame_id"] == "n1", None, own["camera"]), width=32)
+    frames, inputs = plan_queries(unknown, split, {}, {"sift": _map()}, cameras=cameras)
+    camera = {
+        q.frame_id: q.camera for q in build_queries(frames, inputs, QuerySources("root", {}, cameras=cameras))
+    }
+    assert camera == {"n0": CAMERA, "n1": None}  # None: the map's camera
     wrong = own.assign(width=np.where(own["frame_id"] == "n0", 16, own["width"]))
     with pytest.raises(ValueError, match=r"e.g. n0 is 16x24 px, its camera 'cam0' 32x24 px"):
         plan_queries(wrong, split, {}, {"sift": _map()}, cameras=cameras)
