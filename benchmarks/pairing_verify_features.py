@@ -42,12 +42,14 @@ def pairing_params(env: str, raw_root: Path) -> dict:
     return {**params, "raw_root": str(raw_root)}
 
 
-def right_among_verified(pairs: pd.DataFrame, truth: pd.DataFrame, frame_index: pd.DataFrame, params: dict):
+def right_among_verified(
+    pairs: pd.DataFrame, truth: pd.DataFrame, frame_index: pd.DataFrame, params: dict
+) -> int:
+    """How many verified pairs chose a right day frame (the ones patches would be cut from)."""
     verified = pairs[pairs["status"] == "verified"]
     if verified.empty:
-        return {"verified": 0, "right": 0}
-    metrics = evaluate_pairs(verified, verified, frame_index, truth, params)
-    return {"verified": len(verified), "right": metrics["truth"]["pipeline"]["correct"]}
+        return 0
+    return evaluate_pairs(verified, verified, frame_index, truth, params)["truth"]["pipeline"]["correct"]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -79,7 +81,7 @@ def main(argv: list[str] | None = None) -> None:
             "median_inliers_verified": metrics["median_inliers_verified"],
             "right_share": metrics["truth"]["pipeline"]["share"],
             "gps_baseline_right_share": metrics["truth"]["gps_baseline"]["share"],
-            **{f"{k}_of_verified": v for k, v in right_among_verified(pairs, truth, subset, params).items()},
+            "right_of_verified": right_among_verified(pairs, truth, subset, params),
             "wall_s_per_night_frame": round(wall / len(pairs), 3),
             "cpu_s_per_night_frame": round(cpu / len(pairs), 3),
         }
