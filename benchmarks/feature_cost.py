@@ -213,15 +213,15 @@ def measure_variant(name: str, spec: dict, drive: dict, *, k: int, n_queries: in
     from night_pipeline.geometry import quaternion_to_rotation
     from night_pipeline.mapping.localize import estimate_pose, matches_2d3d, retrieve_nearest
 
-    frames, night, root, intrinsics, mapping, tmp = (
-        drive[key] for key in ("frames", "night", "root", "intrinsics", "mapping", "tmp")
+    frames, night, root, map_cams, mapping, tmp = (
+        drive[key] for key in ("frames", "night", "root", "cameras", "mapping", "tmp")
     )
     conf = spec["conf"]
     build = {**mapping["build"], "workers": 1, "progress": False, "min_points": 1}
     build["pairs"] = {**build["pairs"], "max_pairs_per_frame": int(spec["pairs"])}
     extract(np.zeros((64, 64), np.uint8), conf)  # the model and its weights, outside the timings
     t_cpu, t_wall = _cpu(), time.time()
-    report = build_map(frames, root, intrinsics, tmp / f"variant_{name}", features=conf, name=name, **build)
+    report = build_map(frames, root, map_cams, tmp / f"variant_{name}", features=conf, name=name, **build)
     map_cpu = _cpu() - t_cpu
     sfm = SfMMap(tmp / f"variant_{name}")
     match = mapping["build"]["matcher"]
@@ -402,7 +402,7 @@ def main_variants(args, started: float, load_before) -> None:
             "frames": day,
             "night": night,
             "root": root,
-            "intrinsics": map_cameras(day, cameras, "day_1"),
+            "cameras": map_cameras(day, cameras, "day_1"),
             "mapping": mapping,
             "tmp": Path(tmp),
         }
