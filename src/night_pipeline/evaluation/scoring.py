@@ -251,7 +251,7 @@ def _table(scores: pd.DataFrame, params: dict, group_col: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _feature_columns(scores: pd.DataFrame) -> list[str]:
+def feature_columns(scores: pd.DataFrame) -> list[str]:
     """The configurations scored beside ORB, in the order of their columns."""
     return [
         c[: -len("_ransac_inliers")]
@@ -265,7 +265,7 @@ def _feature_columns(scores: pd.DataFrame) -> list[str]:
 def _feature_intervals(s: pd.DataFrame, group_col: str, resampling: Resampling, chance: bool) -> dict:
     """Each configuration's counts (means with intervals resampled by ``group_col``)."""
     row = {}
-    for name in _feature_columns(s):
+    for name in feature_columns(s):
         for m in FEATURE_COUNTS + (CHANCE_COUNTS if chance else []):
             col = f"{name}_{m}"
             mean, lo, hi = grouped_bootstrap_ci(s[col].to_numpy(), s[group_col].to_numpy(), resampling)
@@ -315,7 +315,7 @@ def _markdown(table: pd.DataFrame, title: str, proposed: str) -> str:
 def _features_markdown(table: pd.DataFrame, ci) -> list[str]:
     """A table per configuration scored beside ORB (none when only ORB was)."""
     lines = []
-    for name in _feature_columns(table):
+    for name in feature_columns(table):
         lines += [
             "",
             f"## {name} (beside the thesis's ORB)",

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from night_pipeline import stages
+from night_pipeline.evaluation.scoring import feature_columns
 from night_pipeline.reporting import summary
 from night_pipeline.reporting.html import frame_table, image_tag, metrics_table, page, section
 
@@ -49,6 +50,15 @@ FRAME_COLUMNS = [
 MAP_COLUMNS = ["protocol", "features", "traversal", "retrieval", "input", "frames", "images", "failures",
                "median_translation_m", "median_translation_m_lo", "median_translation_m_hi",
                "median_rotation_deg"]
+
+
+def with_features(table: pd.DataFrame, columns: list[str], chance: bool) -> list[str]:
+    """``columns`` and, after them, each configuration's counts scored beside ORB
+    (``evaluation.features``: its RANSAC inliers with their interval, verified, and on patches
+    its chance floor)."""
+    counts = ["ransac_inliers", "ransac_inliers_ci_low", "ransac_inliers_ci_high", "aligned_matches"]
+    counts += ["chance_ransac_inliers"] if chance else []
+    return columns + [f"{name}_{c}" for name in feature_columns(table) for c in counts]
 
 
 def _fmt(value, digits: int = 2) -> str:
@@ -194,7 +204,11 @@ def build_report(params: dict, stage_plan: dict, results: StageResults) -> str:
         )
     )
     frames_part = "<h3>Whole frames</h3>" + (
-        frame_table(r.frame_matching_table, FRAME_COLUMNS, max_rows=200)
+        frame_table(
+            r.frame_matching_table,
+            with_features(r.frame_matching_table, FRAME_COLUMNS, chance=False),
+            max_rows=200,
+        )
         if r.frame_matching_table is not None
         else "<p>Left out — no night test frame has a verified day pair to score against "
         "(see the pairing section).</p>"
@@ -268,7 +282,9 @@ def _matching_section(on: str, r: StageResults, frames_part: str) -> str:
         "Matching",
         f"evaluation ran {on}; " + "; ".join(said) + ".",
         "<h3>Patches (the thesis's Table 3, counted honestly), per protocol</h3>"
-        + frame_table(r.matching_table, MATCHING_COLUMNS, max_rows=200)
+        + frame_table(
+            r.matching_table, with_features(r.matching_table, MATCHING_COLUMNS, chance=True), max_rows=200
+        )
         + metrics_table(verdicts or {})
         + image_tag(r.verified_counts, "verified counts")
         + image_tag(r.patch_grid, "patches")

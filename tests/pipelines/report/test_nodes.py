@@ -305,3 +305,32 @@ def test_the_map_section_describes_every_map_and_its_own_features():
     inputs["map_report"] = sift
     ran = build_report(**inputs).split("<h2>Map localization</h2>")[1].split("</p>")[0]
     assert "one 3-D map of day_1" in ran and "9539 points" in ran
+
+
+def test_learned_feature_counts_scored_beside_orb_are_in_both_matching_tables():
+    inputs = _inputs()
+    learned = {
+        "aliked_nn_fast_ransac_inliers": [61.25, 95.5, 7.0, 8.0, 9.0, 10.0, 11.0],
+        "aliked_nn_fast_ransac_inliers_ci_low": 1.0,
+        "aliked_nn_fast_ransac_inliers_ci_high": 200.0,
+        "aliked_nn_fast_aligned_matches": 40.0,
+        "aliked_nn_fast_chance_ransac_inliers": 3.375,
+        "aliked_nn_fast_chance_aligned_matches": 2.0,
+    }
+    inputs["matching_table"] = inputs["matching_table"].assign(**learned)
+    frames = inputs["frame_matching_table"]
+    inputs["frame_matching_table"] = frames.assign(
+        aliked_nn_fast_ransac_inliers=433.5,
+        aliked_nn_fast_ransac_inliers_ci_low=400.0,
+        aliked_nn_fast_ransac_inliers_ci_high=470.0,
+        aliked_nn_fast_aligned_matches=300.0,
+    )
+    page = build_report(**inputs)
+    patches = page.split("<h3>Patches")[1].split("<h3>Whole frames</h3>")[0]
+    whole = page.split("<h3>Whole frames</h3>")[1].split("</table>")[0]
+    for column in ("aliked_nn_fast_ransac_inliers", "aliked_nn_fast_chance_ransac_inliers"):
+        assert f"<th>{column}</th>" in patches
+    assert "95.5" in patches and "3.375" in patches
+    assert "<th>aliked_nn_fast_ransac_inliers</th>" in whole and "433.5" in whole
+    # frames have no chance floor: no such column is asked for
+    assert "chance" not in whole
