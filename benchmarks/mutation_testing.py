@@ -109,6 +109,7 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
             "tests/formats/test_hloc_files_of_a_map.py",
             "tests/datasets/test_sfm_map_dataset.py",
             "tests/pipelines/mapping/test_nodes.py",
+            "tests/mapping/test_known_map.py",
         ],
     ),
     "mapping_features": (

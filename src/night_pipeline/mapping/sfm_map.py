@@ -331,8 +331,13 @@ def build_map(
     pairs = {**BUILD_DEFAULTS["pairs"], **(c["pairs"] or {}), **(conf.get("map_pairs") or {})}
     retrieval, max_epipolar_px = dict(c["retrieval"] or {}), c["max_epipolar_px"]
     frames = frames.sort_values("frame_id").reset_index(drop=True)
-    if len(frames) < 2:
-        raise ValueError(f"mapping: {name} has {len(frames)} frame(s); a map needs at least 2")
+    # COLMAP's triangulator ignores tracks of two views (as in hloc's triangulation): two frames
+    # give no point
+    if len(frames) < 3:
+        raise ValueError(
+            f"mapping: {name} has {len(frames)} frame(s); a map needs at least 3 (COLMAP's "
+            "triangulator keeps no point seen by two frames only)"
+        )
     centres, rotations = poses_of(frames)
     camera_of, entries = frame_cameras(frames, cameras)
     files = [f"{i:06d}.npz" for i in range(len(frames))]
