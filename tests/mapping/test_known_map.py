@@ -153,13 +153,18 @@ def test_every_build_setting_reaches_what_it_configures_and_map_json(four_frames
     assert loose["verified_matches"] > stats["verified_matches"]
 
 
-def test_a_map_of_four_frames_is_built_and_of_two_is_refused_by_name(wall_scene, wall, tmp_path):
+def test_a_map_of_three_frames_is_built_and_of_two_is_refused_by_name(wall_scene, wall, tmp_path):
     """COLMAP's triangulator ignores two-view tracks: two frames give no point, so they are refused
     before any feature is extracted, three are the fewest a map is built of."""
     three = wall_scene["frames"].iloc[[2, 3, 4]]
     stats = build_map(three, wall_scene["root"], wall.INTRINSICS, tmp_path / "three", features=wall.FAST_SIFT,
                       min_points=10, progress=False)  # fmt: skip
     assert stats["frames"] == 3 and stats["registered_frames"] == 3 and stats["points3D"] >= 100
+    # built again into the same folder (a user's rerun): replaced, the same map
+    again = build_map(three, wall_scene["root"], wall.INTRINSICS, tmp_path / "three", features=wall.FAST_SIFT,
+                      min_points=10, progress=False)  # fmt: skip
+    again.pop("seconds")
+    assert again == {k: v for k, v in stats.items() if k != "seconds"}
     with pytest.raises(ValueError, match=r"mapping: night_9 has 2 frame\(s\); a map needs at least 3"):
         build_map(three.iloc[:2], wall_scene["root"], wall.INTRINSICS, tmp_path / "two", name="night_9")
     assert not (tmp_path / "two").exists()
