@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import pickle
 import shutil
 
 import cv2
@@ -97,6 +98,10 @@ def test_the_maps_own_pairs_and_matches_files_hold_its_verified_matches(wall_map
             assert len(np.unique(m[:, 0])) == len(m) == len(np.unique(m[:, 1]))
             assert m[:, 0].max() < len(images[a].points2D) and m[:, 1].max() < len(images[b].points2D)
     assert total == stats["verified_matches"] > 0
+    with_matches = sum(len(read_matches(sfm.path / "matches.h5", a, b)[0]) > 0 for a, b in pairs)
+    assert stats["pairs_with_verified_matches"] == with_matches and stats["frames"] == len(names) == 9
+    assert stats["mean_keypoints"] == pytest.approx(sfm.frames["keypoints"].mean())
+    assert stats["features"] == "sift (custom)" and stats["name"] == "day_1"
 
 
 def test_hlocs_matches_file_keeps_each_keypoints_first_match_in_order(tmp_path):
@@ -140,6 +145,8 @@ def test_every_build_setting_reaches_what_it_configures_and_map_json(four_frames
     assert info["matcher"] == {"ratio": 0.6, "mutual": True}
     assert info["pairs"]["max_pairs_per_frame"] == 1
     assert info["retrieval"] == {"size": [64, 48], "cells": 4}
+    assert info["features_name"] == "sift (custom)" and info["features"]["max_keypoints"] == 1500
+    assert info["statistics"] == {k: v for k, v in stats.items() if k != "seconds"}
     centres, rotations = poses_of(four_frames)
     assert stats["pairs"] == len(pairs_from_poses(centres, rotations, max_pairs_per_frame=1)) < 4 * 3 / 2
     descriptors = np.load(tmp_path / "m" / "retrieval.npy")
@@ -161,10 +168,15 @@ def test_a_map_of_three_frames_is_built_and_of_two_is_refused_by_name(wall_scene
                       min_points=10, progress=False)  # fmt: skip
     assert stats["frames"] == 3 and stats["registered_frames"] == 3 and stats["points3D"] >= 100
     # built again into the same folder (a user's rerun): replaced, the same map
+    n = stats["points3D"]  # exactly min_points points is enough
     again = build_map(three, wall_scene["root"], wall.INTRINSICS, tmp_path / "three", features=wall.FAST_SIFT,
-                      min_points=10, progress=False)  # fmt: skip
+                      min_points=n, progress=False)  # fmt: skip
     again.pop("seconds")
     assert again == {k: v for k, v in stats.items() if k != "seconds"}
+    with pytest.raises(ValueError, match=rf"of night_8 has {n} 3-D points, fewer than min_points={n + 1} .*"
+                       r"check the traversal's poses, frames and mapping\.pairs"):  # fmt: skip
+        build_map(three, wall_scene["root"], wall.INTRINSICS, tmp_path / "short", features=wall.FAST_SIFT,
+                  min_points=n + 1, progress=False, name="night_8")  # fmt: skip
     with pytest.raises(ValueError, match=r"mapping: night_9 has 2 frame\(s\); a map needs at least 3"):
         build_map(three.iloc[:2], wall_scene["root"], wall.INTRINSICS, tmp_path / "two", name="night_9")
     assert not (tmp_path / "two").exists()
@@ -210,6 +222,7 @@ def test_a_map_rebuilt_in_place_is_reopened_not_served_from_the_cache(wall_map, 
     first = SfMMaps(maps)["sift"]
     assert len(first.frames) == len(sfm.frames)
     assert SfMMaps(maps)["sift"] is first  # opened once while unchanged
+    assert pickle.loads(pickle.dumps(SfMMaps(maps))).path == maps  # worker processes open it by path
     # the map rebuilt: fewer frames, a new map.json (written last, so its mtime marks the version)
     table = pd.read_parquet(maps / "sift" / "frames.parquet")
     table.iloc[:3].to_parquet(maps / "sift" / "frames.parquet", index=False)
@@ -246,3 +259,38 @@ def test_feature_confs_refuses_a_list_item_of_several_entries_and_an_empty_list(
         feature_confs([{"a": "sift", "b": "orb"}])
     with pytest.raises(ValueError, match=r"^mapping\.features names no feature configuration$"):
         feature_confs([])
+
+
+def test_each_sides_keypoints_are_undistorted_before_the_epipolar_check(tmp_path):
+    """Exact correspondences between a strongly distorted first view and a pinhole second view lie
+    on their epipolar lines only once the first view's keypoints are undistorted."""
+    from night_pipeline.formats.colmap_model import colmap_camera
+    from night_pipeline.mapping.features import LocalFeatures, save_features
+    from night_pipeline.mapping.matching import fundamental_from_poses
+    from night_pipeline.mapping.sfm_map import _match_map_pair
+
+    radial = {"model": "SIMPLE_RADIAL", "width": 320, "height": 240, "f": 250.0, "cx": 160.0, "cy": 120.0}
+    radial["k"] = -0.3
+    pin = {"model": "PINHOLE", "width": 320, "height": 240, "fx": 250.0, "fy": 250.0}
+    pin.update(cx=160.0, cy=120.0)
+    rng = np.random.default_rng(5)
+    X = np.c_[rng.uniform(-4, 4, 60), rng.uniform(-3, 3, 60), rng.uniform(8, 12, 60)]
+    turn = np.deg2rad(4.0)  # the second view turned about its vertical axis
+    r1 = np.array([[np.cos(turn), 0, np.sin(turn)], [0, 1, 0], [-np.sin(turn), 0, np.cos(turn)]])
+    poses = [(np.zeros(3), np.eye(3)), (np.array([1.0, 0.7, 0.0]), r1)]
+    extr, pix = [], []
+    for (c, r), entry in zip(poses, (radial, pin), strict=True):
+        P = np.c_[r.T, -r.T @ c]
+        camera = colmap_camera(entry)
+        in_cam = (P @ np.c_[X, np.ones(len(X))].T).T
+        extr.append(P)
+        pix.append((np.array([camera.img_from_cam(p) for p in in_cam]) - 0.5).astype(np.float32))
+    desc = rng.random((len(X), 128)).astype(np.float32)
+    (tmp_path / "features").mkdir()
+    for name, p in zip(("a.npz", "b.npz"), pix, strict=True):
+        save_features(tmp_path / "features" / name, LocalFeatures(p, desc))
+    K = [np.asarray(colmap_camera(e).calibration_matrix()) for e in (radial, pin)]
+    F = fundamental_from_poses(K[0], K[1], extr[0], extr[1])
+    options = {"out": tmp_path, "conf": "sift", "matcher": {"ratio": 0.8}, "max_epipolar_px": 0.5}
+    assert len(_match_map_pair(("a.npz", "b.npz", F, radial, None), **options)) == len(X)
+    assert len(_match_map_pair(("a.npz", "b.npz", F, None, None), **options)) < len(X) / 2
