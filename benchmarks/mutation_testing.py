@@ -122,6 +122,7 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
             "tests/formats/test_hloc_h5.py",
             "tests/pairing/test_pairing_verify_features.py",
             "tests/evaluation/test_known_matching.py",
+            "tests/mapping/test_known_features.py",
         ],
     ),
     "mapping_sfm_from_images": (
