@@ -294,3 +294,25 @@ def test_each_sides_keypoints_are_undistorted_before_the_epipolar_check(tmp_path
     options = {"out": tmp_path, "conf": "sift", "matcher": {"ratio": 0.8}, "max_epipolar_px": 0.5}
     assert len(_match_map_pair(("a.npz", "b.npz", F, radial, None), **options)) == len(X)
     assert len(_match_map_pair(("a.npz", "b.npz", F, None, None), **options)) < len(X) / 2
+
+
+def test_the_reference_model_of_named_cameras_needs_one_camera_per_image_and_names_a_bad_entry():
+    from night_pipeline.mapping.triangulation import reference_reconstruction
+
+    entry = {"model": "SIMPLE_RADIAL", "width": 80, "height": 60, "f": 70.0, "cx": 40.0, "cy": 30.0, "k": 0.0}
+    centres, rotations = np.zeros((2, 3)), np.stack([np.eye(3)] * 2)
+    keypoints = {"a": np.zeros((0, 2)), "b": np.zeros((0, 2))}
+    need = r"^reference_reconstruction: cameras by name need image_cameras, one per image$"
+    for image_cameras in (None, ["c1"]):
+        with pytest.raises(ValueError, match=need):
+            reference_reconstruction(["a", "b"], centres, rotations, {"c1": entry}, keypoints,
+                                     image_cameras=image_cameras)  # fmt: skip
+    rec = reference_reconstruction(["a", "b"], centres, rotations, {"c2": entry, "c1": entry}, keypoints,
+                                   image_cameras=["c2", "c1"])  # fmt: skip
+    # camera ids follow the sorted names: c1 is 1, c2 is 2
+    assert {i.name: i.camera_id for i in rec.images.values()} == {"a": 2, "b": 1}
+    bad = {k: v for k, v in entry.items() if k != "k"}
+    with pytest.raises(ValueError, match="camera 'c1'"):
+        reference_reconstruction(
+            ["a", "b"], centres, rotations, {"c1": bad}, keypoints, image_cameras=["c1", "c1"]
+        )
