@@ -58,7 +58,8 @@ def test_pycolmap_sift_gets_every_setting_of_its_configuration(monkeypatch):
     s = options.sift
     assert (s.max_num_features, s.first_octave, s.normalization) == (99, -1, pycolmap.Normalization.L1_ROOT)
     assert (s.peak_threshold, s.edge_threshold) == pytest.approx((0.004, 6.0))
-    assert points.shape == (0, 2) and desc.shape == (0, 128) and desc.dtype == np.float32
+    assert points.shape == (0, 2) and desc.shape == (0, 128)
+    assert points.dtype == desc.dtype == np.float32
     # the defaults: hloc's first octave 0 and COLMAP's edge threshold 10
     F._pycolmap_sift(gray, {"detector": "pycolmap_sift", "max_keypoints": 9, "peak_threshold": 0.01})
     assert (_SpyExtractor.seen[-1][0].sift.first_octave, _SpyExtractor.seen[-1][0].sift.edge_threshold) == (
@@ -73,6 +74,11 @@ def test_rootsift_of_an_empty_descriptor_is_uniform_not_nan():
     np.testing.assert_allclose(F.sift_to_rootsift(x), np.full((1, 4), 1e-3 / (2e-3 + 1e-6)), rtol=1e-9)
     # eps only keeps zeros finite: a real descriptor's value is the exact RootSIFT to 1e-6
     np.testing.assert_allclose(F.sift_to_rootsift(np.array([[1.0, 3.0]])), [[0.5, np.sqrt(0.75)]], atol=1e-6)
+    # zeros beside values: L1 first (4 + 12), the zeros clipped to eps after it, L2 last
+    eps = 1e-6
+    root = np.sqrt(np.array([4.0, eps, eps, 12.0]) / [16.0 + eps, 1.0, 1.0, 16.0 + eps])
+    expected = root / (np.linalg.norm(root) + eps)
+    np.testing.assert_allclose(F.sift_to_rootsift(np.array([[4.0, 0.0, 0.0, 12.0]])), [expected], rtol=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -136,10 +142,17 @@ class _Recorder:
     def __init__(self, **settings):
         self.settings = settings
         self.resizes = []
+        self.calls = []
         _Recorder.built.append(self)
 
     def eval(self):
         return self
+
+    def __call__(self, data):
+        import torch
+
+        self.calls.append(data)
+        return {"matches": [torch.tensor([[0, 1]])]}
 
     def extract(self, rgb, resize=None):
         import torch
@@ -208,3 +221,33 @@ def test_a_frame_is_resized_in_the_model_only_when_its_long_side_exceeds_resize_
     ((rgb_shape, passed),) = recorded.built[0].resizes
     assert rgb_shape == (3, *shape[:2]) and passed == resize
     assert points.dtype == desc.dtype == scores.dtype == np.float32 and points.shape == (0, 2)
+
+
+def test_lightglue_gets_float32_keypoints_descriptors_and_each_images_size(recorded):
+    import torch
+
+    matcher = {**F.LIGHTGLUE, "features": "aliked", "num_threads": 1}
+    f0 = F.LocalFeatures(np.array([[1.0, 2.0], [3.0, 4.0]]), np.ones((2, 128)), (640, 480))
+    f1 = F.LocalFeatures(np.array([[5.0, 6.0]]), np.zeros((1, 128)), (320, 240))
+    m = learned.match_lightglue(f0, f1, matcher)
+    assert m.tolist() == [[0, 1]] and m.dtype == np.int64
+    ((data,),) = [model.calls for model in recorded.built]
+    for key, f in (("image0", f0), ("image1", f1)):
+        side = data[key]
+        assert sorted(side) == ["descriptors", "image_size", "keypoints"]
+        assert side["keypoints"].dtype == side["descriptors"].dtype == torch.float32
+        assert side["keypoints"].shape == (1, len(f), 2) and side["descriptors"].shape == (1, len(f), 128)
+        assert side["image_size"].tolist() == [[float(f.image_size[0]), float(f.image_size[1])]]
+    # either side without keypoints: no match, and LightGlue is not run
+    none = F.LocalFeatures(np.empty((0, 2)), np.empty((0, 128)), (8, 8))
+    for pair in ((f0, none), (none, f0)):
+        empty = learned.match_lightglue(*pair, matcher)
+        assert empty.shape == (0, 2) and empty.dtype == np.int64
+    assert len(recorded.built[0].calls) == 1
+    # one keypoint a side is matched (not taken for none)
+    single = F.LocalFeatures(np.array([[5.0, 6.0]]), np.zeros((1, 128)), (32, 24))
+    assert learned.match_lightglue(single, single, matcher).tolist() == [[0, 1]]
+    with pytest.raises(
+        ValueError, match=r"^mapping: LightGlue needs each image's size; these features have none$"
+    ):
+        learned.match_lightglue(F.LocalFeatures(f0.points, f0.descriptors), f1, matcher)
