@@ -251,3 +251,24 @@ def test_lightglue_gets_float32_keypoints_descriptors_and_each_images_size(recor
         ValueError, match=r"^mapping: LightGlue needs each image's size; these features have none$"
     ):
         learned.match_lightglue(F.LocalFeatures(f0.points, f0.descriptors), f1, matcher)
+
+
+def test_a_textured_images_features_are_float32_points_with_its_size(wall):
+    image = wall.texture(0)[:200, :300]
+    for conf, dtype in (("sift", np.float32), ("orb", np.uint8)):
+        f = F.extract(image, conf)
+        assert len(f) > 50 and f.points.dtype == np.float32 and f.descriptors.dtype == dtype
+        assert f.image_size == (300, 200)
+
+
+def test_a_features_file_configuration_reads_the_images_entry_from_its_file(tmp_path):
+    from night_pipeline.formats.hloc_h5 import write_features
+
+    stored = F.LocalFeatures(
+        np.array([[3.0, 4.0], [10.0, 2.0]], np.float32), np.eye(2, 128, dtype=np.float32)
+    )
+    write_features(tmp_path / "features.h5", {"db/img.png": stored}, {"db/img.png": (64, 48)})
+    conf = {"detector": "hloc_h5", "path": str(tmp_path / "features.h5"), "descriptors": "float"}
+    f = F.extract(np.zeros((48, 64), np.uint8), conf, name="/data/images/db/img.png")
+    assert f.points.tolist() == [[3.0, 4.0], [10.0, 2.0]] and f.image_size == (64, 48)
+    np.testing.assert_array_equal(f.descriptors, stored.descriptors)
