@@ -273,5 +273,5 @@ def test_a_features_file_configuration_reads_the_images_entry_from_its_file(tmp_
     assert f.points.tolist() == [[3.0, 4.0], [10.0, 2.0]] and f.image_size == (64, 48)
     np.testing.assert_array_equal(f.descriptors, stored.descriptors)
     # the file's keypoints belong to a 64x48 image: another size is refused, not read
-    with pytest.raises(ValueError, match="64x48|64, 48"):
+    with pytest.raises(ValueError, match=r"db/img\.png was extracted from a 64x48 image, this one is 64x50"):
         F.extract(np.zeros((50, 64), np.uint8), conf, name="db/img.png")
