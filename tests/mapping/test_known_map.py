@@ -147,6 +147,13 @@ def test_every_build_setting_reaches_what_it_configures_and_map_json(four_frames
     assert info["retrieval"] == {"size": [64, 48], "cells": 4}
     assert info["features_name"] == "sift (custom)" and info["features"]["max_keypoints"] == 1500
     assert info["statistics"] == {k: v for k, v in stats.items() if k != "seconds"}
+    # the statistics map_report states, from the map's own files
+    pairs = read_pairs(tmp_path / "m" / "pairs.txt")
+    counts = [len(read_matches(tmp_path / "m" / "matches.h5", a, b)[0]) for a, b in pairs]
+    table = pd.read_parquet(tmp_path / "m" / "frames.parquet")
+    assert stats["pairs_with_verified_matches"] == sum(c > 0 for c in counts) and stats["frames"] == 4
+    assert stats["verified_matches"] == sum(counts) and stats["mean_keypoints"] == table["keypoints"].mean()
+    assert stats["features"] == "sift (custom)" and stats["name"] == "map"
     centres, rotations = poses_of(four_frames)
     assert stats["pairs"] == len(pairs_from_poses(centres, rotations, max_pairs_per_frame=1)) < 4 * 3 / 2
     descriptors = np.load(tmp_path / "m" / "retrieval.npy")
