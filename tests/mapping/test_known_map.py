@@ -323,3 +323,12 @@ def test_the_reference_model_of_named_cameras_needs_one_camera_per_image_and_nam
         reference_reconstruction(
             ["a", "b"], centres, rotations, {"c1": bad}, keypoints, image_cameras=["c1", "c1"]
         )
+
+
+def test_an_unknown_triangulation_setting_is_named_with_its_block():
+    import pycolmap
+
+    from night_pipeline.mapping.triangulation import triangulate
+
+    with pytest.raises(ValueError, match=r"\['min_angle'\] for mapping\.build\.triangulation;"):
+        triangulate(pycolmap.Reconstruction(), {}, {}, min_angle=1.0)
