@@ -332,3 +332,34 @@ def test_an_unknown_triangulation_setting_is_named_with_its_block():
 
     with pytest.raises(ValueError, match=r"\['min_angle'\] for mapping\.build\.triangulation;"):
         triangulate(pycolmap.Reconstruction(), {}, {}, min_angle=1.0)
+
+
+def _pose_table(n: int) -> pd.DataFrame:
+    """``n`` frames at x = 0..n-1 facing along +z (identity rotation), pose columns as objects."""
+    pose = {"y": 0.0, "z": 0.0, "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0}
+    rows = [{"frame_id": f"f{i}", "x": float(i), **pose} for i in range(n)]
+    return pd.DataFrame(rows).astype({c: object for c in sfm_map.POSE_COLUMNS})
+
+
+def test_poses_of_reads_pose_columns_of_any_dtype_as_float():
+    frames = _pose_table(3)
+    frames["x"] = ["0", "1.5", "2"]  # e.g. a CSV column read as text
+    centres, rotations = poses_of(frames)
+    assert centres.dtype == np.float64 and centres.tolist() == [[0, 0, 0], [1.5, 0, 0], [2, 0, 0]]
+    assert rotations.shape == (3, 3, 3) and np.array_equal(rotations, np.broadcast_to(np.eye(3), (3, 3, 3)))
+
+
+def test_poses_of_names_the_missing_pose_columns():
+    with pytest.raises(ValueError, match=r"^mapping: the frame table lacks pose column\(s\) \['qw', 'qz'\]$"):
+        poses_of(_pose_table(2).drop(columns=["qz", "qw"]))
+
+
+def test_poses_of_counts_the_frames_without_a_pose_and_names_the_first_five():
+    frames = _pose_table(9)
+    # frame 0 keeps its pose (a whole-table check would name it); six frames lack one value each
+    for i, column in zip([1, 2, 4, 5, 7, 8], ["x", "qw", "z", "qx", "y", "qz"], strict=True):
+        frames.loc[i, column] = None if i % 2 else np.nan
+    with pytest.raises(
+        ValueError, match=r"^mapping: 6 frame\(s\) without a pose, e.g. \['f1', 'f2', 'f4', 'f5', 'f7'\]$"
+    ):
+        poses_of(frames)
