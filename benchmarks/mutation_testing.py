@@ -206,6 +206,14 @@ def run_place(
         wall = time.perf_counter() - started
         listed = _mutmut(work, "results", "--all", "true").stdout
         status = dict(re.findall(r"^\s+(\S+): (.+)$", listed, re.M))
+        # last survivors a run cut by time did not reach: they stay survivors, named as not rerun
+        not_reached = (
+            sorted(
+                s["mutant"] for s in previous.get("survivors", []) if status.get(s["mutant"]) == "not checked"
+            )
+            if names
+            else []
+        )
         if names:  # the others were killed in the last full run; a survivor not reached stays one
             last = {s["mutant"]: s["status"] for s in previous.get("survivors", [])}
             last.update(dict.fromkeys(previous.get("not_checked", []), "not checked"))
@@ -245,6 +253,7 @@ def run_place(
         "by_status": dict(sorted(counts.items())),
         "not_checked": sorted(m for m, s in status.items() if s == "not checked"),
         "timeouts": sorted(m for m, s in status.items() if s == "timeout"),
+        "survivors_not_rerun": not_reached,
         "survivors": survivors,
     }
 
