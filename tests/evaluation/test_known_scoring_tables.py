@@ -516,3 +516,28 @@ def test_every_feature_configuration_gets_its_own_table():
     md = summarise_patch_scores(scores, PARAMS)[1]
     assert md.count("(beside the thesis's ORB)") == 2
     assert "## sift (beside the thesis's ORB)" in md and "## aliked_nn_fast (beside the thesis's ORB)" in md
+
+
+def test_evaluation_workers_reach_the_pool_of_both_scorers(tmp_path, monkeypatch):
+    """``evaluation.workers`` is the worker count each scorer's ``ordered_map`` gets (a spy
+    delegating to the serial map, so no process is started); 1 when it is not set."""
+    from night_pipeline.evaluation import scoring
+
+    from tests.evaluation.test_known_scoring import PARAMS as PATCH_PARAMS
+    from tests.evaluation.test_known_scoring import _patches
+
+    real, seen = scoring.ordered_map, []
+
+    def spy(fn, items, *, workers=1, **kw):
+        seen.append(workers)
+        return real(fn, items, workers=1, **kw)
+
+    monkeypatch.setattr(scoring, "ordered_map", spy)
+    _, night, _, index, pairs = _frame_case(tmp_path)
+    frame_params = {**FRAME_PARAMS, "raw_root": str(tmp_path)}
+    patches, patch_pairs, converted = _patches(["A", "B"])
+    for workers in (3, None):
+        extra = {} if workers is None else {"workers": workers}
+        scoring.score_frames({"same/n1": night}, pairs, index, {**frame_params, **extra})
+        scoring.score_patches(converted, patch_pairs, patches, {**PATCH_PARAMS, **extra})
+    assert seen == [3, 3, 1, 1]
