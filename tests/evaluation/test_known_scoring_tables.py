@@ -521,10 +521,10 @@ def test_every_feature_configuration_gets_its_own_table():
 def test_evaluation_workers_reach_the_pool_of_both_scorers(tmp_path, monkeypatch):
     """``evaluation.workers`` is the worker count each scorer's ``ordered_map`` gets (a spy
     delegating to the serial map, so no process is started); 1 when it is not set."""
-    from night_pipeline.evaluation import scoring
-
     from tests.evaluation.test_known_scoring import PARAMS as PATCH_PARAMS
     from tests.evaluation.test_known_scoring import _patches
+
+    from night_pipeline.evaluation import scoring
 
     real, seen = scoring.ordered_map, []
 
