@@ -193,6 +193,10 @@ def run_place(
     with tempfile.TemporaryDirectory(prefix=f"mutmut_{name}_") as tmp:
         work = Path(tmp)
         commit = export_tree(work)
+        # the real-data tests read ../shared beside the project; mutmut runs them from work/mutants
+        shared = ROOT.parent / "shared"
+        if shared.is_dir():
+            (work / "shared").symlink_to(shared, target_is_directory=True)
         pyproject = work / "pyproject.toml"
         text = pyproject.read_text()
         block = mutmut_block(files, tests)

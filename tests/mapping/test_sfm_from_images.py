@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import REALDATA, require_realdata
 
 from night_pipeline.geometry import quaternion_to_rotation
 from night_pipeline.mapping.localize import FAILURE_REASONS, TOO_FEW_MATCHES
@@ -30,7 +31,7 @@ from night_pipeline.pipelines.synthetic.nodes import (
     validate_synthetic_parameters,
 )
 
-AACHEN = Path(__file__).resolve().parents[2].parent / "shared" / "realdata" / "aachen_sample"
+AACHEN = REALDATA / "aachen_sample"
 
 
 def _rotation(axis, angle):
@@ -201,11 +202,11 @@ def test_too_few_registered_images_names_the_set(day_drive, tmp_path):
         )
 
 
-@pytest.mark.skipif(not AACHEN.is_dir(), reason="../shared/realdata/aachen_sample is absent")
 def test_the_aachen_sample_shop_front_and_its_night_frame(tmp_path, capsys):
     """Three day frames of one shop front reconstructed from the photos alone; the night frame
     registered against them (ALIKED + LightGlue: measured 195 2-D–3-D matches, 105 inliers) or
     refused with its reason (SIFT: 5 matches, too few)."""
+    require_realdata(AACHEN)
     out = tmp_path / "aachen"
     assert main([str(AACHEN), str(out), "--features", "aliked_lightglue", "--queries", "query.jpg"]) == 0
     info = json.loads((out / "map.json").read_text())

@@ -7,8 +7,8 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import REALDATA, ingest, require_realdata
 from tests.support import frame_image as _img
-from tests.support import ingest
 from tests.support import ingestion_params as _params
 from tests.support import raw_layout as _raw_layout
 
@@ -16,7 +16,7 @@ from night_pipeline.ingestion import decode
 from night_pipeline.ingestion.index import FRAME_INDEX_COLUMNS, TooManyBadFrames
 from night_pipeline.pipelines.ingestion.nodes import list_frames
 
-SHARED = Path(__file__).resolve().parents[3].parent / "shared"
+
 def _run(traversals, tables, params, cameras=None):
     return ingest(traversals, tables, params, cameras)
 
@@ -92,9 +92,9 @@ def test_unknown_format_is_an_error(tmp_path):
         list_frames(pd.DataFrame(), {}, {}, _params(tmp_path, format="kitti"))
 
 
-@pytest.mark.skipif(not (SHARED / "realdata/aachen_sample").is_dir(), reason="shared real data absent")
 def test_real_frames_of_different_sizes_in_different_traversals(tmp_path):
-    src = SHARED / "realdata/aachen_sample"
+    src = REALDATA / "aachen_sample"
+    require_realdata(src)
     tables = {}
     for trav, names in (("day", ["ref0.jpg", "ref1.jpg", "ref2.jpg"]), ("night", ["query.jpg"])):
         rows = []
