@@ -247,3 +247,26 @@ def test_frame_positions_take_poses_else_gps_fixes_in_metres():
     east = positions["b.png"][0] - positions["a.png"][0]
     assert east == pytest.approx(north * np.cos(np.radians(44.0)), rel=1e-4)
     assert frame_positions(no_poses.assign(gps_valid=False)) == ({}, "none")
+
+
+def test_umeyama_needs_three_pairs_and_recovers_the_similarity_from_exactly_three():
+    truth = Similarity(0.5, _rotation([0, 0, 1], 1.2), np.array([3.0, 2.0, -1.0]))
+    src = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [0.0, 3.0, 1.0]])
+    got = umeyama(src, truth.apply(src))  # three points off one line: the fewest it accepts
+    assert got.scale == pytest.approx(0.5, abs=1e-12)
+    assert np.abs(got.rotation - truth.rotation).max() < 1e-12
+    assert np.abs(got.translation - truth.translation).max() < 1e-12
+    with pytest.raises(ValueError, match=r"^umeyama: needs >= 3 point pairs, got 2 and 2 points$"):
+        umeyama(src[:2], src[:2])
+    with pytest.raises(ValueError, match=r"^umeyama: needs >= 3 point pairs, got 4 and 3 points$"):
+        umeyama(np.vstack([src, [[1.0, 1.0, 1.0]]]), src)
+
+
+def test_the_similarity_in_map_json_is_plain_floats_by_name():
+    """``map.json``'s ``alignment`` block: scale, rotation and translation as JSON floats, whatever
+    array types the similarity holds."""
+    sim = Similarity(2, np.eye(3, dtype=int), np.array([1, -2, 3]))
+    got = json.loads(json.dumps(sim.to_dict()))
+    assert got == {"scale": 2.0, "rotation": np.eye(3).tolist(), "translation": [1.0, -2.0, 3.0]}
+    values = [got["scale"], *(v for row in got["rotation"] for v in row), *got["translation"]]
+    assert all(type(v) is float for v in values)
