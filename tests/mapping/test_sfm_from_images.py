@@ -270,3 +270,20 @@ def test_the_similarity_in_map_json_is_plain_floats_by_name():
     assert got == {"scale": 2.0, "rotation": np.eye(3).tolist(), "translation": [1.0, -2.0, 3.0]}
     values = [got["scale"], *(v for row in got["rotation"] for v in row), *got["translation"]]
     assert all(type(v) is float for v in values)
+
+
+@pytest.mark.parametrize("spread", [150.0, 0.15])  # a GPS track in metres, and one a few cm long
+def test_umeyama_refuses_points_on_one_line_relative_to_their_spread(spread):
+    """Four points along x (out to ±``spread``) and off it by ±d, uncorrelated: the covariance's
+    second singular value is d², refused when at most 1e-12 of the first, at any scale."""
+    first = 0.5 * (spread**2 + (spread / 3) ** 2)
+
+    def points(d):
+        x = np.array([-1.0, -1 / 3, 1 / 3, 1.0]) * spread
+        return np.column_stack([x, [d, -d, -d, d], np.zeros(4)])
+
+    below, above = np.sqrt(0.2e-12 * first), np.sqrt(5e-12 * first)
+    with pytest.raises(ValueError, match="one line"):
+        umeyama(points(below), points(below))
+    got = umeyama(points(above), points(above))
+    assert got.scale == pytest.approx(1.0, abs=1e-6) and np.abs(got.rotation - np.eye(3)).max() < 1e-6
