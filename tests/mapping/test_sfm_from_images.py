@@ -12,7 +12,9 @@ import pandas as pd
 import pytest
 from tests.support import REALDATA, require_realdata
 
+from night_pipeline.frames import read_frame
 from night_pipeline.geometry import quaternion_to_rotation
+from night_pipeline.mapping.features import extract
 from night_pipeline.mapping.localize import FAILURE_REASONS, TOO_FEW_MATCHES
 from night_pipeline.mapping.sfm_from_images import (
     Similarity,
@@ -150,9 +152,16 @@ def test_the_synthetic_day_drive_registers_from_its_images_alone(day_sfm, day_dr
     assert len(np.load(out / "retrieval.npy")) == len(frames)
 
 
-def test_without_positions_the_map_is_scale_free(day_drive, tmp_path):
+def test_without_positions_the_map_is_scale_free(day_drive, day_sfm, tmp_path):
+    """Also rebuilt in place: written over a copy of the 20-frame map, the folder holds the new
+    map of 8 frames, whose features load back as they were extracted (not the old map's)."""
+    import shutil
+
+    from night_pipeline.mapping.sfm_map import SfMMap
+
     root, table, camera = day_drive
-    names = list(table["file"])[:8]
+    names = list(table["file"])[10:18]  # their features files take the names of frames 0-7's
+    shutil.copytree(day_sfm[0], tmp_path / "map")
     stats = reconstruct(
         root,
         tmp_path / "map",
@@ -170,6 +179,15 @@ def test_without_positions_the_map_is_scale_free(day_drive, tmp_path):
     assert info["camera"] == {
         k: (float(v) if k not in ("model", "width", "height") else v) for k, v in camera.items()
     }
+    rebuilt = SfMMap(tmp_path / "map")
+    assert sorted(rebuilt.frames["frame_id"]) == sorted(names)
+    assert rebuilt.reconstruction.num_reg_images() == 8
+    old = pd.read_parquet(day_sfm[0] / "frames.parquet").set_index("features_file")["keypoints"]
+    for row in rebuilt.frames.itertuples():
+        image = read_frame(root / row.frame_id)
+        assert len(rebuilt.features(row.frame_id)) == row.keypoints == len(extract(image, "sift_dark"))
+    new = rebuilt.frames.set_index("features_file")["keypoints"]
+    assert (new != old.loc[new.index]).any()
 
 
 def test_align_by_ransac_ignores_a_wild_fix(day_sfm):
@@ -200,6 +218,88 @@ def test_too_few_registered_images_names_the_set(day_drive, tmp_path):
             name="day_1",
             min_registered=2,
         )
+
+
+def test_align_needs_three_known_cameras_and_no_more(day_sfm):
+    import pycolmap
+
+    from night_pipeline.mapping.sfm_from_images import _image_id
+
+    out, _, truth = day_sfm
+    rec = pycolmap.Reconstruction(str(out / "model"))  # already aligned: the identity is the answer
+    names = sorted(truth)
+    three = {n: truth[n] for n in (names[0], names[10], names[19])}
+    for max_error_m in (None, 1.0):  # least squares and RANSAC both start at three cameras
+        sim = align(rec, three, max_error_m=max_error_m)
+        assert sim is not None, max_error_m
+        assert sim.scale == pytest.approx(1.0, abs=0.05)
+        assert np.abs(sim.translation).max() < 0.5
+    assert align(rec, dict(list(three.items())[:2])) is None
+    with pytest.raises(KeyError, match="no_such_frame"):
+        _image_id(rec, "no_such_frame.png")
+
+
+def test_the_command_line_maps_photos_and_registers_a_held_out_one_between_its_neighbours(
+    day_drive, tmp_path
+):
+    """Nine frames of the day drive as a folder of photos: the command line maps eight with the
+    camera given and registers the fifth, held out, in a camera of its own (COLMAP's prior focal
+    length, refined). The map is scale-free, so the known answer is relative: the held-out camera
+    sits midway between its neighbours (the drive is straight and even there), and its refined
+    focal length lands near the renderer's."""
+    import shutil
+
+    from night_pipeline.mapping.localize import TOO_FEW_INLIERS
+
+    root, table, camera = day_drive
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    files = list(table["file"])[:9]
+    for file in files:
+        shutil.copyfile(root / file, photos / Path(file).name)
+    (photos / "notes.txt").write_text("not a photo")
+    names = [Path(f).name for f in files]
+    held_out = names[4]
+    table_true = table.iloc[:9].assign(name=names)
+    given = " ".join(str(camera[k]) for k in ("model", "width", "height", "fx", "fy", "cx", "cy"))
+    out = tmp_path / "map"
+    argv = [str(photos), str(out), "--features", "sift_dark", "--camera", given, "--queries", held_out]
+    assert main(argv) == 0
+    info = json.loads((out / "map.json").read_text())
+    assert info["statistics"]["registered_frames"] == 8 and info["scale_free"] is True
+    assert info["camera"]["fx"] == camera["fx"]  # the camera given is kept for the map
+    frames = pd.read_parquet(out / "frames.parquet").set_index("frame_id")
+    assert sorted(frames.index) == sorted(set(names) - {held_out})
+    table = pd.read_csv(out / "queries.csv")
+    assert table["name"].tolist() == [held_out]
+    query = table.iloc[0]
+    assert query["status"] == "registered", query.to_dict()
+    # carried onto the truth by the eight map cameras, the held-out camera lands at its own
+    truth = table_true.set_index("name")[["x", "y", "z"]]
+    to_truth = umeyama(frames[["x", "y", "z"]].to_numpy(float), truth.loc[frames.index].to_numpy(float))
+    centre = query[["x", "y", "z"]].to_numpy(float)
+    error_m = np.linalg.norm(to_truth.apply(centre) - truth.loc[held_out].to_numpy(float))
+    assert error_m < 0.25, error_m
+    assert query["focal_px"] == pytest.approx(camera["fx"], rel=0.1)  # from a 384 px prior
+
+    # its own camera given: kept (not refined); the k most similar map images only; the pose's
+    # thresholds refuse it with their reasons
+    query_path = {held_out: photos / held_out}
+    fixed = register_queries(out, query_path, cameras={held_out: camera}, k=2)
+    assert fixed.loc[0, "status"] == "registered"
+    assert fixed.loc[0, "focal_px"] == camera["fx"]
+    fixed_error_m = np.linalg.norm(
+        to_truth.apply(fixed.loc[0, ["x", "y", "z"]].to_numpy(float)) - truth.loc[held_out].to_numpy(float)
+    )
+    assert fixed_error_m < 0.25, fixed_error_m
+    everything = register_queries(out, query_path, cameras={held_out: camera})
+    assert 0 < fixed.loc[0, "matches_2d3d"] < everything.loc[0, "matches_2d3d"]  # two map images of eight
+    refused = register_queries(out, query_path, cameras={held_out: camera}, pose={"min_inliers": 100_000})
+    row = refused.iloc[0]
+    assert row["status"] == "refused" and row["reason"] == TOO_FEW_INLIERS
+    assert row["inliers"] == everything.loc[0, "inliers"] > 0 and np.isnan(row["x"])
+    refused = register_queries(out, query_path, pose={"min_matches": 100_000})
+    assert refused.loc[0, "reason"] == TOO_FEW_MATCHES and refused.loc[0, "inliers"] == 0
 
 
 def test_the_aachen_sample_shop_front_and_its_night_frame(tmp_path, capsys):
@@ -287,3 +387,113 @@ def test_umeyama_refuses_points_on_one_line_relative_to_their_spread(spread):
         umeyama(points(below), points(below))
     got = umeyama(points(above), points(above))
     assert got.scale == pytest.approx(1.0, abs=1e-6) and np.abs(got.rotation - np.eye(3)).max() < 1e-6
+
+
+def test_frame_positions_at_their_boundaries():
+    """Exactly three posed frames are enough; a pose written as text is read as a number and a
+    dash is no pose; a missing ``gps_valid`` is not valid; heights are centred on their mean,
+    and a missing or partly missing altitude puts every fix at height 0."""
+    from night_pipeline.mapping.sfm_from_images import frame_positions
+
+    frames = pd.DataFrame(
+        {
+            "path": ["a.png", "b.png", "c.png", "d.png"],
+            "x": pd.Series(["0.5", "1.0", "2.0", "-"], dtype=object), "y": 0.0, "z": 1.5,
+            "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0,
+            "latitude": pd.Series([44.0, 44.0, 44.00001, 44.00002], dtype=object),
+            "longitude": pd.Series([-96.0, -96.00001, -96.0, -96.0], dtype=object),
+            "altitude": [500.0, 502.0, 504.0, 506.0],
+            "gps_valid": [True, True, True, None],
+        }
+    )  # fmt: skip
+    positions, source = frame_positions(frames)
+    assert source == "poses" and sorted(positions) == ["a.png", "b.png", "c.png"]
+    assert positions["a.png"].tolist() == [0.5, 0.0, 1.5]
+    assert frame_positions(frames.assign(x=["0.5", "1.0", "-", "-"]))[1] == "gps"  # two posed: too few
+
+    gps = frames.assign(x=np.nan)
+    positions, source = frame_positions(gps)
+    assert source == "gps" and sorted(positions) == ["a.png", "b.png", "c.png"]  # d: gps_valid unknown
+    assert [positions[n][2] for n in ("a.png", "b.png", "c.png")] == pytest.approx([-2.0, 0.0, 2.0])
+    for no_height in (gps.drop(columns="altitude"), gps.assign(altitude=[500.0, np.nan, 504.0, 506.0])):
+        positions, source = frame_positions(no_height)
+        assert source == "gps" and [p[2] for p in positions.values()] == [0.0, 0.0, 0.0]
+        # c is 1e-5 degrees north of a: 1.11 m (latitudes given as objects are read as numbers)
+        assert positions["c.png"][1] - positions["a.png"][1] == pytest.approx(1.1132, abs=1e-4)
+
+
+def test_reconstruct_maps_names_places_and_indexes_each_map(tmp_path, monkeypatch):
+    """What :func:`reconstruct_maps` hands each reconstruction (a spy in its place): the frames in
+    ``frame_id`` order, named by it, the known positions, RANSAC alignment for GPS fixes only, the
+    map's name; and what it reports and indexes."""
+    import night_pipeline.mapping.sfm_from_images as sfm
+    from night_pipeline.mapping.sfm_map import MAPS_INDEX
+
+    calls = []
+
+    def spy(root, out, paths, **conf):
+        calls.append({"root": root, "out": out, "paths": paths, **conf})
+        Path(out).mkdir(parents=True)  # as reconstruct makes it
+        return {"registered_frames": 3, "images": len(paths)}
+
+    monkeypatch.setattr(sfm, "reconstruct", spy)
+    frames = pd.DataFrame(
+        {
+            "frame_id": ["f2", "f0", "f1", "f3"], "path": ["c.png", "a.png", "b.png", "d.png"],
+            "x": [2.0, 0.0, 1.0, np.nan], "y": 0.0, "z": 1.5, "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0,
+            "latitude": [44.0, 44.0, 44.00001, 44.00002], "longitude": -96.0, "gps_valid": True,
+        }
+    )  # fmt: skip
+    reports = sfm.reconstruct_maps(
+        frames, "raw", tmp_path / "maps", ["sift_dark", "orb"], name="day_1", align_max_error_m=5.0, seed=3
+    )
+    assert [c["out"] for c in calls] == [tmp_path / "maps" / "sift_dark", tmp_path / "maps" / "orb"]
+    first = calls[0]
+    assert first["root"] == "raw" and first["paths"] == ["a.png", "b.png", "c.png", "d.png"]
+    assert first["frame_ids"] == {"a.png": "f0", "b.png": "f1", "c.png": "f2", "d.png": "f3"}
+    assert sorted(first["positions"]) == ["a.png", "b.png", "c.png"]
+    assert first["align_max_error_m"] is None  # poses are exact: least squares
+    assert first["name"] == "day_1 (sift_dark)" and calls[1]["name"] == "day_1 (orb)"
+    assert first["features"] == "sift_dark" and first["camera"] is None and first["seed"] == 3
+    assert reports["orb"] == {
+        "method": "sfm_from_images",
+        "placed": "SfM from images (aligned to the camera poses of 3 of 4 frames)",
+        "positions": "poses",
+        "registered_share": 0.75,
+        "registered_frames": 3,
+        "images": 4,
+    }
+    index = json.loads((tmp_path / "maps" / MAPS_INDEX).read_text())
+    assert index == {"maps": ["sift_dark", "orb"], "method": "sfm_from_images"}
+
+    calls.clear()
+    gps = frames.assign(x=np.nan)
+    reports = sfm.reconstruct_maps(gps, "raw", tmp_path / "gps", "orb", align_max_error_m=5.0)
+    assert calls[0]["align_max_error_m"] == 5.0 and calls[0]["name"] == "map (orb)"
+    assert reports["orb"]["placed"] == "SfM from images (aligned to the GPS fixes of 4 of 4 frames)"
+    calls.clear()
+    reports = sfm.reconstruct_maps(frames.assign(x=np.nan, gps_valid=False), "raw", tmp_path / "none", "orb")
+    assert calls[0]["positions"] is None
+    assert reports["orb"]["placed"] == "SfM from images (scale-free: no camera pose or GPS fix on 'map')"
+    said = sfm.positions_said("none", 0, 4)
+    assert said == "SfM from images (scale-free: no camera pose or GPS fix on the frames)"
+
+
+def test_image_names_and_the_command_line_camera_refuse_what_they_cannot_use(tmp_path):
+    from night_pipeline.mapping.sfm_from_images import _parse_camera, image_names
+
+    with pytest.raises(ValueError, match=r"image folder .*missing does not exist"):
+        image_names(tmp_path / "missing")
+    (tmp_path / "notes.txt").write_text("no photo")
+    with pytest.raises(ValueError, match=rf"no image \(.png, .jpg.*\) under {tmp_path}"):
+        image_names(tmp_path)
+    (tmp_path / "b").mkdir()
+    for name in ("b/2.JPG", "a.png", "b/1.jpeg"):
+        (tmp_path / name).write_bytes(b"")
+    assert image_names(tmp_path) == ["a.png", "b/1.jpeg", "b/2.JPG"]
+    assert _parse_camera(None) is None and _parse_camera("") is None
+    assert _parse_camera("pinhole 320 256 277.1 277.1 160 128") == {
+        "model": "PINHOLE", "width": 320, "height": 256, "fx": 277.1, "fy": 277.1, "cx": 160.0, "cy": 128.0
+    }  # fmt: skip
+    with pytest.raises(SystemExit, match=r"--camera: PINHOLE takes 4 parameters \(fx, fy, cx, cy\)"):
+        _parse_camera("PINHOLE 320 256 277.1 160 128")

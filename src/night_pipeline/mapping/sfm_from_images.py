@@ -427,7 +427,6 @@ def _write_map_folder(
     """The registered images' features, pose table (``frame_id``: ``rename`` of the image name)
     and global descriptors (by image name) in the layout of :mod:`night_pipeline.mapping.sfm_map`."""
     reg_names = sorted(image.name for image in rec.images.values() if image.has_pose)
-    (out / "features").mkdir(exist_ok=True)
     rows = []
     for i, name in enumerate(reg_names):
         file = f"{i:06d}.npz"
