@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import os
+import tempfile
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -27,6 +28,20 @@ def load_parameters(env: str = "test") -> dict:
     args = {k: v for k, v in CONFIG_LOADER_ARGS.items() if k != "default_run_env"}
     loader = OmegaConfigLoader(conf_source=str(PROJECT_ROOT / "conf"), env=env, **args)
     return loader["parameters"]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _temporary_files_in_pytest_folder(tmp_path_factory):
+    """Nodes called directly, outside ``kedro run``'s guard, make their temporary folders in the
+    system temp folder and hand them on (the maps' ``night_pipeline_maps_*``, about 8 MB each:
+    359 of them, 1.9 GB, had piled up in /tmp from suites and mutation runs); under pytest's base
+    folder they go with it (pytest keeps the last three)."""
+    folder = str(tmp_path_factory.mktemp("tempfile"))
+    patch = pytest.MonkeyPatch()
+    patch.setattr(tempfile, "tempdir", folder)
+    patch.setenv("TMPDIR", folder)  # worker processes
+    yield folder
+    patch.undo()
 
 
 @pytest.fixture(scope="session")
