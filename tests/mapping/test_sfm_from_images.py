@@ -34,6 +34,7 @@ from night_pipeline.pipelines.synthetic.nodes import (
 )
 
 AACHEN = REALDATA / "aachen_sample"
+POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 
 
 def _rotation(axis, angle):
@@ -240,7 +241,7 @@ def test_align_needs_three_known_cameras_and_no_more(day_sfm):
 
 
 def test_the_command_line_maps_photos_and_registers_a_held_out_one_between_its_neighbours(
-    day_drive, tmp_path
+    day_drive, tmp_path, monkeypatch
 ):
     """Nine frames of the day drive as a folder of photos: the command line maps eight with the
     camera given and registers the fifth, held out, in a camera of its own (COLMAP's prior focal
@@ -300,6 +301,40 @@ def test_the_command_line_maps_photos_and_registers_a_held_out_one_between_its_n
     assert row["inliers"] == everything.loc[0, "inliers"] > 0 and np.isnan(row["x"])
     refused = register_queries(out, query_path, pose={"min_matches": 100_000})
     assert refused.loc[0, "reason"] == TOO_FEW_MATCHES and refused.loc[0, "inliers"] == 0
+    columns = ["name", "status", "reason", "matches_2d3d", "inliers", *POSE, "focal_px"]
+    assert list(fixed.columns) == list(refused.columns) == columns
+    assert fixed.loc[0, "reason"] == "" and np.isnan(refused.loc[0, "focal_px"])
+
+    # each threshold at its boundary (as many as asked for is enough), and the matcher's and
+    # RANSAC's settings reach them
+    def register(**options):
+        return register_queries(out, query_path, cameras={held_out: camera}, **options).iloc[0]
+
+    matches, inliers = everything.loc[0, "matches_2d3d"], everything.loc[0, "inliers"]
+    assert register(pose={"min_matches": matches})["status"] == "registered"
+    assert register(pose={"min_matches": matches + 1})["reason"] == TOO_FEW_MATCHES
+    assert register(pose={"min_inliers": inliers})["status"] == "registered"
+    assert register(pose={"min_inliers": inliers + 1})["reason"] == TOO_FEW_INLIERS
+    assert 0 < register(match={"ratio": 0.6})["matches_2d3d"] < matches
+    assert register(pose={"max_error_px": 0.5})["inliers"] < inliers
+    with pytest.raises(ValueError, match=r"\['kk'\] for sfm_from_images\.register;"):
+        register(kk=2)
+    with pytest.raises(ValueError, match=r"\['min_match'\] for sfm_from_images\.register\.pose;"):
+        register(pose={"min_match": 2})
+    half_a_camera = {"model": "PINHOLE", "width": 320, "height": 256, "fx": 277.0}
+    with pytest.raises(ValueError, match=rf"query {held_out}: a PINHOLE camera needs"):
+        register_queries(out, query_path, cameras={held_out: half_a_camera})
+
+    # the query's global descriptor is computed with the map's own retrieval settings
+    import night_pipeline.mapping.sfm_from_images as sfm_module
+
+    settings = {"cells": 8, "orientations": 9, "size": [128, 96]}  # the defaults, written out
+    info["retrieval"] = settings
+    (out / "map.json").write_text(json.dumps(info))
+    seen, real = [], sfm_module.global_descriptor
+    spy = lambda image, **kw: seen.append(kw) or real(image, **kw)  # noqa: E731
+    monkeypatch.setattr(sfm_module, "global_descriptor", spy)
+    assert register(k=2)["status"] == "registered" and seen == [settings]
 
 
 def test_the_aachen_sample_shop_front_and_its_night_frame(tmp_path, capsys):
@@ -402,8 +437,8 @@ def test_frame_positions_at_their_boundaries():
             "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0,
             "latitude": pd.Series([44.0, 44.0, 44.00001, 44.00002], dtype=object),
             "longitude": pd.Series([-96.0, -96.00001, -96.0, -96.0], dtype=object),
-            "altitude": [500.0, 502.0, 504.0, 506.0],
-            "gps_valid": [True, True, True, None],
+            "altitude": pd.Series([500.0, 502.0, 504.0, 506.0], dtype=object),
+            "gps_valid": [1.0, 1.0, 1.0, np.nan],  # as a CSV with a blank flag reads
         }
     )  # fmt: skip
     positions, source = frame_positions(frames)
