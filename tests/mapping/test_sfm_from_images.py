@@ -438,7 +438,7 @@ def test_frame_positions_at_their_boundaries():
             "latitude": pd.Series([44.0, 44.0, 44.00001, 44.00002], dtype=object),
             "longitude": pd.Series([-96.0, -96.00001, -96.0, -96.0], dtype=object),
             "altitude": pd.Series([500.0, 502.0, 504.0, 506.0], dtype=object),
-            "gps_valid": [1.0, 1.0, 1.0, np.nan],  # as a CSV with a blank flag reads
+            "gps_valid": [True, True, True, None],
         }
     )  # fmt: skip
     positions, source = frame_positions(frames)
