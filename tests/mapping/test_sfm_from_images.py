@@ -336,6 +336,22 @@ def test_the_command_line_maps_photos_and_registers_a_held_out_one_between_its_n
     monkeypatch.setattr(sfm_module, "global_descriptor", spy)
     assert register(k=2)["status"] == "registered" and seen == [settings]
 
+    # a blank photo is refused (no features) and the queries after it are still registered; a
+    # PnP that finds no pose is refused with that reason
+    import cv2
+    import pycolmap
+
+    from night_pipeline.mapping.localize import NO_POSE
+
+    cv2.imwrite(str(tmp_path / "blank.png"), np.full((256, 320, 3), 90, np.uint8))
+    blank_first = {"blank.png": tmp_path / "blank.png", **query_path}
+    two = register_queries(out, blank_first, cameras={held_out: camera})
+    assert two["name"].tolist() == ["blank.png", held_out]
+    assert two["reason"].tolist() == [TOO_FEW_MATCHES, ""] and two.loc[1, "status"] == "registered"
+    monkeypatch.setattr(pycolmap, "estimate_and_refine_absolute_pose", lambda *args: None)
+    row = register()
+    assert row["status"] == "refused" and row["reason"] == NO_POSE and row["inliers"] == 0
+
 
 def test_the_aachen_sample_shop_front_and_its_night_frame(tmp_path, capsys):
     """Three day frames of one shop front reconstructed from the photos alone; the night frame
