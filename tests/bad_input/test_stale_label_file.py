@@ -9,32 +9,15 @@ from __future__ import annotations
 import json
 
 import pytest
-from kedro.pipeline import Node, Pipeline
 from tests.bad_input.stale_project import StaleProject, bump_mtime
 
-from night_pipeline.pipelines.annotation.nodes import import_annotations, split_frames
+from night_pipeline.pipelines.annotation.pipeline import create_pipeline as annotation
 from night_pipeline.pipelines.ingestion.pipeline import create_pipeline as ingestion
-
-INGESTION = ["list_frames", "inspect_frames", "build_frame_index"]
 
 
 def _pipeline():
-    return ingestion() + Pipeline(
-        [
-            Node(
-                import_annotations,
-                ["raw_annotations", "frame_index", "params:annotation"],
-                ["annotations", "annotation_import_report"],
-                name="import_annotations",
-            ),
-            Node(
-                split_frames,
-                ["frame_index", "params:annotation"],
-                ["data_split", "data_split_summary"],
-                name="split_frames",
-            ),
-        ]
-    )
+    """Ingestion and the annotation nodes that read only its outputs (the label import, the split)."""
+    return ingestion() + annotation().only_nodes("import_annotations", "split_frames_by_place")
 
 
 def _coco(boxes: dict[str, list[list[int]]]) -> str:
