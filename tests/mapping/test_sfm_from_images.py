@@ -353,6 +353,55 @@ def test_the_command_line_maps_photos_and_registers_a_held_out_one_between_its_n
     assert row["status"] == "refused" and row["reason"] == NO_POSE and row["inliers"] == 0
 
 
+def test_the_command_line_passes_its_defaults_and_options_on(tmp_path, monkeypatch, capsys):
+    """What ``main`` hands the reconstruction and the registration (spies in their place): every
+    photo under the folder but the queries, and each option or its default."""
+    import night_pipeline.mapping.sfm_from_images as sfm
+
+    calls = {}
+
+    def reconstruct_spy(images, out, names, **conf):
+        calls.update(images=images, out=out, names=names, **conf)
+        return {"images": len(names)}
+
+    def register_spy(out, queries):
+        calls["queries"] = queries
+        return pd.DataFrame({"name": sorted(queries), "status": "registered"})
+
+    monkeypatch.setattr(sfm, "reconstruct", reconstruct_spy)
+    monkeypatch.setattr(sfm, "register_queries", register_spy)
+    photos, out = tmp_path / "photos", tmp_path / "map"
+    (photos / "sub").mkdir(parents=True)
+    for name in ("a.png", "b.jpg", "sub/c.png"):
+        (photos / name).write_bytes(b"")
+    assert sfm.main([str(photos), str(out)]) == 0
+    assert calls == {
+        "images": photos,
+        "out": out,
+        "names": ["a.png", "b.jpg", "sub/c.png"],
+        "features": "sift_hloc",
+        "pairs": {"method": "exhaustive", "overlap": 5, "num": 10},
+        "camera": None,
+        "mapper": {"min_model_size": 3},
+        "name": str(photos),
+    }
+    assert json.loads(capsys.readouterr().out) == {"images": 3}
+
+    calls.clear()
+    out.mkdir()
+    options = ["--features", "orb", "--pairs", "sequential", "--overlap", "2", "--num", "4"]
+    options += ["--min-model-size", "2", "--camera", "PINHOLE 32 24 30 30 16 12", "--queries", "sub/c.png"]
+    assert sfm.main([str(photos), str(out), *options]) == 0
+    assert calls["names"] == ["a.png", "b.jpg"] and calls["features"] == "orb"
+    assert calls["pairs"] == {"method": "sequential", "overlap": 2, "num": 4}
+    assert calls["mapper"] == {"min_model_size": 2} and calls["camera"]["fx"] == 30.0
+    assert calls["queries"] == {"sub/c.png": photos / "sub" / "c.png"}
+    assert (out / "queries.csv").read_text().splitlines() == ["name,status", "sub/c.png,registered"]
+    with pytest.raises(SystemExit):
+        sfm.main([str(photos), str(out), "--pairs", "vocab_tree"])
+    assert "invalid choice: 'vocab_tree'" in capsys.readouterr().err
+
+
 def test_the_aachen_sample_shop_front_and_its_night_frame(tmp_path, capsys):
     """Three day frames of one shop front reconstructed from the photos alone; the night frame
     registered against them (ALIKED + LightGlue: measured 195 2-D–3-D matches, 105 inliers) or
