@@ -28,6 +28,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,6 +132,18 @@ PLACES: dict[str, tuple[list[str], list[str]]] = {
     ),
 }
 
+# tests a place's runs leave out, with the reason: mutmut runs every test that covers a mutant's
+# function for each survivor, so one slow test multiplies a run's cost
+DESELECTED: dict[str, dict[str, str]] = {
+    "mapping_sfm_from_images": {
+        "tests/mapping/test_sfm_from_images.py::test_the_aachen_sample_shop_front_and_its_night_frame": (
+            "the real Aachen photos with ALIKED + LightGlue: 30 s alone (68 s beside a second worker) "
+            "for each survivor of the functions it covers; the synthetic command-line tests cover "
+            "the same code, and a mutant only it would kill shows here as a survivor"
+        )
+    }
+}
+
 # the block of pyproject.toml this script rewrites in the exported copy
 _BLOCK = re.compile(r"^\[tool\.mutmut\]\n(?:(?!^\[).*\n?)*", re.M)
 
@@ -145,15 +158,17 @@ def export_tree(dest: Path) -> str:
     return commit
 
 
-def mutmut_block(files: list[str], tests: list[str]) -> str:
+def mutmut_block(files: list[str], tests: list[str], deselected: Iterable[str] = ()) -> str:
     as_list = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
+    pytest_args = ["-p", "no:randomly", "-q", "-x", "-p", "no:cacheprovider"]
+    pytest_args += [a for test in deselected for a in ("--deselect", test)]
     return (
         "[tool.mutmut]\n"
         f'source_paths = ["{PKG}"]\n'
         f"only_mutate = {as_list(files)}\n"
         f'also_copy = ["conf", "README.md", "docs/results"]\n'
         f"pytest_add_cli_args_test_selection = {as_list(tests)}\n"
-        'pytest_add_cli_args = ["-p", "no:randomly", "-q", "-x", "-p", "no:cacheprovider"]\n'
+        f"pytest_add_cli_args = {as_list(pytest_args)}\n"
     )
 
 
@@ -199,7 +214,7 @@ def run_place(
             (work / "shared").symlink_to(shared, target_is_directory=True)
         pyproject = work / "pyproject.toml"
         text = pyproject.read_text()
-        block = mutmut_block(files, tests)
+        block = mutmut_block(files, tests, DESELECTED.get(name, {}))
         pyproject.write_text(_BLOCK.sub(block, text) if _BLOCK.search(text) else text + "\n" + block)
         started = time.perf_counter()
         try:
@@ -246,6 +261,7 @@ def run_place(
         "commit": commit,
         "files": files,
         "tests": tests,
+        "deselected": DESELECTED.get(name, {}),
         "workers": workers,
         "wall_s": round(wall, 1),
         "rerun_of_survivors_only": bool(names),
