@@ -597,3 +597,41 @@ def test_image_names_and_the_command_line_camera_refuse_what_they_cannot_use(tmp
     }  # fmt: skip
     with pytest.raises(SystemExit, match=r"--camera: PINHOLE takes 4 parameters \(fx, fy, cx, cy\)"):
         _parse_camera("PINHOLE 320 256 277.1 160 128")
+
+
+def test_the_camera_prior_and_the_mapper_options_say_what_the_settings_say():
+    """The camera written into COLMAP's database (its model, the PINHOLE default, its parameters
+    in COLMAP's order), and the incremental mapper's options: intrinsics refined only for a camera
+    not given unless ``refine_intrinsics`` says otherwise, and each ``mapper`` key set where
+    pycolmap has it (the pipeline's options, else the mapper's)."""
+    from night_pipeline.mapping.sfm_from_images import SFM_DEFAULTS, _camera_prior, _mapper_options
+
+    assert _camera_prior(None) == ("SIMPLE_RADIAL", "")
+    radial = {"model": "simple_radial", "width": 320, "height": 256, "f": 280.0, "cx": 160.0, "cy": 128.0}
+    radial["k"] = 0.01
+    assert _camera_prior(radial) == ("SIMPLE_RADIAL", "280.0,160.0,128.0,0.01")
+    pinhole = {"width": 320, "height": 256, "fx": 277.0, "fy": 276.0, "cx": 160.0, "cy": 128.0}
+    assert _camera_prior(pinhole) == ("PINHOLE", "277.0,276.0,160.0,128.0")
+    with pytest.raises(ValueError, match=r"^sfm_from_images\.camera: a PINHOLE camera needs"):
+        _camera_prior({"width": 320, "height": 256, "fx": 277.0})
+
+    def options(**settings):
+        return _mapper_options({**SFM_DEFAULTS, **settings})
+
+    refined = [
+        "ba_refine_focal_length", "ba_refine_extra_params",
+        "mapper.abs_pose_refine_focal_length", "mapper.abs_pose_refine_extra_params",
+    ]  # fmt: skip
+
+    def flags(o):
+        return [getattr(o.mapper, k[7:]) if k.startswith("mapper.") else getattr(o, k) for k in refined]
+
+    assert flags(options()) == [True] * 4  # no camera given: refined
+    assert flags(options(camera=pinhole)) == [False] * 4  # kept as given
+    assert flags(options(camera=pinhole, refine_intrinsics=True)) == [True] * 4
+    assert flags(options(refine_intrinsics=False)) == [False] * 4
+    o = options(seed=5, num_threads=2, mapper={"min_model_size": 4, "abs_pose_min_num_inliers": 21})
+    assert (o.random_seed, o.mapper.random_seed, o.triangulation.random_seed, o.num_threads) == (5, 5, 5, 2)
+    assert o.min_model_size == 4 and o.mapper.abs_pose_min_num_inliers == 21
+    with pytest.raises(ValueError, match=r"pycolmap has no incremental-mapping option 'min_modell_size'"):
+        options(mapper={"min_modell_size": 4})
