@@ -633,5 +633,35 @@ def test_the_camera_prior_and_the_mapper_options_say_what_the_settings_say():
     o = options(seed=5, num_threads=2, mapper={"min_model_size": 4, "abs_pose_min_num_inliers": 21})
     assert (o.random_seed, o.mapper.random_seed, o.triangulation.random_seed, o.num_threads) == (5, 5, 5, 2)
     assert o.min_model_size == 4 and o.mapper.abs_pose_min_num_inliers == 21
+    both = options(mapper={"max_focal_length_ratio": 7.0})  # a name of both: the pipeline's
+    assert both.max_focal_length_ratio == 7.0 and both.mapper.max_focal_length_ratio != 7.0
     with pytest.raises(ValueError, match=r"pycolmap has no incremental-mapping option 'min_modell_size'"):
         options(mapper={"min_modell_size": 4})
+
+
+def test_every_pair_is_matched_with_the_matcher_settings_and_written_for_colmap(day_drive, tmp_path):
+    """``_match`` applies the matcher settings to each pair; ``_write_database`` imports the
+    images with their keypoints and refuses, naming the first five, images COLMAP cannot import."""
+    from night_pipeline.mapping.features import resolve_conf, to_colmap
+    from night_pipeline.mapping.sfm_from_images import _match, _write_database
+
+    root, table, _ = day_drive
+    names = list(table["file"])[:3]
+    features = {n: extract(read_frame(root / n), "sift_dark") for n in names}
+    pairs = [(names[0], names[1]), (names[1], names[2])]
+    conf = resolve_conf("sift_dark")
+    loose = _match(pairs, features, conf, {"ratio": 0.95, "mutual": False})
+    strict = _match(pairs, features, conf, {"ratio": 0.6, "mutual": True})
+    assert list(strict) == pairs
+    assert all(0 < len(strict[p]) < len(loose[p]) for p in pairs)
+
+    import pycolmap
+
+    keypoints = {n: to_colmap(f.points) for n, f in features.items()}
+    ids = _write_database(tmp_path / "a.db", root, names, keypoints, ("SIMPLE_RADIAL", ""))
+    assert sorted(ids) == sorted(names)
+    with pycolmap.Database.open(str(tmp_path / "a.db")) as db:
+        assert len(db.read_keypoints(ids[names[1]])) == len(features[names[1]])
+    ghosts = [f"ghost_{i}.png" for i in range(6)]
+    with pytest.raises(ValueError, match=r"could not import \['ghost_0.png', .*'ghost_4.png'\] from"):
+        _write_database(tmp_path / "b.db", root, [names[0], *ghosts], keypoints, ("SIMPLE_RADIAL", ""))
