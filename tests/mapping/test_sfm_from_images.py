@@ -129,6 +129,7 @@ def test_the_synthetic_day_drive_registers_from_its_images_alone(day_sfm, day_dr
     _, table, camera = day_drive
     assert stats["images"] == len(table) == 20
     assert stats["registered_frames"] == 20 and stats["unregistered"] == []
+    assert 0 < stats["pairs_verified"] <= stats["pairs"] == 190  # every pair of 20 matched
     # similarity-aligned to the true centres: measured 0.031 m median, 0.077 m at most
     assert stats["aligned_to"] == 20
     assert stats["aligned_median_error_m"] < 0.5
@@ -665,3 +666,22 @@ def test_every_pair_is_matched_with_the_matcher_settings_and_written_for_colmap(
     ghosts = [f"ghost_{i}.png" for i in range(6)]
     with pytest.raises(ValueError, match=r"could not import \['ghost_0.png', .*'ghost_4.png'\] from"):
         _write_database(tmp_path / "b.db", root, [names[0], *ghosts], keypoints, ("SIMPLE_RADIAL", ""))
+
+
+def test_reconstruct_refuses_what_it_cannot_map_naming_the_set(day_drive, tmp_path):
+    """A misspelt setting, two images given one name, a single image (found in the folder when no
+    names are given) and a verification no pair passes: each refused with the set's name."""
+    root, table, _ = day_drive
+    names = list(table["file"])[:3]
+    with pytest.raises(ValueError, match=r"Unknown parameter\(s\) \['min_registred'\] for sfm_from_images;"):
+        reconstruct(root, tmp_path / "a", names, min_registred=2)
+    same = dict.fromkeys(names[:2], "f0")
+    with pytest.raises(ValueError, match=r"^sfm_from_images: day_1: frame_ids give two images the same name"):
+        reconstruct(root, tmp_path / "b", names[:2], frame_ids=same, name="day_1")
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    (alone / "only.png").write_bytes((root / names[0]).read_bytes())
+    with pytest.raises(ValueError, match=r"^sfm_from_images: day_1 has 1 image\(s\); SfM needs at least 2"):
+        reconstruct(alone, tmp_path / "c", name="day_1")
+    with pytest.raises(ValueError, match=r"0 of 3 images registered .*; 0 of 3 pairs passed geometric"):
+        reconstruct(root, tmp_path / "d", names, features="sift_dark", verification={"min_inliers": 100_000})

@@ -256,7 +256,8 @@ def _write_matches(
 
 def _verify(db_path: Path, pairs_path: Path, verification: dict, seed: int) -> int:
     """pycolmap's geometric verification of the matched pairs (hloc's ``estimation_and_geometric_
-    verification``); returns the number of pairs kept."""
+    verification``); returns the number of pairs that passed, with ``min_inliers`` inlier matches
+    or more (COLMAP records the pairs that failed too, so its count of verified pairs is every pair)."""
     import pycolmap
 
     v = {**SFM_DEFAULTS["verification"], **(verification or {})}
@@ -268,7 +269,8 @@ def _verify(db_path: Path, pairs_path: Path, verification: dict, seed: int) -> i
     options.ransac.random_seed = int(seed)
     pycolmap.verify_matches(db_path, pairs_path, options)
     with pycolmap.Database.open(str(db_path)) as db:
-        return int(db.num_verified_image_pairs())
+        _, inliers = db.read_two_view_geometry_num_inliers()
+    return sum(int(n) >= options.min_num_inliers for n in inliers)
 
 
 def _pose_row(image) -> list[float]:
