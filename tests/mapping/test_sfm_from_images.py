@@ -685,3 +685,27 @@ def test_reconstruct_refuses_what_it_cannot_map_naming_the_set(day_drive, tmp_pa
         reconstruct(alone, tmp_path / "c", name="day_1")
     with pytest.raises(ValueError, match=r"0 of 3 images registered .*; 0 of 3 pairs passed geometric"):
         reconstruct(root, tmp_path / "d", names, features="sift_dark", verification={"min_inliers": 100_000})
+
+
+def test_the_reconstruction_settings_reach_their_steps(day_drive, tmp_path):
+    """Pairs (sequential, by retrieval, with their sizes), the matcher's ratio and the global
+    descriptor's settings each change what the reconstruction does; a nested output is made."""
+    from night_pipeline.pairing.retrieval import global_descriptor
+
+    root, table, camera = day_drive
+    names = list(table["file"])[:6]
+    base = {"features": "sift_dark", "camera": camera, "mapper": {"min_model_size": 2}}
+    sequential = {"method": "sequential", "overlap": 2}
+    out = tmp_path / "nested" / "sequential" / "map"
+    seq = reconstruct(root, out, names, pairs=sequential, retrieval={"size": [64, 48]}, **base)
+    assert seq["pairs"] == 9  # each image with the next two: 5 + 4 of the 15 pairs
+    retrieval = np.load(out / "retrieval.npy")
+    assert retrieval.dtype == np.float32
+    size = len(global_descriptor(read_frame(root / names[0]), size=(64, 48)))
+    assert retrieval.shape == (seq["registered_frames"], size) and size != len(
+        global_descriptor(read_frame(root / names[0]))
+    )
+    nearest = reconstruct(root, tmp_path / "nearest", names, pairs={"method": "retrieval", "num": 2}, **base)
+    assert nearest["pairs"] < 15  # each image with its two most similar (num 10 would pair all 15)
+    strict = reconstruct(root, tmp_path / "strict", names, pairs=sequential, matcher={"ratio": 0.6}, **base)
+    assert 0 < strict["raw_matches"] < seq["raw_matches"]
