@@ -130,6 +130,7 @@ def test_the_synthetic_day_drive_registers_from_its_images_alone(day_sfm, day_dr
     assert stats["images"] == len(table) == 20
     assert stats["registered_frames"] == 20 and stats["unregistered"] == []
     assert 0 < stats["pairs_verified"] <= stats["pairs"] == 190  # every pair of 20 matched
+    assert stats["name"] == "day_1" and stats["features"] == "sift_dark"
     # similarity-aligned to the true centres: measured 0.031 m median, 0.077 m at most
     assert stats["aligned_to"] == 20
     assert stats["aligned_median_error_m"] < 0.5
@@ -172,6 +173,7 @@ def test_without_positions_the_map_is_scale_free(day_drive, day_sfm, tmp_path):
         camera=camera,
         pairs={"method": "exhaustive"},
         mapper={"min_model_size": 3},
+        min_registered=8,  # every one of the 8: as many as asked for is enough
     )
     info = json.loads((tmp_path / "map" / "map.json").read_text())
     assert stats["registered_frames"] == 8
