@@ -185,6 +185,7 @@ def test_without_positions_the_map_is_scale_free(day_drive, day_sfm, tmp_path):
     }
     rebuilt = SfMMap(tmp_path / "map")
     assert sorted(rebuilt.frames["frame_id"]) == sorted(names)
+    assert stats["mean_keypoints"] == rebuilt.frames["keypoints"].mean()  # all 8 registered
     assert rebuilt.reconstruction.num_reg_images() == 8
     old = pd.read_parquet(day_sfm[0] / "frames.parquet").set_index("features_file")["keypoints"]
     for row in rebuilt.frames.itertuples():
