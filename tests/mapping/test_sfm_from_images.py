@@ -244,14 +244,14 @@ def test_align_needs_three_known_cameras_and_no_more(day_sfm):
         _image_id(rec, "no_such_frame.png")
 
 
-def test_the_command_line_maps_photos_and_registers_a_held_out_one_between_its_neighbours(
+def test_the_command_line_maps_photos_and_registers_a_held_out_one_where_it_was(
     day_drive, tmp_path, monkeypatch
 ):
     """Nine frames of the day drive as a folder of photos: the command line maps eight with the
     camera given and registers the fifth, held out, in a camera of its own (COLMAP's prior focal
-    length, refined). The map is scale-free, so the known answer is relative: the held-out camera
-    sits midway between its neighbours (the drive is straight and even there), and its refined
-    focal length lands near the renderer's."""
+    length, refined). The map is scale-free, so the known answer goes through the truth: carried
+    onto the true centres by the eight map cameras (a similarity), the held-out camera lands at
+    its own true centre, and its refined focal length near the renderer's."""
     import shutil
 
     from night_pipeline.mapping.localize import TOO_FEW_INLIERS
