@@ -712,3 +712,22 @@ def test_the_reconstruction_settings_reach_their_steps(day_drive, tmp_path):
     assert nearest["pairs"] < 15  # each image with its two most similar (num 10 would pair all 15)
     strict = reconstruct(root, tmp_path / "strict", names, pairs=sequential, matcher={"ratio": 0.6}, **base)
     assert 0 < strict["raw_matches"] < seq["raw_matches"]
+
+
+def test_the_alignment_setting_reaches_the_alignment(day_drive, tmp_path, monkeypatch):
+    """``align_max_error_m`` is handed on to :func:`align` (RANSAC over noisy fixes), and no
+    setting means least squares."""
+    import night_pipeline.mapping.sfm_from_images as sfm
+
+    root, table, camera = day_drive
+    names = list(table["file"])[:6]
+    truth = {r.file: (r.x, r.y, r.z) for r in table.itertuples()}
+    seen, real = [], sfm.align
+    spy = lambda rec, positions, **kw: seen.append(kw) or real(rec, positions, **kw)  # noqa: E731
+    monkeypatch.setattr(sfm, "align", spy)
+    base = {"features": "sift_dark", "camera": camera, "mapper": {"min_model_size": 2}, "positions": truth}
+    ransac = reconstruct(root, tmp_path / "ransac", names, align_max_error_m=2.0, **base)
+    plain = reconstruct(root, tmp_path / "plain", names, **base)
+    assert seen == [{"max_error_m": 2.0}, {"max_error_m": None}]
+    assert ransac["aligned_to"] == plain["aligned_to"] == 6
+    assert ransac["aligned_median_error_m"] < 0.5 and plain["aligned_median_error_m"] < 0.5
