@@ -166,3 +166,16 @@ def test_conf_base_viewpoint_is_quality_s_viewpoint_set_on_the_demo_drive(qualit
     hard = spec.apply_named_set(load_parameters("base_hard")["synthetic"])
     assert drive["traversals"] == hard["traversals"] and drive["lighting"] == base["lighting"]
     assert drive["world"] == base["world"] and drive["seed"] == base["seed"]
+
+
+def test_conf_base_harsh_night_is_quality_s_harsh_night_on_the_demo_drive(quality):
+    """`kedro run --env base_harsh_night`: conf/base's traversals under conf/base_hard's night (its
+    other factor alone), in a data folder of its own."""
+    base = load_parameters("base")["synthetic"]
+    drive = spec.apply_named_set(load_parameters("base_harsh_night")["synthetic"])
+    spec.validate(drive)
+    harsh = spec.apply_named_set({**quality, "named_set": "harsh_night"})
+    hard = spec.apply_named_set(load_parameters("base_hard")["synthetic"])
+    assert drive["lighting"] == harsh["lighting"] == hard["lighting"] != base["lighting"]
+    assert drive["traversals"] == base["traversals"] != hard["traversals"]
+    assert drive["world"] == base["world"] and drive["seed"] == base["seed"]
