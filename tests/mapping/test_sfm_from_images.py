@@ -89,6 +89,58 @@ def test_pairs_exhaustive_sequential_and_by_retrieval():
         image_pairs(names, "vocab_tree")
 
 
+def test_pairs_at_their_defaults_and_boundaries_and_what_they_refuse():
+    """Defaults: every pair; each image with its next 5 (sequential) or its 10 nearest (retrieval,
+    checked against the cosine ranking worked out here). An overlap or num beyond the set gives
+    every pair; below 1, not whole, or descriptors not one per image: refused, naming the setting."""
+    names = [f"f{i:02d}" for i in range(12)]
+    every = [(a, b) for i, a in enumerate(names) for b in names[i + 1 :]]
+    assert image_pairs(names) == every
+    assert image_pairs(names, "sequential") == [
+        (names[i], names[j]) for i in range(12) for j in range(i + 1, min(12, i + 6))
+    ]
+    assert image_pairs(names, "sequential", overlap=2.0) == image_pairs(names, "sequential", overlap=2)
+    assert image_pairs(names, "sequential", overlap=1) == list(zip(names[:-1], names[1:], strict=True))
+    assert (
+        image_pairs(names, "sequential", overlap=11) == every == image_pairs(names, "sequential", overlap=40)
+    )
+    desc = np.random.default_rng(3).normal(size=(12, 6)).astype(np.float32)
+    desc /= np.linalg.norm(desc, axis=1, keepdims=True)
+    sims = desc @ desc.T
+    np.fill_diagonal(sims, -np.inf)
+
+    def nearest(k):
+        return sorted({tuple(sorted((i, int(j)))) for i in range(12) for j in np.argsort(-sims[i])[:k]})
+
+    assert image_pairs(names, "retrieval", descriptors=desc) == [(names[i], names[j]) for i, j in nearest(10)]
+    assert nearest(10) != nearest(9)
+    two = image_pairs(names, "retrieval", num=2, descriptors=desc)
+    assert two == [(names[i], names[j]) for i, j in nearest(2)] and len(two) < len(nearest(3))
+    assert image_pairs(names, "retrieval", num=11, descriptors=desc) == every
+    assert image_pairs(names, "retrieval", num=50, descriptors=desc) == every
+    for setting, kwargs in (("overlap", {"overlap": 0}), ("overlap", {"overlap": 2.5})):
+        with pytest.raises(
+            ValueError, match=rf"^parameter sfm_from_images\.pairs\.{setting} must be an integer >= 1"
+        ):
+            image_pairs(names, "sequential", **kwargs)
+    for bad in (0, 1.5):
+        with pytest.raises(
+            ValueError, match=r"^parameter sfm_from_images\.pairs\.num must be an integer >= 1"
+        ):
+            image_pairs(names, "retrieval", num=bad, descriptors=desc)
+    for bad in (None, desc[:11]):
+        with pytest.raises(
+            ValueError, match="^sfm_from_images: retrieval pairs need one global descriptor per image$"
+        ):
+            image_pairs(names, "retrieval", descriptors=bad)
+    with pytest.raises(
+        ValueError,
+        match=r"^parameter sfm_from_images\.pairs\.method must be one of "
+        r"\['exhaustive', 'sequential', 'retrieval'\], got 'vocab_tree'$",
+    ):
+        image_pairs(names, "vocab_tree")
+
+
 @pytest.fixture(scope="module")
 def day_drive(tmp_path_factory, test_parameters):
     """A short stretch of the synthetic day traversal (20 frames about 1 m apart), rendered at
