@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,11 +13,13 @@ import pandas as pd
 import pytest
 from tests.support import REALDATA, require_realdata
 
+from night_pipeline.formats.hloc_h5 import read_pairs
 from night_pipeline.frames import read_frame
 from night_pipeline.geometry import quaternion_to_rotation
 from night_pipeline.mapping.features import extract
 from night_pipeline.mapping.localize import FAILURE_REASONS, TOO_FEW_MATCHES
 from night_pipeline.mapping.sfm_from_images import (
+    SFM_DEFAULTS,
     Similarity,
     align,
     image_pairs,
@@ -164,6 +167,7 @@ def day_sfm(day_drive, tmp_path_factory):
     out = tmp_path_factory.mktemp("sfm_day") / "map"
     # the camera unknown: COLMAP's prior focal length, refined; every pair matched (sequential
     # pairs of the next 5 frames break the model at the stretch's turn: 5.0 m median error)
+    started = time.perf_counter()
     stats = reconstruct(
         root,
         out,
@@ -173,7 +177,8 @@ def day_sfm(day_drive, tmp_path_factory):
         pairs={"method": "exhaustive"},
         name="day_1",
     )
-    return out, stats, truth
+    wall = time.perf_counter() - started
+    return out, {**stats, "wall_around_the_call": wall}, truth
 
 
 def test_the_synthetic_day_drive_registers_from_its_images_alone(day_sfm, day_drive):
@@ -183,12 +188,22 @@ def test_the_synthetic_day_drive_registers_from_its_images_alone(day_sfm, day_dr
     assert stats["registered_frames"] == 20 and stats["unregistered"] == []
     assert 0 < stats["pairs_verified"] <= stats["pairs"] == 190  # every pair of 20 matched
     assert stats["name"] == "day_1" and stats["features"] == "sift_dark"
+    assert 0 < stats["seconds"] <= stats["wall_around_the_call"] + 0.01  # its own time, not a clock
     # similarity-aligned to the true centres: measured 0.031 m median, 0.077 m at most
     assert stats["aligned_to"] == 20
     assert stats["aligned_median_error_m"] < 0.5
     assert stats["aligned_max_error_m"] < 0.5
     info = json.loads((out / "map.json").read_text())
     assert info["scale_free"] is False and info["source"] == "sfm_from_images"
+    assert (
+        sorted(info["alignment"]) == ["rotation", "scale", "translation"] and info["alignment"]["scale"] > 0
+    )
+    rotation = np.array(info["alignment"]["rotation"])
+    assert np.abs(rotation @ rotation.T - np.eye(3)).max() < 1e-9
+    assert info["features_name"] == "sift_dark" and info["matcher"] == SFM_DEFAULTS["matcher"]
+    assert info["pairs"] == {**SFM_DEFAULTS["pairs"], "method": "exhaustive"}
+    # the pairs matched, by the map's names (here the images' own: no frame_ids given)
+    assert read_pairs(out / "pairs.txt") == image_pairs(sorted(table["file"]), "exhaustive")
     # the refined focal length lands near the renderer's (277.1 px)
     assert info["camera"]["model"] == "SIMPLE_RADIAL"
     assert info["camera"]["f"] == pytest.approx(camera["fx"], rel=0.1)
@@ -660,7 +675,7 @@ def test_the_camera_prior_and_the_mapper_options_say_what_the_settings_say():
     in COLMAP's order), and the incremental mapper's options: intrinsics refined only for a camera
     not given unless ``refine_intrinsics`` says otherwise, and each ``mapper`` key set where
     pycolmap has it (the pipeline's options, else the mapper's)."""
-    from night_pipeline.mapping.sfm_from_images import SFM_DEFAULTS, _camera_prior, _mapper_options
+    from night_pipeline.mapping.sfm_from_images import _camera_prior, _mapper_options
 
     assert _camera_prior(None) == ("SIMPLE_RADIAL", "")
     radial = {"model": "simple_radial", "width": 320, "height": 256, "f": 280.0, "cx": 160.0, "cy": 128.0}

@@ -42,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from night_pipeline import checks
+from night_pipeline.formats.hloc_h5 import write_pairs
 from night_pipeline.frames import read_frame
 from night_pipeline.geometry import rotation_to_quaternion
 from night_pipeline.mapping.features import (
@@ -393,7 +394,8 @@ def reconstruct(
         (out / "model").mkdir(exist_ok=True)
         rec.write_binary(str(out / "model"))
         shutil.copyfile(db_path, out / "database.db")
-        shutil.copyfile(pairs_path, out / "pairs.txt")
+        # by the map's names, as a map of known poses has them (COLMAP's copy names the paths)
+        write_pairs(out / "pairs.txt", [(rename[a], rename[b]) for a, b in pairs])
 
     info = {
         "camera": _camera_entry(rec),

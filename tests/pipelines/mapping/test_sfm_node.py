@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from night_pipeline.datasets.sfm_maps_dataset import SfMMapsDataset
+from night_pipeline.formats.hloc_h5 import read_pairs
 from night_pipeline.mapping.localize import Query, localize_query
 from night_pipeline.mapping.sfm_from_images import umeyama
 from night_pipeline.mapping.sfm_map import SfMMaps
@@ -131,6 +132,9 @@ def test_some_poses_align_the_map_to_them_and_none_leave_it_scale_free(unposed_d
     errors = np.linalg.norm(frames[["x", "y", "z"]].to_numpy(float) - true, axis=1)
     # a few centimetres on the posed frames and on every frame
     assert report["aligned_median_error_m"] < 0.2 and np.median(errors) < 0.2
+    # the pairs matched, by frame_id as the map's model names its images (not by path)
+    pairs = read_pairs(maps.path / "sift_dark" / "pairs.txt")
+    assert len(pairs) == report["pairs"] and {n for p in pairs for n in p} == set(some["frame_id"])
 
     # no pose and no valid fix: scale-free
     bare = frame_index.iloc[:8].assign(gps_valid=False)
