@@ -222,20 +222,23 @@ def test_the_synthetic_day_drive_registers_from_its_images_alone(day_sfm, day_dr
     assert len(np.load(out / "retrieval.npy")) == len(frames)
 
 
-def test_without_positions_the_map_is_scale_free(day_drive, day_sfm, tmp_path):
+def test_without_positions_the_map_is_scale_free(day_drive, day_sfm, tmp_path, caplog):
     """Also rebuilt in place: written over a copy of the 20-frame map, the folder holds the new
-    map of 8 frames, whose features load back as they were extracted (not the old map's)."""
+    map of 8 frames, whose features load back as they were extracted (not the old map's). Its
+    frame ids hold a space, which hloc's pairs file cannot: no pairs.txt, not even the old map's."""
     import shutil
 
     from night_pipeline.mapping.sfm_map import SfMMap
 
     root, table, camera = day_drive
     names = list(table["file"])[10:18]  # their features files take the names of frames 0-7's
+    ids = {n: f"frame {i}" for i, n in enumerate(names)}
     shutil.copytree(day_sfm[0], tmp_path / "map")
     stats = reconstruct(
         root,
         tmp_path / "map",
         names,
+        frame_ids=ids,
         features="sift_dark",
         camera=camera,
         pairs={"method": "exhaustive"},
@@ -251,12 +254,14 @@ def test_without_positions_the_map_is_scale_free(day_drive, day_sfm, tmp_path):
         k: (float(v) if k not in ("model", "width", "height") else v) for k, v in camera.items()
     }
     rebuilt = SfMMap(tmp_path / "map")
-    assert sorted(rebuilt.frames["frame_id"]) == sorted(names)
+    assert sorted(rebuilt.frames["frame_id"]) == sorted(ids.values())
+    assert not (tmp_path / "map" / "pairs.txt").exists() and "pairs.txt is not written" in caplog.text
     assert stats["mean_keypoints"] == rebuilt.frames["keypoints"].mean()  # all 8 registered
     assert rebuilt.reconstruction.num_reg_images() == 8
     old = pd.read_parquet(day_sfm[0] / "frames.parquet").set_index("features_file")["keypoints"]
+    path = {i: n for n, i in ids.items()}
     for row in rebuilt.frames.itertuples():
-        image = read_frame(root / row.frame_id)
+        image = read_frame(root / path[row.frame_id])
         assert len(rebuilt.features(row.frame_id)) == row.keypoints == len(extract(image, "sift_dark"))
     new = rebuilt.frames.set_index("features_file")["keypoints"]
     assert (new != old.loc[new.index]).any()

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import shutil
 import sys
@@ -57,6 +58,7 @@ from night_pipeline.mapping.matching import match_features
 from night_pipeline.mapping.triangulation import map_statistics, quiet_colmap
 from night_pipeline.pairing.retrieval import global_descriptor, top_k
 
+log = logging.getLogger(__name__)
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 PAIR_METHODS = ("exhaustive", "sequential", "retrieval")
 POSE = ["x", "y", "z", "qw", "qx", "qy", "qz"]
@@ -343,7 +345,7 @@ def reconstruct(
     with tempfile.TemporaryDirectory(prefix=".sfm.", dir=out) as tmp_name:
         tmp = Path(tmp_name)
         db_path, pairs_path = tmp / "database.db", tmp / "pairs.txt"
-        pairs_path.write_text("".join(f"{a} {b}\n" for a, b in pairs))
+        write_pairs(pairs_path, pairs)  # COLMAP reads hloc's pairs format: names by image path
         keypoints = {n: to_colmap(f.points) for n, f in features.items()}
         with quiet_colmap(c["verbose"]):
             ids = _write_database(db_path, image_dir, names, keypoints, _camera_prior(c["camera"]))
@@ -394,8 +396,12 @@ def reconstruct(
         (out / "model").mkdir(exist_ok=True)
         rec.write_binary(str(out / "model"))
         shutil.copyfile(db_path, out / "database.db")
-        # by the map's names, as a map of known poses has them (COLMAP's copy names the paths)
-        write_pairs(out / "pairs.txt", [(rename[a], rename[b]) for a, b in pairs])
+        named = [(rename[a], rename[b]) for a, b in pairs]  # by the map's names, as sfm_map's
+        if any(c.isspace() for pair in named for name in pair for c in name):
+            log.warning("sfm_from_images: frame ids with whitespace: the map's pairs.txt is not written")
+            (out / "pairs.txt").unlink(missing_ok=True)  # nor an older map's left standing
+        else:
+            write_pairs(out / "pairs.txt", named)
 
     info = {
         "camera": _camera_entry(rec),
