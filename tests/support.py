@@ -218,3 +218,35 @@ def run_session(project: Path, env: str, pipeline_names: list[str]) -> None:
             session.run(pipeline_names=pipeline_names, runner=IncrementalRunner())
     finally:
         os.chdir(cwd)
+
+
+# Debian's chromium, as .ci/run installs it, and flags that keep it off the network
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_FLAGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+
+
+# the evaluation scorers' parameter block at a size the node tests score in seconds
+EVALUATION_PARAMS = {
+    "seed": 0,
+    "proposed_method": "patch_pix2pix",
+    "method_order": ["night_input", "clahe", "patch_pix2pix"],
+    "orb": {
+        "nfeatures": 500,
+        "scaleFactor": 1.2,
+        "nlevels": 4,
+        "edgeThreshold": 12,
+        "patchSize": 12,
+        "fastThreshold": 10,
+    },
+    "frame_orb": {"nfeatures": 1000, "nlevels": 4, "edgeThreshold": 12, "patchSize": 12, "fastThreshold": 10},
+    "frame_feature_border_px": 8,
+    "tolerance_px": 3.0,
+    "frame_tolerance_px": 3.0,
+    "ransac_threshold_px": 3.0,
+    "bootstrap_samples": 200,
+    "grid_rows": 2,
+    "thesis_reported": {"night_input": 20.8, "patch_pix2pix": 110.8},
+}

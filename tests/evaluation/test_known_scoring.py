@@ -207,3 +207,22 @@ def test_with_one_test_sign_the_chance_floor_takes_another_signs_patch_of_any_sp
     with pytest.raises(ValueError, match="at least two distinct signs"):
         only_a = patches[patches["object_id"] == "A"]
         score_patches(converted, pairs, only_a, PARAMS)
+
+
+def test_evaluation_workers_reach_the_patch_scorers_pool(monkeypatch):
+    """``evaluation.workers`` is the worker count ``score_patches``' ``ordered_map`` gets (a spy
+    delegating to the serial map, so no process is started); 1 when it is not set."""
+    from night_pipeline.evaluation import scoring
+
+    real, seen = scoring.ordered_map, []
+
+    def spy(fn, items, *, workers=1, **kw):
+        seen.append(workers)
+        return real(fn, items, workers=1, **kw)
+
+    monkeypatch.setattr(scoring, "ordered_map", spy)
+    patches, pairs, converted = _patches(["A", "B"])
+    for workers in (3, None):
+        extra = {} if workers is None else {"workers": workers}
+        scoring.score_patches(converted, pairs, patches, {**PARAMS, **extra})
+    assert seen == [3, 1]

@@ -518,12 +518,10 @@ def test_every_feature_configuration_gets_its_own_table():
     assert "## sift (beside the thesis's ORB)" in md and "## aliked_nn_fast (beside the thesis's ORB)" in md
 
 
-def test_evaluation_workers_reach_the_pool_of_both_scorers(tmp_path, monkeypatch):
-    """``evaluation.workers`` is the worker count each scorer's ``ordered_map`` gets (a spy
-    delegating to the serial map, so no process is started); 1 when it is not set."""
-    from tests.evaluation.test_known_scoring import PARAMS as PATCH_PARAMS
-    from tests.evaluation.test_known_scoring import _patches
-
+def test_evaluation_workers_reach_the_frame_scorers_pool(tmp_path, monkeypatch):
+    """``evaluation.workers`` is the worker count ``score_frames``' ``ordered_map`` gets (a spy
+    delegating to the serial map, so no process is started); 1 when it is not set. The patch
+    scorer's twin is in test_known_scoring.py."""
     from night_pipeline.evaluation import scoring
 
     real, seen = scoring.ordered_map, []
@@ -535,9 +533,7 @@ def test_evaluation_workers_reach_the_pool_of_both_scorers(tmp_path, monkeypatch
     monkeypatch.setattr(scoring, "ordered_map", spy)
     _, night, _, index, pairs = _frame_case(tmp_path)
     frame_params = {**FRAME_PARAMS, "raw_root": str(tmp_path)}
-    patches, patch_pairs, converted = _patches(["A", "B"])
     for workers in (3, None):
         extra = {} if workers is None else {"workers": workers}
         scoring.score_frames({"same/n1": night}, pairs, index, {**frame_params, **extra})
-        scoring.score_patches(converted, patch_pairs, patches, {**PATCH_PARAMS, **extra})
-    assert seen == [3, 3, 1, 1]
+    assert seen == [3, 1]

@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from tests.platform.test_viz_browser import CHROMIUM, FLAGS
-from tests.support import stage_plan_running_all
+from tests.support import CHROMIUM, CHROMIUM_FLAGS, stage_plan_running_all
 
 from night_pipeline.pipelines.report.nodes import build_report
 
@@ -68,7 +67,7 @@ def test_the_report_fits_a_1400_px_window_and_reads_as_tables(tmp_path):
     html_file = tmp_path / "report.html"
     html_file.write_text(_quality_report())
     with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=FLAGS)
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 900})
             page.route(

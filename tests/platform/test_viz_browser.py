@@ -11,18 +11,12 @@ import shutil
 import subprocess
 import sys
 import threading
-from pathlib import Path
 
 import pytest
 from kedro.framework.project import configure_project
+from tests.support import CHROMIUM, CHROMIUM_FLAGS
 
 from night_pipeline.pipeline_registry import register_pipelines
-
-CHROMIUM = Path("/usr/bin/chromium")
-FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
 
 pytestmark = pytest.mark.skipif(not CHROMIUM.exists(), reason="Debian's chromium is not installed (.ci/run)")
 
@@ -60,7 +54,7 @@ def test_the_flowchart_shows_every_task_node_of_default(served, tmp_path):
     configure_project("night_pipeline")
     expected = len(register_pipelines()["__default__"].nodes)
     with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=FLAGS)
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
         try:
             page = browser.new_page(viewport={"width": 1600, "height": 1000})
             # nothing leaves 127.0.0.1 (fonts, telemetry)

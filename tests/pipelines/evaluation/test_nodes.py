@@ -7,6 +7,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import EVALUATION_PARAMS as PARAMS
 
 from night_pipeline.pipelines.evaluation.nodes import (
     plot_example_matches,
@@ -17,28 +18,6 @@ from night_pipeline.pipelines.evaluation.nodes import (
     summarise_frame_scores,
     summarise_patch_scores,
 )
-
-PARAMS = {
-    "seed": 0,
-    "proposed_method": "patch_pix2pix",
-    "method_order": ["night_input", "clahe", "patch_pix2pix"],
-    "orb": {
-        "nfeatures": 500,
-        "scaleFactor": 1.2,
-        "nlevels": 4,
-        "edgeThreshold": 12,
-        "patchSize": 12,
-        "fastThreshold": 10,
-    },
-    "frame_orb": {"nfeatures": 1000, "nlevels": 4, "edgeThreshold": 12, "patchSize": 12, "fastThreshold": 10},
-    "frame_feature_border_px": 8,
-    "tolerance_px": 3.0,
-    "frame_tolerance_px": 3.0,
-    "ransac_threshold_px": 3.0,
-    "bootstrap_samples": 200,
-    "grid_rows": 2,
-    "thesis_reported": {"night_input": 20.8, "patch_pix2pix": 110.8},
-}
 
 
 def _texture(seed, size=128):

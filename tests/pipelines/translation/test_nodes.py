@@ -7,6 +7,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
+from tests.support import EVALUATION_PARAMS
 
 from night_pipeline.pipelines.translation.nodes import (
     convert_test_set,
@@ -143,10 +144,12 @@ class _Spy:
         self.seen[self.name] = ([float(np.mean(n)) for n in night], [float(np.mean(d)) for d in day])
 
 
-def test_each_method_is_fitted_on_training_data_only(tmp_path, monkeypatch):
-    """Frame methods get the train split's frames, patch methods its patches; a node fitting on
-    the test pairs would pass every other test here."""
+def test_every_method_is_fitted_on_the_training_data_it_declares(tmp_path, monkeypatch):
+    """Which data each of the six methods is fitted on: frame methods the train split's frame
+    pairs or unpaired frames, patch methods the train split's patch pairs, never a test frame or
+    a test patch (a node fitting on the test pairs would pass every other test here)."""
     from night_pipeline.translation import registry
+    from night_pipeline.translation.registry import TRANSLATORS
 
     patches, pairs, frame_pairs, frame_index, split = _scene(tmp_path)
     for i in range(4):  # frames told apart by their mean: n<i> is 10 * (i + 1), d<i> 100 + that
@@ -154,18 +157,24 @@ def test_each_method_is_fitted_on_training_data_only(tmp_path, monkeypatch):
         cv2.imwrite(str(tmp_path / f"d{i}.png"), np.full((64, 96), 100 + 10 * (i + 1), np.uint8))
     seen = {}
     monkeypatch.setattr(registry, "build_translator", lambda name, *a, **k: _Spy(seen, name))
-    params = _params(tmp_path, ["global_pix2pix", "todaygan", "clahe"])
+    params = _params(tmp_path, sorted(TRANSLATORS))
     params["data"] = {"max_frame_pairs": None, "max_unpaired_frames": None}
     fit_translators(patches, pairs, frame_pairs, frame_index, split, params)
-    night, day = seen["global_pix2pix"]
-    assert night == [10.0, 20.0, 30.0] and day == [110.0, 120.0, 130.0]  # n3 / d3 are the test split
-    assert sorted(seen["todaygan"][0]) == [10.0, 20.0, 30.0] and sorted(seen["todaygan"][1]) == [
-        110,
-        120,
-        130,
-    ]
-    train_patches = patches.loc[patches["split"] == "train", "patch_id"]
-    assert len(seen["clahe"][0]) == len(train_patches) == 6
+    assert set(seen) == set(TRANSLATORS) == {
+        "patch_pix2pix", "global_pix2pix", "todaygan", "histogram_matching", "clahe", "gamma_clahe"
+    }  # fmt: skip
+    train = patches.loc[patches["split"] == "train", "patch_id"].tolist()
+    assert len(train) == 6
+    # each patch pair is night | day side by side: the means a patch method must have been given
+    night_patch = sorted(float(np.mean(pairs[p]()[:, : pairs[p]().shape[1] // 2])) for p in train)
+    day_patch = sorted(float(np.mean(pairs[p]()[:, pairs[p]().shape[1] // 2 :])) for p in train)
+    for name in ("patch_pix2pix", "histogram_matching", "clahe", "gamma_clahe"):  # patch pairs first
+        night, day = seen[name]
+        assert sorted(night) == night_patch and sorted(day) == day_patch, name
+    # frame methods: frames n0..n2 / d0..d2 (n3 / d3 are the test split)
+    assert seen["global_pix2pix"] == ([10.0, 20.0, 30.0], [110.0, 120.0, 130.0])
+    assert sorted(seen["todaygan"][0]) == [10.0, 20.0, 30.0]
+    assert sorted(seen["todaygan"][1]) == [110.0, 120.0, 130.0]
 
 
 def test_without_patches_each_method_fits_on_the_frames_it_can_use_or_is_left_out(tmp_path, caplog):
@@ -256,8 +265,6 @@ def test_frame_methods_convert_every_queried_night_frame_the_patch_paste_only_th
     """Issue 31: every night test frame of map_localization's stride is a query of every input. A
     frame method maps a frame by itself, so it converts the unpaired n4..n6 too (CLAHE: exactly
     OpenCV's CLAHE of the frame); the patch paste has no patches there and keeps to n3."""
-    from tests.pipelines.evaluation.test_nodes import PARAMS as EVAL_PARAMS
-
     from night_pipeline.evaluation.scoring import score_frames
 
     scene = _with_unpaired_test_frames(tmp_path, _scene(tmp_path))
@@ -279,7 +286,7 @@ def test_frame_methods_convert_every_queried_night_frame_the_patch_paste_only_th
     assert {k for k in strided if k.startswith("clahe/")} == {"clahe/n3", "clahe/n5"}
     assert "patch_pix2pix/n5" not in strided
     # the frame matching table still scores the paired frame only, with or without the patch paste
-    eval_params = {**EVAL_PARAMS, "raw_root": str(tmp_path)}
+    eval_params = {**EVALUATION_PARAMS, "raw_root": str(tmp_path)}
     frame_methods = {k: v for k, v in cf.items() if not k.startswith("patch_pix2pix/")}
     for converted in (cf, frame_methods):
         assert set(score_frames(converted, scene[2], scene[3], eval_params)["frame_id"]) == {"n3"}
