@@ -28,6 +28,10 @@ failed one), one row per node of the pipeline that was asked for:
   50 ms while the node ran;
 - ``pipeline``: the smallest registered pipeline holding the node (its stage).
 
+Beside it, ``environment.json``: the versions of the libraries the data folder's outputs were
+made with, and any earlier ones whose outputs still stand (``night_pipeline.environment``),
+since the tables depend on them.
+
 ``parse_stage_budgets`` and ``compare_with_budgets`` check a run's totals per stage against the
 README's table "Stage budgets of conf/base".
 """
@@ -35,6 +39,7 @@ README's table "Stage budgets of conf/base".
 from __future__ import annotations
 
 import csv
+import json
 import logging
 import os
 import re
@@ -54,6 +59,7 @@ logger = logging.getLogger(__name__)
 
 COLUMNS = ["run_id", "node", "pipeline", "status", "wall_s", "cpu_s", "peak_rss_mb", "started"]
 TIMINGS_FILE = os.path.join("08_reporting", "run_timings.csv")
+ENVIRONMENT_FILE = os.path.join("08_reporting", "environment.json")
 AGGREGATES = {"__default__"}
 
 
@@ -379,6 +385,51 @@ class RunTimingsHooks:
             "Run timings: %d nodes run (%.1f s), %d skipped -> %s",
             len(ran), sum(r["wall_s"] for r in ran), sum(r["status"] == "skipped" for r in rows), path,
         )
+        done = {r["node"] for r in rows if r["status"] in ("run", "left_out")}
+        write_environment(Path(self.data_root or "data") / ENVIRONMENT_FILE, len(ran),
+                          remade_everything=_default_nodes() <= done)
+
+
+def _default_nodes() -> set[str]:
+    try:
+        from kedro.framework.project import pipelines
+
+        return {n.name for n in pipelines["__default__"].nodes}
+    except Exception:  # noqa: BLE001  (no registered project: never "everything")
+        return {""}
+
+
+def write_environment(path: Path, nodes_run: int, remade_everything: bool) -> None:
+    """``environment.json`` beside the timings: the libraries the data folder's outputs were made
+    with (``night_pipeline.environment.record_run``), with a warning when earlier runs' outputs
+    made with other ones still stand."""
+    from night_pipeline.environment import library_versions, record_run
+
+    previous = None
+    if path.is_file():
+        try:
+            previous = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            logger.warning("%s is not readable (%s): written afresh", path, exc)
+        if previous is not None and not isinstance(previous.get("libraries") if isinstance(previous, dict)
+                                                   else None, dict):
+            logger.warning("%s holds no 'libraries' mapping: written afresh", path)
+            previous = None
+    record, changed = record_run(library_versions(), nodes_run, remade_everything, previous)
+    if record is None:
+        return
+    if changed:
+        logger.warning(
+            "Outputs of earlier runs with other libraries (%s) stand beside this run's: the tables may "
+            "mix environments; `kedro run --full` remakes every output with these. (%s)",
+            ", ".join(f"{k} {a} -> {b}" for k, (a, b) in changed.items()), path,
+        )
+    try:
+        with AtomicFile(path, "w") as fh:
+            json.dump(record, fh, indent=1)
+            fh.write("\n")
+    except OSError as exc:
+        logger.warning("Could not write %s: %s", path, exc)
 
 
 def write_timings(path: str | os.PathLike, rows: list[dict[str, Any]]) -> None:

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from night_pipeline.hooks import COLUMNS, compare_with_budgets, parse_stage_budgets, stage_of_nodes
@@ -77,6 +79,9 @@ def test_a_session_run_writes_the_timings_file(tmp_path, project_copier):
     render = next(r for r in rows if r["node"] == "render_synthetic_frames")
     assert float(render["wall_s"]) > 0 and float(render["peak_rss_mb"]) > 10 and float(render["cpu_s"]) > 0
     assert compare_with_budgets(rows, parse_stage_budgets(README.read_text()))[0]["stage"] == "synthetic"
+    # beside it, the libraries the outputs were made with (a part of __default__, the first run)
+    record = json.loads((project / "data" / "test" / "08_reporting" / "environment.json").read_text())
+    assert set(record) == {"libraries"} and record["libraries"]["numpy"] == np.__version__
 
 
 def test_the_committed_base_run_keeps_the_readme_budgets():
