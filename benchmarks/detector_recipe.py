@@ -40,13 +40,11 @@ TIMINGS = Path("08_reporting") / "run_timings.csv"
 
 
 def _data_root(env: str) -> Path:
-    for folder in (ROOT / "conf" / env, ROOT / "conf" / "base"):
-        globals_file = folder / "globals.yml"
-        if globals_file.is_file():
-            for line in globals_file.read_text().splitlines():
-                if line.startswith("data_root:"):
-                    return ROOT / line.split(":", 1)[1].strip()
-    raise SystemExit(f"no data_root in conf/{env}/globals.yml or conf/base/globals.yml")
+    """``globals:data_root`` of ``env`` as a session resolves it (``data`` when the globals do not say)."""
+    from kedro.config import OmegaConfigLoader
+
+    loader = OmegaConfigLoader(str(ROOT / "conf"), base_env="base", default_run_env=env)
+    return ROOT / str(loader["globals"].get("data_root", "data"))
 
 
 def _train_row(timings: Path) -> dict[str, str]:

@@ -12,7 +12,6 @@ two environments; ``record_run`` says so.
 from __future__ import annotations
 
 import platform
-import sys
 from importlib import metadata
 from typing import Any
 
@@ -46,12 +45,10 @@ def library_versions(distributions: tuple[str, ...] = DISTRIBUTIONS) -> dict[str
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             out[name] = None
-    cv2 = sys.modules.get("cv2")
-    if cv2 is None:
-        try:
-            import cv2
-        except ImportError:
-            cv2 = None
+    try:
+        import cv2
+    except ImportError:
+        cv2 = None
     out["cv2 imported"] = getattr(cv2, "__version__", None)
     return out
 

@@ -252,6 +252,7 @@ class RunTimingsHooks:
         self.open: dict[str, dict[str, Any]] = {}
         self.pipeline_nodes: list[str] = []
         self.stages: dict[str, str] = {}
+        self.default_nodes: set[str] = set()  # empty: no registered project, never "remade everything"
         self.run_id = ""
         self.unseen = "skipped"
         self.sampler: _Sampler | None = None
@@ -283,8 +284,9 @@ class RunTimingsHooks:
             # every stage beside what the run loaded: a composite run alone (``--pipelines
             # from_ingestion``) still books each node to its stage
             self.stages = stage_of_nodes({**stage_pipelines(), **dict(pipelines)})
+            self.default_nodes = {n.name for n in pipelines["__default__"].nodes}
         except Exception:  # noqa: BLE001
-            self.stages = {}
+            self.stages, self.default_nodes = {}, set()
         self.sampler = _Sampler()
         self.sampler.start()
 
@@ -387,16 +389,7 @@ class RunTimingsHooks:
         )
         done = {r["node"] for r in rows if r["status"] in ("run", "left_out")}
         write_environment(Path(self.data_root or "data") / ENVIRONMENT_FILE, len(ran),
-                          remade_everything=_default_nodes() <= done)
-
-
-def _default_nodes() -> set[str]:
-    try:
-        from kedro.framework.project import pipelines
-
-        return {n.name for n in pipelines["__default__"].nodes}
-    except Exception:  # noqa: BLE001  (no registered project: never "everything")
-        return {""}
+                          remade_everything=bool(self.default_nodes) and self.default_nodes <= done)
 
 
 def write_environment(path: Path, nodes_run: int, remade_everything: bool) -> None:
@@ -411,10 +404,10 @@ def write_environment(path: Path, nodes_run: int, remade_everything: bool) -> No
             previous = json.loads(path.read_text())
         except (OSError, ValueError) as exc:
             logger.warning("%s is not readable (%s): written afresh", path, exc)
-        if previous is not None and not isinstance(previous.get("libraries") if isinstance(previous, dict)
-                                                   else None, dict):
-            logger.warning("%s holds no 'libraries' mapping: written afresh", path)
-            previous = None
+        else:
+            if not (isinstance(previous, dict) and isinstance(previous.get("libraries"), dict)):
+                logger.warning("%s holds no 'libraries' mapping: written afresh", path)
+                previous = None
     record, changed = record_run(library_versions(), nodes_run, remade_everything, previous)
     if record is None:
         return

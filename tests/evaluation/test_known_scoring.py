@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
-from tests.support import hand_bootstrap_t
+from tests.support import EVALUATION_PARAMS, hand_bootstrap_t
 
 from night_pipeline.evaluation.matching import count_feature_matches, detect, make_orb
 from night_pipeline.evaluation.scoring import TABLE_METRICS, score_patches, summarise_patch_scores
@@ -23,14 +23,7 @@ PARAMS = {
     "proposed_method": "patch_pix2pix",
     "method_order": ["night_input", "clahe", "patch_pix2pix"],
     "bootstrap_samples": 1000,
-    "orb": {
-        "nfeatures": 500,
-        "scaleFactor": 1.2,
-        "nlevels": 4,
-        "edgeThreshold": 12,
-        "patchSize": 12,
-        "fastThreshold": 10,
-    },
+    "orb": EVALUATION_PARAMS["orb"],
     "tolerance_px": 3.0,
     "ransac_threshold_px": 3.0,
 }

@@ -80,3 +80,22 @@ def test_an_unreadable_record_is_named_and_written_afresh(tmp_path, monkeypatch,
             write_environment(path, nodes_run=1, remade_everything=False)
         assert str(path) in caplog.text and "written afresh" in caplog.text
         assert json.loads(path.read_text()) == {"libraries": CV51}
+
+
+def test_the_hook_keeps_earlier_libraries_unless_the_run_remade_every_default_node(tmp_path, monkeypatch):
+    """The timings hook's end of run: a run of part of ``__default__`` leaves earlier outputs
+    standing, one that ran (or left out) all of it does not."""
+    from night_pipeline.hooks import ENVIRONMENT_FILE, RunTimingsHooks
+
+    path = tmp_path / ENVIRONMENT_FILE
+    path.parent.mkdir(parents=True)
+    monkeypatch.setattr(environment, "library_versions", lambda: dict(CV51))
+    hooks = RunTimingsHooks()
+    for default_nodes, expected in (({"a", "b"}, {"libraries": CV51, "outputs_also_made_with": [CV50]}),
+                                    ({"a"}, {"libraries": CV51})):
+        path.write_text(json.dumps({"libraries": CV50}))
+        hooks.data_root, hooks.pipeline_nodes, hooks.default_nodes = str(tmp_path), ["a"], default_nodes
+        hooks.rows = {"a": {"node": "a", "status": "run", "wall_s": 1.0, "cpu_s": 1.0, "peak_rss_mb": 1.0,
+                            "started": ""}}
+        hooks._write(failed=False)
+        assert json.loads(path.read_text()) == expected
