@@ -13,14 +13,16 @@ folder) and until it ends, failed or not:
 - makes every dataset the pipeline saves write atomically
   (``night_pipeline.datasets.atomic_saves``).
 
-``RunTimingsHooks`` writes ``<data_root>/08_reporting/run_timings.csv`` after every run (also a
-failed one), one row per node of the pipeline that was asked for:
+``RunTimingsHooks`` writes ``<data_root>/08_reporting/run_timings.csv`` after every node and
+at the end of every run (also a failed one), one row per node of the pipeline that was asked for:
 
     run_id, node, pipeline, status, wall_s, cpu_s, peak_rss_mb, started
 
 - ``status``: ``run``, ``skipped`` (the incremental runner found it up to date), ``failed``,
-  ``not_run`` (the run stopped before it) or ``not_recorded`` (another runner ran it where the
-  hooks of this process do not see it, e.g. ``ParallelRunner``);
+  ``not_run`` (the run failed before it) or ``not_recorded`` (another runner ran it where the
+  hooks of this process do not see it, e.g. ``ParallelRunner``). Until the run ends, ``running``
+  (started, not finished: its times so far) and ``pending`` (not started): what a run stopped by
+  Ctrl-C, SIGTERM or a kill leaves, since no hook sees those stops;
 - ``wall_s``: from loading the node's first input to saving its last output;
 - ``cpu_s``: CPU time of the process and of the child processes that finished meanwhile
   (worker pools of the node);
@@ -262,6 +264,7 @@ class RunTimingsHooks:
         """A node that ran in a worker process (the Dask runner and the incremental runner's pool
         hand its timings over)."""
         self.remote[report["node"]] = report
+        self._write_progress()
 
     # -- session
     @hook_impl
@@ -302,6 +305,7 @@ class RunTimingsHooks:
         }
         if self.sampler is not None:
             self.sampler.start_node(node.name)
+        self._write_progress()
 
     def _finish(self, node: Any, status: str) -> None:
         state = self.open.pop(node.name, None)
@@ -316,6 +320,7 @@ class RunTimingsHooks:
             "peak_rss_mb": round(peak / 2**20, 1),
             "started": state["started"],
         }
+        self._write_progress()
 
     @hook_impl
     def before_dataset_loaded(self, dataset_name: str, node: Any) -> None:
@@ -354,28 +359,46 @@ class RunTimingsHooks:
     def on_pipeline_error(self) -> None:
         self._write(failed=True)
 
+    def _table(self, rest: str, running: dict[str, dict] | None = None) -> list[dict]:
+        """One row per node of the pipeline: those finished, here or in a worker process, then
+        ``running`` ones, the others with status ``rest``."""
+        remote = {
+            name: {
+                "node": name, "status": "run", "wall_s": round(report["wall_s"], 4),
+                "cpu_s": round(report["cpu_s"], 4), "peak_rss_mb": round(report["peak_rss_mb"], 1),
+                "started": report.get("started", ""),
+            }
+            for name, report in self.remote.items()
+        }
+        rows = []
+        for name in self.pipeline_nodes:
+            row = self.rows.get(name) or remote.get(name) or (running or {}).get(name) or {
+                "node": name, "status": rest, "wall_s": 0.0, "cpu_s": 0.0, "peak_rss_mb": 0.0, "started": "",
+            }
+            rows.append({**row, "run_id": self.run_id, "pipeline": self.stages.get(name, "")})
+        return rows
+
+    def _write_progress(self) -> None:
+        """The table as the run stands (kept only until the run's end writes its own)."""
+        if not self.pipeline_nodes:
+            return  # no run began (a node timed outside a session)
+        now, cpu = time.perf_counter(), _cpu_seconds()
+        running = {
+            name: {"node": name, "status": "running", "wall_s": round(now - state["t0"], 4),
+                   "cpu_s": round(cpu - state["c0"], 4), "peak_rss_mb": 0.0, "started": state["started"]}
+            for name, state in self.open.items()
+        }
+        try:
+            write_timings(Path(self.data_root or "data") / TIMINGS_FILE, self._table("pending", running))
+        except OSError as exc:
+            logger.warning("Could not write the run's timings so far: %s", exc)
+
     def _write(self, failed: bool) -> None:
         if self.sampler is not None:
             self.sampler.stopped.set()
         for name in list(self.open):  # started, never finished
             self._finish(type("N", (), {"name": name})(), "failed")
-        for name, report in self.remote.items():  # nodes run in worker processes
-            self.rows.setdefault(name, {
-                "node": name, "status": "run", "wall_s": round(report["wall_s"], 4),
-                "cpu_s": round(report["cpu_s"], 4), "peak_rss_mb": round(report["peak_rss_mb"], 1),
-                "started": report.get("started", ""),
-            })
-        rows = []
-        for name in self.pipeline_nodes:
-            row = self.rows.get(name) or {
-                "node": name,
-                "status": "not_run" if failed else self.unseen,
-                "wall_s": 0.0,
-                "cpu_s": 0.0,
-                "peak_rss_mb": 0.0,
-                "started": "",
-            }
-            rows.append({**row, "run_id": self.run_id, "pipeline": self.stages.get(name, "")})
+        rows = self._table("not_run" if failed else self.unseen)
         path = Path(self.data_root or "data") / TIMINGS_FILE
         try:
             write_timings(path, rows)

@@ -3,6 +3,7 @@ the next plain ``kedro run`` heals it to byte-identical outputs and leaves no te
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import os
 import signal
@@ -109,9 +110,23 @@ def test_a_killed_run_heals_to_identical_outputs(project, tmp_path, point):
     assert killed.returncode == -signal.SIGKILL, killed.stderr[-3000:]
     if point == "manifest":
         assert any(".manifest-" in p for p in _temporaries(project))  # the case this point is about
+    if point == "pairing":  # no hook sees a kill: the timings as they stood when it came
+        _assert_stopped_in_pairing(project)
     _kedro_run(project, "--pipelines", PIPES)
     assert _outputs(project) == reference
     assert _temporaries(project) == []
+
+
+def _assert_stopped_in_pairing(project: Path) -> None:
+    with open(project / "data" / "test" / "08_reporting" / "run_timings.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    status = {r["node"]: r["status"] for r in rows}
+    assert {status[n] for n in ("list_frames", "build_frame_index")} == {"run"}
+    running = [r for r in rows if r["status"] == "running"]
+    # the node verifying pairs was killed in it; the nodes reading its table never started
+    assert [r["pipeline"] for r in running] == ["pairing"] and running[0]["started"]
+    assert status["evaluate_pairs"] == "pending" and len({r["run_id"] for r in rows}) == 1
+    assert set(status.values()) == {"run", "running", "pending"}
 
 
 def test_temporary_files_get_an_ordinary_files_mode(tmp_path):

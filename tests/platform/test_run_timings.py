@@ -84,6 +84,42 @@ def test_a_session_run_writes_the_timings_file(tmp_path, project_copier):
     assert set(record) == {"libraries"} and record["libraries"]["numpy"] == np.__version__
 
 
+def test_until_the_run_ends_the_file_holds_each_node_as_it_stands(tmp_path):
+    """Written at every node's start and end (a stopped run's last word): a node timed in a worker
+    process counts as run, one started here as running, the rest as pending; the end's table
+    replaces it."""
+    from kedro.pipeline import Node, Pipeline
+
+    from night_pipeline.hooks import RunTimingsHooks
+
+    def step(x):
+        return x
+
+    pipe = Pipeline([Node(step, "a", "b", name="first"), Node(step, "b", "c", name="second"),
+                     Node(step, "c", "d", name="third")])
+    hooks = RunTimingsHooks()
+    hooks.data_root = str(tmp_path)
+    hooks.before_pipeline_run({"run_id": "r1", "runner": "IncrementalRunner"}, pipe, None)
+    path = tmp_path / "08_reporting" / "run_timings.csv"
+
+    def table():
+        with open(path) as fh:
+            return {r["node"]: r for r in csv.DictReader(fh)}
+
+    hooks.record_remote_node({"node": "first", "wall_s": 2.5, "cpu_s": 4.0, "peak_rss_mb": 90.0,
+                              "started": "2026-12-25T10:00:00+00:00"})
+    assert {n: r["status"] for n, r in table().items()} == {"first": "run", "second": "pending",
+                                                            "third": "pending"}
+    assert float(table()["first"]["wall_s"]) == 2.5 and table()["first"]["run_id"] == "r1"
+    second = pipe.nodes[1]
+    hooks.before_node_run(second)
+    assert table()["second"]["status"] == "running" and table()["second"]["started"]
+    hooks.after_dataset_saved("c", second)
+    assert [table()[n]["status"] for n in ("second", "third")] == ["run", "pending"]
+    hooks.on_pipeline_error()  # the end: what never ran is not_run
+    assert [r["status"] for r in table().values()] == ["run", "run", "not_run"]
+
+
 def test_the_committed_base_run_keeps_the_readme_budgets():
     """The run whose figures the README's "measured" column quotes (docs/results/base_run): every
     stage it ran in full is within its budget (this one never skips in a checkout)."""
