@@ -76,7 +76,9 @@ def test_features_of_another_descriptor_family_are_refused(wall_maps, wall):
     with pytest.raises(ValueError, match=r"has disk_lightglue features \(disk descriptors\).*\(aliked\)"):
         check_matchable("disk_lightglue", learned_map, "q1")  # LightGlue's ALIKED weights differ from DISK's
     check_matchable(ALIKED_SMALL, learned_map, "q1")  # same family: no error
-    check_matchable("sift_hloc", maps["sift"].info["features"], "q1")  # SIFT and pycolmap's SIFT match
+    # pycolmap's RootSIFT against OpenCV's SIFT: no nearest neighbour in common
+    with pytest.raises(ValueError, match=r"has sift_hloc features \(rootsift descriptors\)"):
+        check_matchable("sift_hloc", maps["sift"].info["features"], "q1")
 
 
 def test_feature_confs_names_each_configuration_and_refuses_bad_lists():

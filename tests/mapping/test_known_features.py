@@ -122,12 +122,15 @@ def test_configuration_refusals_name_the_configuration_and_what_it_lacks():
         F.resolve_conf({"detector": "hloc_h5", "descriptors": "float"})
     assert F.descriptor_family({"detector": "hloc_h5", "path": "f.h5", "descriptors": "aliked"}) == "aliked"
     names = ("sift", "sift_hloc", "orb", "aliked_nn_fast", "disk_lightglue")
-    assert [F.descriptor_family(c) for c in names] == ["float", "float", "binary", "aliked", "disk"]
+    assert [F.descriptor_family(c) for c in names] == ["float", "rootsift", "binary", "aliked", "disk"]
     with pytest.raises(
         ValueError, match=r"query has orb features \(binary descriptors\); the map's are sift \(float\)"
     ):
         F.check_matchable("orb", "sift", "query")
-    F.check_matchable("sift_dark", "sift_hloc", "query")  # one family: matchable
+    F.check_matchable("sift_dark", "sift", "query")  # one family: matchable
+    # OpenCV's SIFT against RootSIFT: no match survives the ratio test (a 0.00 row, not a result)
+    with pytest.raises(ValueError, match=r"sift_dark features \(float descriptors\); the map.s are sift_h"):
+        F.check_matchable("sift_dark", "sift_hloc", "query")
     assert F.conf_name({"base": "sift", "max_keypoints": 4000}) == "sift"
     assert F.conf_name({"base": "sift", "max_keypoints": 10}) == "sift (custom)"
     with pytest.raises(ValueError, match=r"features file f\.h5: an image without a name has no entry"):

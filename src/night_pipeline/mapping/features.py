@@ -105,17 +105,19 @@ CONFS: dict[str, dict] = {
 }
 
 # descriptor family of each detector: features of one family can be matched with each other
-# (a features file's family is its configuration's ``descriptors``)
+# (a features file's family is its configuration's ``descriptors``). OpenCV's SIFT descriptors
+# (L2 norm 512) and RootSIFT ones (norm 1, square-rooted) share no neighbours: none of their
+# ratio-tested matches survive, so they are two families.
 HLOC_H5 = "hloc_h5"
 DESCRIPTOR = {
     "sift": "float",
-    "pycolmap_sift": "float",
+    "pycolmap_sift": "rootsift",
     "orb": "binary",
     "aliked": "aliked",
     "disk": "disk",
     HLOC_H5: None,
 }
-DESCRIPTOR_WIDTH = {"float": 128, "binary": 32, "aliked": 128, "disk": 128}
+DESCRIPTOR_WIDTH = {"float": 128, "rootsift": 128, "binary": 32, "aliked": 128, "disk": 128}
 LEARNED = ("aliked", "disk")
 MATCHERS = ("nn", "lightglue")
 
