@@ -151,6 +151,9 @@ class _Recorder:
     def eval(self):
         return self
 
+    def modules(self):  # no gate to swap (mapping.learned.with_fast_selu)
+        return []
+
     def __call__(self, data):
         import torch
 
