@@ -42,7 +42,7 @@ class MatchCounts:
     keypoints_reference: int
     thesis_matches: int
     aligned_matches: int
-    ransac_inliers: int
+    ransac_inliers: int | None  # None: not asked for (no RANSAC threshold)
 
 
 def make_orb(settings: dict) -> cv2.ORB:
@@ -76,28 +76,34 @@ def count_feature_matches(
     fq: Features,
     fr: Features,
     tolerance_px: float = 3.0,
-    ransac_threshold_px: float = 3.0,
+    ransac_threshold_px: float | None = 3.0,
     offset: tuple[float, float] = (0.0, 0.0),
 ) -> MatchCounts:
-    """Match counts between the features of a query and of a reference image (see module doc)."""
+    """Match counts between the features of a query and of a reference image (see module doc);
+    ``ransac_threshold_px=None`` leaves the homography out (``ransac_inliers`` None: RANSAC is
+    the larger part of ORB's counting, not worth paying for a count no table reads)."""
     (pq_all, dq), (pr_all, dr) = fq, fr
     nq, nr = len(pq_all), len(pr_all)
+    none = None if ransac_threshold_px is None else 0
     if dq is None or dr is None or nq == 0 or nr == 0:
-        return MatchCounts(nq, nr, 0, 0, 0)
+        return MatchCounts(nq, nr, 0, 0, none)
     matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(dq, dr)
     if not matches:
-        return MatchCounts(nq, nr, 0, 0, 0)
+        return MatchCounts(nq, nr, 0, 0, none)
     pq = pq_all[[m.queryIdx for m in matches]]
     pr = pr_all[[m.trainIdx for m in matches]]
     return MatchCounts(nq, nr, len(matches), *_verified(pq, pr, tolerance_px, ransac_threshold_px, offset))
 
 
 def _verified(
-    pq: np.ndarray, pr: np.ndarray, tolerance_px: float, ransac_threshold_px: float, offset=(0.0, 0.0)
-) -> tuple[int, int]:
+    pq: np.ndarray, pr: np.ndarray, tolerance_px: float, ransac_threshold_px: float | None, offset=(0.0, 0.0)
+) -> tuple[int, int | None]:
     """Of matched positions ``pq`` -> ``pr``: how many land within ``tolerance_px`` of the same
-    position (after ``offset``), and how many are inliers of a RANSAC homography."""
+    position (after ``offset``), and how many are inliers of a RANSAC homography (None without a
+    threshold)."""
     aligned = int((np.linalg.norm(pq + np.float32(offset) - pr, axis=1) <= tolerance_px).sum())
+    if ransac_threshold_px is None:
+        return aligned, None
     inliers = 0
     if len(pq) >= 4:
         _, mask = cv2.findHomography(pq, pr, cv2.RANSAC, ransac_threshold_px)

@@ -25,7 +25,6 @@ from night_pipeline.evaluation.matching import (
     OPENCV_DEFAULT_ORB,
     count_feature_matches,
     count_local_matches,
-    count_matches,
     detect,
     image_quality,
     keep_inside,
@@ -109,7 +108,8 @@ def _scores(query, day, chance_day, orbs, params) -> dict:
     tol, thr = float(params["tolerance_px"]), float(params["ransac_threshold_px"])
     tuned = detect(query, orbs["tuned"])
     c = count_feature_matches(tuned, day["tuned"], tol, thr)
-    d = count_feature_matches(detect(query, orbs["default"]), day["default"], tol, thr)
+    # OpenCV's default ORB: its thesis-style and aligned counts only (no table reads its inliers)
+    d = count_feature_matches(detect(query, orbs["default"]), day["default"], tol, None)
     f = count_feature_matches(tuned, chance_day["tuned"], tol, thr)
     return {
         "keypoints_query": c.keypoints_query,
@@ -454,16 +454,12 @@ def _score_frame(job: tuple, params: dict) -> list[dict]:
     aligned_day = cv2.warpPerspective(day, h, night.shape[::-1])
     valid, crop, inside = warped_area(h, day.shape, night.shape, int(params["frame_feature_border_px"]))
     local_day = {name: keep_inside(extract(aligned_day, conf), inside) for name, conf in local.items()}
+    day_orb = detect(aligned_day, orb)  # once: every method's frame is matched against it
+    tol, thr = float(params["frame_tolerance_px"]), float(params["ransac_threshold_px"])
     rows = []
     for method, query in {NIGHT_INPUT: night, **converted}.items():
         q = np.where(valid, query, 0).astype(np.uint8)
-        c = count_matches(
-            q,
-            aligned_day,
-            orb,
-            tolerance_px=float(params["frame_tolerance_px"]),
-            ransac_threshold_px=float(params["ransac_threshold_px"]),
-        )
+        c = count_feature_matches(detect(q, orb), day_orb, tol, thr)
         rows.append(
             {
                 "frame_id": fid,
