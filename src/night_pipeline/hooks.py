@@ -21,8 +21,9 @@ at the end of every run (also a failed one), one row per node of the pipeline th
 - ``status``: ``run``, ``skipped`` (the incremental runner found it up to date), ``failed``,
   ``not_run`` (the run failed before it) or ``not_recorded`` (another runner ran it where the
   hooks of this process do not see it, e.g. ``ParallelRunner``). Until the run ends, ``running``
-  (started, not finished: its times so far) and ``pending`` (not started): what a run stopped by
-  Ctrl-C, SIGTERM or a kill leaves, since no hook sees those stops;
+  (started, here or in the incremental runner's pool, not finished: its wall time so far) and
+  ``pending`` (not started, or running where this process does not hear of it, a Dask worker):
+  what a run stopped by Ctrl-C, SIGTERM or a kill leaves, since no hook sees those stops;
 - ``wall_s``: from loading the node's first input to saving its last output;
 - ``cpu_s``: CPU time of the process and of the child processes that finished meanwhile
   (worker pools of the node);
@@ -259,11 +260,20 @@ class RunTimingsHooks:
         self.unseen = "skipped"
         self.sampler: _Sampler | None = None
         self.remote: dict[str, dict] = {}  # node -> timings of a node run in another process
+        self.remote_started: dict[str, dict] = {}  # node -> when it started in another process
 
     def record_remote_node(self, report: dict) -> None:
         """A node that ran in a worker process (the Dask runner and the incremental runner's pool
         hand its timings over)."""
         self.remote[report["node"]] = report
+        self._write_progress()
+
+    def record_remote_start(self, report: dict) -> None:
+        """A node that started in a worker process (the incremental runner's pool says so): running
+        until its timings come."""
+        self.remote_started[report["node"]] = {
+            "t0": time.perf_counter(), "started": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
         self._write_progress()
 
     # -- session
@@ -378,6 +388,17 @@ class RunTimingsHooks:
             rows.append({**row, "run_id": self.run_id, "pipeline": self.stages.get(name, "")})
         return rows
 
+    def _started_remotely(self, status: str) -> dict[str, dict]:
+        """Rows of the nodes a worker process started and has not reported on (its CPU time is
+        the worker's, unknown here)."""
+        now = time.perf_counter()
+        return {
+            name: {"node": name, "status": status, "wall_s": round(now - state["t0"], 4), "cpu_s": 0.0,
+                   "peak_rss_mb": 0.0, "started": state["started"]}
+            for name, state in self.remote_started.items()
+            if name not in self.remote
+        }
+
     def _write_progress(self) -> None:
         """The table as the run stands (kept only until the run's end writes its own)."""
         if not self.pipeline_nodes:
@@ -388,6 +409,7 @@ class RunTimingsHooks:
                    "cpu_s": round(cpu - state["c0"], 4), "peak_rss_mb": 0.0, "started": state["started"]}
             for name, state in self.open.items()
         }
+        running = {**self._started_remotely("running"), **running}
         try:
             write_timings(Path(self.data_root or "data") / TIMINGS_FILE, self._table("pending", running))
         except OSError as exc:
@@ -398,7 +420,8 @@ class RunTimingsHooks:
             self.sampler.stopped.set()
         for name in list(self.open):  # started, never finished
             self._finish(type("N", (), {"name": name})(), "failed")
-        rows = self._table("not_run" if failed else self.unseen)
+        # a node that started in a worker and never reported failed there (or was stopped)
+        rows = self._table("not_run" if failed else self.unseen, self._started_remotely("failed"))
         path = Path(self.data_root or "data") / TIMINGS_FILE
         try:
             write_timings(path, rows)

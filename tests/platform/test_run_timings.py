@@ -116,8 +116,10 @@ def test_until_the_run_ends_the_file_holds_each_node_as_it_stands(tmp_path):
     assert table()["second"]["status"] == "running" and table()["second"]["started"]
     hooks.after_dataset_saved("c", second)
     assert [table()[n]["status"] for n in ("second", "third")] == ["run", "pending"]
-    hooks.on_pipeline_error()  # the end: what never ran is not_run
-    assert [r["status"] for r in table().values()] == ["run", "run", "not_run"]
+    hooks.record_remote_start({"node": "third"})  # the pool's news that it started in a worker
+    assert table()["third"]["status"] == "running" and table()["third"]["started"]
+    hooks.on_pipeline_error()  # the end: started in a worker and never reported is failed
+    assert [r["status"] for r in table().values()] == ["run", "run", "failed"]
 
 
 def test_the_committed_base_run_keeps_the_readme_budgets():

@@ -61,12 +61,13 @@ def run_node_timed(node: Node, catalog: Any, is_async: bool, run_id: str | None)
             "cpu_s": cpu, "peak_rss_mb": peak / 2**20, "started": started, "reads": sorted(read)}
 
 
-def hand_to_hooks(hook_manager: Any, report: dict) -> None:
-    """A node's timings from its worker, to the session's hooks that take them (the run-timings
-    hook): the hooks run in this process, the node did not."""
+def hand_to_hooks(hook_manager: Any, report: dict, method: str = "record_remote_node") -> None:
+    """A node's timings from its worker (``method`` ``record_remote_start``: the news that it
+    started there), to the session's hooks that take them (the run-timings hook): the hooks run in
+    this process, the node did not."""
     plugins = hook_manager.get_plugins() if hook_manager is not None else None
     for plugin in plugins or ():  # Kedro's null manager (no session) returns None
-        take = getattr(plugin, "record_remote_node", None)
+        take = getattr(plugin, method, None)
         if callable(take):
             take(report)
 

@@ -540,6 +540,7 @@ class IncrementalRunner(SequentialRunner):
                         continue
                     if self._in_worker(node, catalog):
                         running[self._submit(pool, node, catalog, run_id)] = node
+                        hand_to_hooks(hook_manager, {"node": node.name}, "record_remote_start")
                         self._logger.info("Started %s in a worker process", node.name)
                         continue
                     try:  # here, while the workers go on
