@@ -276,6 +276,15 @@ class RunTimingsHooks:
         }
         self._write_progress()
 
+    def record_remote_left_out(self, report: dict) -> None:
+        """A node its worker process left out (``StageSkipped``): ``left_out``, as here."""
+        state = self.remote_started.pop(report["node"], None)
+        wall = 0.0 if state is None else round(time.perf_counter() - state["t0"], 4)
+        self.rows[report["node"]] = {"node": report["node"], "status": "left_out", "wall_s": wall,
+                                     "cpu_s": 0.0, "peak_rss_mb": 0.0,
+                                     "started": "" if state is None else state["started"]}
+        self._write_progress()
+
     # -- session
     @hook_impl
     def after_context_created(self, context: Any) -> None:

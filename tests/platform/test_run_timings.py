@@ -96,7 +96,7 @@ def test_until_the_run_ends_the_file_holds_each_node_as_it_stands(tmp_path):
         return x
 
     pipe = Pipeline([Node(step, "a", "b", name="first"), Node(step, "b", "c", name="second"),
-                     Node(step, "c", "d", name="third")])
+                     Node(step, "c", "d", name="third"), Node(step, "a", "e", name="fourth")])
     hooks = RunTimingsHooks()
     hooks.data_root = str(tmp_path)
     hooks.before_pipeline_run({"run_id": "r1", "runner": "IncrementalRunner"}, pipe, None)
@@ -109,17 +109,21 @@ def test_until_the_run_ends_the_file_holds_each_node_as_it_stands(tmp_path):
     hooks.record_remote_node({"node": "first", "wall_s": 2.5, "cpu_s": 4.0, "peak_rss_mb": 90.0,
                               "started": "2026-12-25T10:00:00+00:00"})
     assert {n: r["status"] for n, r in table().items()} == {"first": "run", "second": "pending",
-                                                            "third": "pending"}
+                                                            "third": "pending", "fourth": "pending"}
     assert float(table()["first"]["wall_s"]) == 2.5 and table()["first"]["run_id"] == "r1"
-    second = pipe.nodes[1]
+    second = next(n for n in pipe.nodes if n.name == "second")
     hooks.before_node_run(second)
     assert table()["second"]["status"] == "running" and table()["second"]["started"]
     hooks.after_dataset_saved("c", second)
     assert [table()[n]["status"] for n in ("second", "third")] == ["run", "pending"]
     hooks.record_remote_start({"node": "third"})  # the pool's news that it started in a worker
     assert table()["third"]["status"] == "running" and table()["third"]["started"]
+    hooks.record_remote_start({"node": "fourth"})
+    hooks.record_remote_left_out({"node": "fourth"})  # a stage its worker left out: not a failure
+    assert table()["fourth"]["status"] == "left_out"
     hooks.on_pipeline_error()  # the end: started in a worker and never reported is failed
-    assert [r["status"] for r in table().values()] == ["run", "run", "failed"]
+    status = {n: r["status"] for n, r in table().items()}
+    assert status == {"first": "run", "second": "run", "third": "failed", "fourth": "left_out"}
 
 
 def test_the_committed_base_run_keeps_the_readme_budgets():

@@ -570,6 +570,7 @@ class IncrementalRunner(SequentialRunner):
                         report = future.result()
                     except StageSkipped as skipped:
                         self._left_out_while_running(node, catalog, skipped)
+                        hand_to_hooks(hook_manager, {"node": node.name}, "record_remote_left_out")
                         continue
                     except Exception as exc:  # noqa: BLE001  (the other running nodes still finish and are recorded)
                         self._logger.error("Node %s failed in its worker: %s", node.name, exc)
