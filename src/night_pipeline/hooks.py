@@ -397,30 +397,27 @@ class RunTimingsHooks:
             rows.append({**row, "run_id": self.run_id, "pipeline": self.stages.get(name, "")})
         return rows
 
-    def _started_remotely(self, status: str) -> dict[str, dict]:
-        """Rows of the nodes a worker process started and has not reported on (its CPU time is
-        the worker's, unknown here)."""
-        now = time.perf_counter()
+    def _unfinished(self, status: str) -> dict[str, dict]:
+        """Rows, with status ``status`` and their times so far, of the nodes started here and not
+        finished, and of those a worker process started and has not reported on (their CPU time
+        is the worker's, unknown here)."""
+        now, cpu = time.perf_counter(), _cpu_seconds()
+        started = {n: {**st, "c0": None} for n, st in self.remote_started.items() if n not in self.remote}
+        started.update(self.open)
         return {
-            name: {"node": name, "status": status, "wall_s": round(now - state["t0"], 4), "cpu_s": 0.0,
-                   "peak_rss_mb": 0.0, "started": state["started"]}
-            for name, state in self.remote_started.items()
-            if name not in self.remote
+            name: {"node": name, "status": status, "wall_s": round(now - st["t0"], 4),
+                   "cpu_s": 0.0 if st["c0"] is None else round(cpu - st["c0"], 4),
+                   "peak_rss_mb": 0.0, "started": st["started"]}
+            for name, st in started.items()
         }
 
     def _write_progress(self) -> None:
         """The table as the run stands (kept only until the run's end writes its own)."""
         if not self.pipeline_nodes:
             return  # no run began (a node timed outside a session)
-        now, cpu = time.perf_counter(), _cpu_seconds()
-        running = {
-            name: {"node": name, "status": "running", "wall_s": round(now - state["t0"], 4),
-                   "cpu_s": round(cpu - state["c0"], 4), "peak_rss_mb": 0.0, "started": state["started"]}
-            for name, state in self.open.items()
-        }
-        running = {**self._started_remotely("running"), **running}
         try:
-            write_timings(Path(self.data_root or "data") / TIMINGS_FILE, self._table("pending", running))
+            write_timings(Path(self.data_root or "data") / TIMINGS_FILE,
+                          self._table("pending", self._unfinished("running")))
         except OSError as exc:
             logger.warning("Could not write the run's timings so far: %s", exc)
 
@@ -429,8 +426,9 @@ class RunTimingsHooks:
             self.sampler.stopped.set()
         for name in list(self.open):  # started, never finished
             self._finish(type("N", (), {"name": name})(), "failed")
-        # a node that started in a worker and never reported failed there (or was stopped)
-        rows = self._table("not_run" if failed else self.unseen, self._started_remotely("failed"))
+        # a node that started in a worker and never reported failed there (or was stopped); the
+        # ones started here were just finished as failed
+        rows = self._table("not_run" if failed else self.unseen, self._unfinished("failed"))
         path = Path(self.data_root or "data") / TIMINGS_FILE
         try:
             write_timings(path, rows)

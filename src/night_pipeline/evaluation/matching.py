@@ -84,12 +84,12 @@ def count_feature_matches(
     the larger part of ORB's counting, not worth paying for a count no table reads)."""
     (pq_all, dq), (pr_all, dr) = fq, fr
     nq, nr = len(pq_all), len(pr_all)
-    none = None if ransac_threshold_px is None else 0
+    no_inliers = None if ransac_threshold_px is None else 0
     if dq is None or dr is None or nq == 0 or nr == 0:
-        return MatchCounts(nq, nr, 0, 0, none)
+        return MatchCounts(nq, nr, 0, 0, no_inliers)
     matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(dq, dr)
     if not matches:
-        return MatchCounts(nq, nr, 0, 0, none)
+        return MatchCounts(nq, nr, 0, 0, no_inliers)
     pq = pq_all[[m.queryIdx for m in matches]]
     pr = pr_all[[m.trainIdx for m in matches]]
     return MatchCounts(nq, nr, len(matches), *_verified(pq, pr, tolerance_px, ransac_threshold_px, offset))

@@ -12,7 +12,8 @@ process and configuration, and run in ``torch.no_grad`` with ``num_threads`` int
 
 ALIKED's SELU gates run as :func:`selu_from_exp` (the same function to one float32 ulp): torch's
 float32 SELU evaluates ``expm1`` at a twentieth of ``exp``'s speed on the project's CPU, which made
-its gates 30 % of an extraction (``benchmarks/aliked_selu.py``: 1.4x a frame and a patch).
+its gates 30 % of an extraction (``benchmarks/aliked_selu.py``: 1.3x a 320-px frame, 1.5x a
+128-px patch).
 """
 
 from __future__ import annotations
@@ -123,14 +124,20 @@ def extract_learned(image: np.ndarray, conf: dict) -> tuple[np.ndarray, np.ndarr
     """Keypoints ``(N, 2)`` (OpenCV pixel coordinates, float32), descriptors ``(N, D)`` float32 and
     scores ``(N,)`` of one image (gray or colour, 8 or 16 bits), resized inside the model so that
     its long side is at most ``resize_max`` (keypoints are returned in the image's own pixels)."""
+    return extract_with(extractor(conf), image, conf.get("resize_max"), conf.get("num_threads"))
+
+
+def extract_with(
+    model, image: np.ndarray, resize_max: int | None = None, num_threads: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`extract_learned` with a model of one's own (e.g. the wheel's stock ALIKED)."""
     import torch
 
     rgb = torch.from_numpy(np.ascontiguousarray(to_rgb01(np.asarray(image)).transpose(2, 0, 1)))
     h, w = rgb.shape[-2:]
-    resize = conf.get("resize_max")
-    resize = int(resize) if resize and max(h, w) > int(resize) else None
-    with _threads(conf.get("num_threads")), torch.no_grad():
-        out = extractor(conf).extract(rgb, resize=resize)
+    resize = int(resize_max) if resize_max and max(h, w) > int(resize_max) else None
+    with _threads(num_threads), torch.no_grad():
+        out = model.extract(rgb, resize=resize)
     return (
         out["keypoints"][0].numpy().astype(np.float32),
         out["descriptors"][0].numpy().astype(np.float32),

@@ -62,9 +62,10 @@ def run_node_timed(node: Node, catalog: Any, is_async: bool, run_id: str | None)
 
 
 def hand_to_hooks(hook_manager: Any, report: dict, method: str = "record_remote_node") -> None:
-    """A node's timings from its worker (``method`` ``record_remote_start``: the news that it
-    started there), to the session's hooks that take them (the run-timings hook): the hooks run in
-    this process, the node did not."""
+    """A node's timings from its worker (``method`` ``record_remote_start`` /
+    ``record_remote_left_out``: the news that it started there / was left out there), to the
+    session's hooks that take them (the run-timings hook): the hooks run in this process, the node
+    did not."""
     plugins = hook_manager.get_plugins() if hook_manager is not None else None
     for plugin in plugins or ():  # Kedro's null manager (no session) returns None
         take = getattr(plugin, method, None)
