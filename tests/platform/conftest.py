@@ -128,6 +128,7 @@ class Tiny:
                                    workers=workers)
         ran: list[str] = []
         self.remote_reports: list[dict] = []
+        self.remote_starts: list[str] = []
 
         class Spy:
             from kedro.framework.hooks import hook_impl
@@ -139,6 +140,9 @@ class Tiny:
             def record_remote_node(self, report):
                 ran.append(report["node"])
                 tiny.remote_reports.append(report)
+
+            def record_remote_start(self, report):
+                tiny.remote_starts.append(report["node"])
 
         tiny = self
 

@@ -183,6 +183,7 @@ def test_with_two_workers_the_persisted_nodes_run_in_other_processes_with_the_sa
     in_workers = {r["node"]: r["pid"] for r in tiny.remote_reports}
     # clean makes in-memory data and featurise reads it: both stay here; the rest go to the pool
     assert set(in_workers) == {"split", "report", "side"}
+    assert sorted(tiny.remote_starts) == sorted(in_workers)  # each start handed to the hooks
     assert os.getpid() not in in_workers.values()
     assert _outputs(tiny) == sequential
     assert tiny.run(workers=2) == []  # every node recorded as up to date
