@@ -124,7 +124,10 @@ def extract_learned(image: np.ndarray, conf: dict) -> tuple[np.ndarray, np.ndarr
     """Keypoints ``(N, 2)`` (OpenCV pixel coordinates, float32), descriptors ``(N, D)`` float32 and
     scores ``(N,)`` of one image (gray or colour, 8 or 16 bits), resized inside the model so that
     its long side is at most ``resize_max`` (keypoints are returned in the image's own pixels)."""
-    return extract_with(extractor(conf), image, conf.get("resize_max"), conf.get("num_threads"))
+    # the model is built on those threads too: in a forked worker, a parallel region on more threads
+    # than the parent left it (loading the weights) hangs, GNU OpenMP not being fork-safe
+    with _threads(conf.get("num_threads")):
+        return extract_with(extractor(conf), image, conf.get("resize_max"), conf.get("num_threads"))
 
 
 def extract_with(
