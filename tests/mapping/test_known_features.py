@@ -143,9 +143,12 @@ class _Recorder:
     built: list = []
 
     def __init__(self, **settings):
+        import torch
+
         self.settings = settings
         self.resizes = []
         self.calls = []
+        self.built_on_threads = torch.get_num_threads()
         _Recorder.built.append(self)
 
     def eval(self):
@@ -227,6 +230,21 @@ def test_a_frame_is_resized_in_the_model_only_when_its_long_side_exceeds_resize_
     ((rgb_shape, passed),) = recorded.built[0].resizes
     assert rgb_shape == (3, *shape[:2]) and passed == resize
     assert points.dtype == desc.dtype == scores.dtype == np.float32 and points.shape == (0, 2)
+
+
+def test_a_learned_extractor_is_built_on_its_configurations_threads(recorded):
+    """In a forked worker, loading the weights on more OpenMP threads than the parent left hangs
+    (GNU OpenMP is not fork-safe): the model is built inside the configuration's thread limit."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        learned.extract_learned(np.zeros((32, 32), np.uint8), {"detector": "aliked", "max_keypoints": 8,
+                                                              "num_threads": 1})
+        assert recorded.built[0].built_on_threads == 1 and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_lightglue_gets_float32_keypoints_descriptors_and_each_images_size(recorded):
